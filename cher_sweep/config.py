@@ -1,0 +1,431 @@
+"""Every knob of a training run, as frozen dataclasses validated once at load.
+
+A run's configuration is built in layers, lowest first:
+
+1. the dataclass defaults below (ALGORITHM.md A1, B1, C5: the authors' code);
+2. the env preset (``ENV_PRESETS``): λ0 = 0 for Block, the rotation slice, ...;
+3. the scale preset (``SCALE_PRESETS`` × env family): budgets only
+   (epochs, cycles, batches, workers, test rollouts, buffer);
+4. the user's nested dict / YAML.
+
+``TrainConfig.from_dict`` does the layering and raises one ``ConfigError``
+naming the dotted key, the value and what is allowed.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import math
+import typing
+from dataclasses import dataclass, field
+from typing import Any, Literal, Mapping
+
+Method = Literal["ddpg", "her", "cher", "herebp"]
+Scale = Literal["paper", "laptop", "smoke"]
+Device = Literal["cpu", "cuda"]
+CherVariant = Literal["authors", "paper"]
+Proximity = Literal["distance_penalty", "rbf_to_desired"]
+LambdaSchedule = Literal["per_call_epoch_reset", "per_episode", "per_call", "fixed"]
+GoalSlice = Literal["auto", "full", "rotation"]
+RankMethod = Literal["none", "min", "dense", "average"]
+ReplayStrategy = Literal["future", "none"]
+
+PAPER_ENVS = (
+    "FetchReach-v4",
+    "HandReach-v3",
+    "HandManipulateBlockRotateXYZ-v1",
+    "HandManipulateEggFull-v1",
+    "HandManipulatePenRotate-v1",
+)
+
+
+class ConfigError(ValueError):
+    """A user mistake in a configuration: one line, names the dotted key."""
+
+    def __init__(self, key: str, value: Any, allowed: str, source: str | None = None):
+        self.key, self.value, self.allowed, self.source = key, value, allowed, source
+        where = f"{source}: " if source else ""
+        super().__init__(f"{where}{key}: got {value!r}; {allowed}")
+
+    def with_source(self, source: str) -> "ConfigError":
+        return ConfigError(self.key, self.value, self.allowed, source)
+
+
+# --------------------------------------------------------------------------------------
+# sections
+
+
+@dataclass(frozen=True)
+class DDPGConfig:
+    """ALGORITHM.md A1–A3."""
+
+    hidden: int = 256
+    layers: int = 3
+    q_lr: float = 1e-3
+    pi_lr: float = 1e-3
+    polyak: float = 0.95
+    action_l2: float = 1.0
+    max_u: float = 1.0
+    clip_obs: float = 200.0
+    norm_eps: float = 0.01
+    norm_clip: float = 5.0
+    # "auto" is γ = 1 − 1/T (A1); a float fixes it.
+    gamma: float | Literal["auto"] = "auto"
+    # Targets are clipped to [−1/(1−γ), 0] (A3); False lifts the upper bound.
+    clip_pos_returns: bool = True
+    clip_return: bool = True
+    test_with_polyak: bool = False
+
+    def _check(self, p: str) -> None:
+        _positive(p, self, "hidden", "layers", "q_lr", "pi_lr", "max_u", "clip_obs", "norm_eps", "norm_clip")
+        _in_range(p, self, "polyak", 0.0, 1.0)
+        _in_range(p, self, "action_l2", 0.0, math.inf)
+        if self.gamma != "auto":
+            _in_range(p, self, "gamma", 0.0, 1.0, high_open=True)
+
+
+@dataclass(frozen=True)
+class CherConfig:
+    """ALGORITHM.md B. ``variant`` only sets the defaults of the other keys."""
+
+    variant: CherVariant = "authors"
+    candidates: int = 128
+    selected: int = 64
+    m: int = 3
+    lambda0: float = 1.0
+    eta: float = 1e-4
+    lambda_schedule: LambdaSchedule = "per_call_epoch_reset"
+    # Used when lambda_schedule == "fixed"; math.inf means proximity-only ranking (B5.11).
+    fixed_lambda: float = 1.0
+    graph_k: int = 1
+    self_similarity: bool = False
+    proximity: Proximity = "distance_penalty"
+    coverage_quirk: bool = True
+    goal_slice: GoalSlice = "auto"
+    # Normaliser samples go through the selector too (B2); False gives them plain HER samples.
+    select_normalizer: bool = True
+
+    def _check(self, p: str) -> None:
+        _positive(p, self, "candidates", "selected", "m")
+        if self.selected > self.candidates:
+            raise ConfigError(f"{p}selected", self.selected, f"must be ≤ {p}candidates = {self.candidates}")
+        if self.m > self.candidates:
+            raise ConfigError(f"{p}m", self.m, f"must be ≤ {p}candidates = {self.candidates}")
+        _in_range(p, self, "lambda0", 0.0, math.inf)
+        _in_range(p, self, "eta", 0.0, math.inf)
+        if not (self.fixed_lambda >= 0.0):
+            raise ConfigError(f"{p}fixed_lambda", self.fixed_lambda, "allowed: a float ≥ 0, or inf (proximity only)")
+        if self.graph_k < 1 or self.graph_k >= self.candidates:
+            raise ConfigError(f"{p}graph_k", self.graph_k, f"allowed: 1 ≤ graph_k < candidates = {self.candidates}")
+
+
+CHER_VARIANT_DEFAULTS: dict[str, dict[str, Any]] = {
+    "authors": {},
+    # Eq. 1–7 and Alg. 1–2 as written; graph_k = ⌈log2 |B|⌉ is filled in at resolve time.
+    "paper": {
+        "self_similarity": True,
+        "proximity": "rbf_to_desired",
+        "lambda_schedule": "per_episode",
+        "coverage_quirk": False,
+        "select_normalizer": False,
+    },
+}
+
+
+@dataclass(frozen=True)
+class HerebpConfig:
+    """ALGORITHM.md C (defaults of the CHER copy, C5)."""
+
+    temperature: float = 1.0
+    rank_method: RankMethod = "none"
+    w_potential: float = 1.0
+    w_linear: float = 1.0
+    w_rotational: float = 1.0
+    clip_energy: float = 999.0
+    # Keep the wrapped Euler angles of the reference code (C2); False unwraps them.
+    legacy_hand_energy: bool = True
+
+    def _check(self, p: str) -> None:
+        _in_range(p, self, "temperature", 0.0, math.inf)
+        _positive(p, self, "clip_energy")
+        for k in ("w_potential", "w_linear", "w_rotational"):
+            _in_range(p, self, k, 0.0, math.inf)
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    env: str = "FetchReach-v4"
+    method: Method = "her"
+    seed: int = 0
+    scale: Scale = "paper"
+    device: Device = "cpu"
+    # budgets (the scale preset sets these)
+    epochs: int = 50
+    cycles: int = 50
+    batches: int = 40
+    batch_size: int = 64
+    workers: int = 1
+    rollouts_per_worker: int = 2
+    test_rollouts: int = 10
+    buffer_size: int = 1_000_000
+    # exploration (A6)
+    random_eps: float = 0.3
+    noise_eps: float = 0.2
+    # relabelling (A8)
+    replay_strategy: ReplayStrategy = "future"
+    replay_k: int = 4
+    # Reproduce gymnasium-robotics' (and gym 0.12's) wrong batched Pen reward (ALGORITHM.md D).
+    legacy_pen_reward: bool = False
+    # Epochs (1-based, like the reported ``epoch``) at which a selection snapshot is saved.
+    snapshot_epochs: tuple[int, ...] = ()
+    ddpg: DDPGConfig = field(default_factory=DDPGConfig)
+    cher: CherConfig = field(default_factory=CherConfig)
+    herebp: HerebpConfig = field(default_factory=HerebpConfig)
+
+    # ---- derived ------------------------------------------------------------------
+    @property
+    def future_p(self) -> float:
+        """Share of relabelled samples: 1 − 1/(1+k) (A8); 0 for plain DDPG."""
+        if self.method == "ddpg" or self.replay_strategy == "none":
+            return 0.0
+        return 1.0 - 1.0 / (1.0 + self.replay_k)
+
+    @property
+    def n_envs(self) -> int:
+        return self.workers * self.rollouts_per_worker
+
+    def to_dict(self) -> dict[str, Any]:
+        d = dataclasses.asdict(self)
+        d["snapshot_epochs"] = list(self.snapshot_epochs)
+        return d
+
+    def _check(self, p: str = "") -> None:
+        _positive(p, self, "epochs", "cycles", "batches", "batch_size", "workers", "rollouts_per_worker",
+                  "test_rollouts", "buffer_size", "replay_k")
+        _in_range(p, self, "random_eps", 0.0, 1.0)
+        _in_range(p, self, "noise_eps", 0.0, math.inf)
+        if self.seed < 0:
+            raise ConfigError("seed", self.seed, "allowed: an integer ≥ 0")
+        if not self.env.startswith(("Fetch", "Hand")):
+            raise ConfigError(
+                "env", self.env,
+                f"allowed: a gymnasium-robotics goal env id such as {', '.join(PAPER_ENVS)}"
+                + _suggest(self.env, PAPER_ENVS),
+            )
+        for e in self.snapshot_epochs:
+            if e < 1:
+                raise ConfigError("snapshot_epochs", self.snapshot_epochs, "allowed: epoch numbers ≥ 1")
+        self.ddpg._check("ddpg.")
+        self.cher._check("cher.")
+        self.herebp._check("herebp.")
+
+    # ---- construction -------------------------------------------------------------
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any] | None = None, source: str | None = None) -> "TrainConfig":
+        """Layer defaults → env preset → scale preset → ``d`` and validate.
+
+        Raises ConfigError (one line, dotted key) on any bad key or value.
+        """
+        try:
+            return _resolve(dict(d or {}))
+        except ConfigError as e:
+            raise (e.with_source(source) if source else e) from None
+
+
+# --------------------------------------------------------------------------------------
+# presets
+
+def env_family(env: str) -> Literal["fetch", "hand_reach", "hand_manipulate"]:
+    if env.startswith("Fetch"):
+        return "fetch"
+    if env.startswith("HandReach"):
+        return "hand_reach"
+    return "hand_manipulate"
+
+
+# Algorithm settings the paper ties to an env (Fig. 3: λ0 = 0 for Block, 1 elsewhere).
+ENV_PRESETS: dict[str, dict[str, Any]] = {
+    "HandManipulateBlockRotateXYZ-v1": {"cher": {"lambda0": 0.0}},
+}
+
+# Budgets only. Fetch at paper scale: 1 worker (E); the authors' code gives FetchReach
+# 50 cycles because its 10-cycle override is keyed to an env id it never runs (A1);
+# set cycles: 10 for the upstream-baselines budget.
+SCALE_PRESETS: dict[str, dict[str, dict[str, Any]]] = {
+    "paper": {
+        "fetch": {"epochs": 50, "cycles": 50, "batches": 40, "workers": 1, "test_rollouts": 10},
+        "hand_reach": {"epochs": 50, "cycles": 50, "batches": 40, "workers": 20, "test_rollouts": 10},
+        "hand_manipulate": {"epochs": 50, "cycles": 50, "batches": 40, "workers": 20, "test_rollouts": 10},
+    },
+    "laptop": {
+        "fetch": {"epochs": 10, "cycles": 10, "batches": 40, "workers": 1, "test_rollouts": 10},
+        "hand_reach": {"epochs": 10, "cycles": 10, "batches": 40, "workers": 2, "test_rollouts": 5},
+        "hand_manipulate": {"epochs": 10, "cycles": 10, "batches": 40, "workers": 2, "test_rollouts": 5},
+    },
+    "smoke": {
+        "fetch": {"epochs": 2, "cycles": 2, "batches": 5, "workers": 1, "test_rollouts": 1, "buffer_size": 20_000},
+        "hand_reach": {"epochs": 2, "cycles": 2, "batches": 5, "workers": 1, "test_rollouts": 1, "buffer_size": 20_000},
+        "hand_manipulate": {"epochs": 2, "cycles": 2, "batches": 5, "workers": 1, "test_rollouts": 1, "buffer_size": 20_000},
+    },
+}
+
+
+def rotation_slice_default(env: str) -> bool:
+    """CHER's ROTATION goal type (B1/B3) is for the rotate-only tasks, Block and Pen."""
+    return env_family(env) == "hand_manipulate" and ("Rotate" in env)
+
+
+def _deep_merge(base: dict, over: Mapping) -> dict:
+    out = dict(base)
+    for k, v in over.items():
+        if isinstance(v, Mapping) and isinstance(out.get(k), Mapping):
+            out[k] = _deep_merge(dict(out[k]), v)
+        else:
+            out[k] = v
+    return out
+
+
+def _resolve(user: dict[str, Any]) -> TrainConfig:
+    top = {f.name for f in dataclasses.fields(TrainConfig)}
+    for k in user:
+        if k not in top:
+            raise ConfigError(k, user[k], "unknown key" + _suggest(k, top, always_list=True))
+    env = user.get("env", TrainConfig.env)
+    if not isinstance(env, str):
+        raise ConfigError("env", env, "allowed: a string env id")
+    scale = user.get("scale", TrainConfig.scale)
+    _check_literal("scale", scale, Scale)
+    layered: dict[str, Any] = {}
+    layered = _deep_merge(layered, ENV_PRESETS.get(env, {}))
+    layered = _deep_merge(layered, SCALE_PRESETS[scale][env_family(env)])
+    cher_user = user.get("cher", {})
+    if isinstance(cher_user, Mapping):
+        variant = cher_user.get("variant", "authors")
+        _check_literal("cher.variant", variant, CherVariant)
+        layered = _deep_merge(layered, {"cher": CHER_VARIANT_DEFAULTS[variant]})
+        if variant == "paper" and "graph_k" not in cher_user:
+            cand = cher_user.get("candidates", CherConfig.candidates)
+            if isinstance(cand, int) and cand > 1:
+                layered = _deep_merge(layered, {"cher": {"graph_k": max(1, math.ceil(math.log2(cand)))}})
+    layered = _deep_merge(layered, user)
+    cfg = _build(TrainConfig, layered, "")
+    cfg._check()
+    return cfg
+
+
+def _build(cls, d: Any, prefix: str):
+    if not isinstance(d, Mapping):
+        raise ConfigError(prefix.rstrip(".") or "<root>", d, "allowed: a mapping of keys")
+    hints = typing.get_type_hints(cls)
+    names = {f.name for f in dataclasses.fields(cls)}
+    kwargs = {}
+    for k, v in d.items():
+        if k not in names:
+            raise ConfigError(prefix + str(k), v, "unknown key" + _suggest(str(k), names, always_list=True))
+        t = hints[k]
+        if dataclasses.is_dataclass(t):
+            kwargs[k] = _build(t, v, prefix + k + ".")
+        else:
+            kwargs[k] = _coerce(prefix + k, v, t)
+    return cls(**kwargs)
+
+
+def _coerce(key: str, v: Any, t: Any) -> Any:
+    origin = typing.get_origin(t)
+    args = typing.get_args(t)
+    if origin is typing.Union or (origin is not None and str(origin) == "<class 'types.UnionType'>"):
+        errors = []
+        for a in args:
+            try:
+                return _coerce(key, v, a)
+            except ConfigError as e:
+                errors.append(e.allowed.removeprefix("allowed: "))
+        raise ConfigError(key, v, "allowed: " + " or ".join(errors))
+    if origin is Literal:
+        return _check_literal(key, v, t)
+    if t is bool:
+        if isinstance(v, bool):
+            return v
+        raise ConfigError(key, v, "allowed: true or false")
+    if t is int:
+        if isinstance(v, bool) or not isinstance(v, int):
+            raise ConfigError(key, v, "allowed: an integer")
+        return v
+    if t is float:
+        if isinstance(v, str) and v.strip().lower() in ("inf", "+inf", "infinity", ".inf"):
+            return math.inf
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise ConfigError(key, v, "allowed: a number")
+        if math.isnan(v):
+            raise ConfigError(key, v, "allowed: a number, not NaN")
+        return float(v)
+    if t is str:
+        if not isinstance(v, str):
+            raise ConfigError(key, v, "allowed: a string")
+        return v
+    if origin is tuple:
+        if not isinstance(v, (list, tuple)):
+            raise ConfigError(key, v, "allowed: a list of integers")
+        return tuple(_coerce(f"{key}[{i}]", x, args[0]) for i, x in enumerate(v))
+    raise TypeError(f"config type {t!r} of {key} is not handled")  # a bug in this module, not user input
+
+
+def _check_literal(key: str, v: Any, lit: Any) -> Any:
+    allowed = typing.get_args(lit)
+    if v not in allowed or isinstance(v, bool):
+        s = _suggest(str(v), [str(a) for a in allowed]) if isinstance(v, str) else ""
+        raise ConfigError(key, v, "allowed: " + " | ".join(map(str, allowed)) + s)
+    return v
+
+
+def _suggest(word: str, options, always_list: bool = False) -> str:
+    close = difflib.get_close_matches(word, list(options), n=1, cutoff=0.6)
+    if close:
+        return f" (did you mean {close[0]!r}?)"
+    if always_list:
+        return "; allowed keys: " + ", ".join(sorted(options))
+    return ""
+
+
+def _positive(prefix: str, obj: Any, *names: str) -> None:
+    for n in names:
+        v = getattr(obj, n)
+        if not v > 0:
+            raise ConfigError(prefix + n, v, "allowed: a value > 0")
+
+
+def _in_range(prefix: str, obj: Any, name: str, lo: float, hi: float, high_open: bool = False) -> None:
+    v = getattr(obj, name)
+    ok = lo <= v < hi if high_open else lo <= v <= hi
+    if not ok:
+        bracket = ")" if high_open else "]"
+        raise ConfigError(prefix + name, v, f"allowed: a value in [{lo}, {hi}{bracket}")
+
+
+def flatten(d: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    """{'cher': {'lambda0': 1}} → {'cher.lambda0': 1}."""
+    out: dict[str, Any] = {}
+    for k, v in d.items():
+        if isinstance(v, Mapping):
+            out.update(flatten(v, f"{prefix}{k}."))
+        else:
+            out[f"{prefix}{k}"] = v
+    return out
+
+
+def unflatten(d: Mapping[str, Any]) -> dict[str, Any]:
+    """{'cher.lambda0': 1} → {'cher': {'lambda0': 1}}; nested dicts pass through."""
+    out: dict[str, Any] = {}
+    for k, v in d.items():
+        parts = str(k).split(".")
+        cur = out
+        for p in parts[:-1]:
+            cur = cur.setdefault(p, {})
+            if not isinstance(cur, dict):
+                raise ConfigError(k, v, f"{p} is not a section")
+        if isinstance(v, Mapping):
+            cur[parts[-1]] = _deep_merge(cur.get(parts[-1], {}), unflatten(v))
+        else:
+            cur[parts[-1]] = v
+    return out

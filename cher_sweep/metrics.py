@@ -1,0 +1,44 @@
+"""Metric names shared by the learner (which reports them) and analysis (which reads them).
+
+One flat dict per epoch; keys are these constants. Tune writes them to progress.csv
+and result.json verbatim, so analysis can rely on the same spelling.
+"""
+
+EPOCH = "epoch"
+TEST_SUCCESS = "test/success_rate"  # the paper's metric: final-step success of the test episodes
+TEST_MEAN_Q = "test/mean_Q"
+TRAIN_SUCCESS = "train/success_rate"
+ENV_STEPS = "env_steps"  # training env steps so far (test steps excluded)
+TEST_ENV_STEPS = "test_env_steps"
+GRAD_STEPS = "grad_steps"
+EPISODES = "episodes"
+TIME_S = "time_s"  # wall seconds of training so far, summed over epochs (restores included)
+EPOCH_TIME_S = "epoch_time_s"
+STEPS_PER_S = "env_steps_per_s"  # this epoch's training env steps / its wall time
+LOSS_Q = "train/loss_q"
+LOSS_PI = "train/loss_pi"
+Q_MEAN = "train/q_mean"
+Q_MIN = "train/q_min"
+Q_MAX = "train/q_max"
+STATS_O_MEAN = "stats_o/mean"
+STATS_O_STD = "stats_o/std"
+STATS_G_MEAN = "stats_g/mean"
+STATS_G_STD = "stats_g/std"
+SELECT_TIME_S = "select/time_s"  # wall seconds spent in the selector this epoch
+
+# Selection statistics (CHER): reported by the selector, per epoch.
+LAMBDA = "select/lambda"
+PROX_SELECTED = "select/proximity_selected"
+PROX_ALL = "select/proximity_all"
+FL_SELECTED = "select/fl_selected"
+FL_RANDOM = "select/fl_random"
+
+# Provenance recorded with every result (also in params.json).
+SCALE = "scale"
+WORKERS = "workers"
+METHOD = "method"
+ENV = "env"
+SEED = "seed"
+CHER_VARIANT = "cher_variant"
+
+PRINT_COLUMNS = (EPOCH, TEST_SUCCESS, TRAIN_SUCCESS, ENV_STEPS, GRAD_STEPS, TIME_S, STEPS_PER_S)
