@@ -1,0 +1,138 @@
+"""The DDPG learner of baselines' HER (ALGORITHM.md A2–A4): act, update, polyak, state."""
+
+from __future__ import annotations
+
+import copy
+from typing import Mapping
+
+import numpy as np
+import torch
+
+from .config import DDPGConfig
+from .networks import Actor, Critic
+from .normalizer import Normalizer
+
+
+class NonFiniteError(RuntimeError):
+    """A NaN/inf appeared in a loss or an observation; the message names the quantity."""
+
+
+def td_target(r: torch.Tensor, q_next: torch.Tensor, gamma: float, clip_return: float, clip_pos: bool) -> torch.Tensor:
+    """y = clip(r + γ·Q_targ(o', g, π_targ(o', g)), −clip_return, 0 or +∞)  (A3).
+
+    r, q_next: (B, 1). No done mask: episodes only time out.
+    """
+    hi = 0.0 if clip_pos else float("inf")
+    return torch.clamp(r + gamma * q_next, -clip_return, hi)
+
+
+def exploration_actions(u: np.ndarray, rng: np.random.Generator, noise_eps: float, random_eps: float,
+                        max_u: float) -> np.ndarray:
+    """Behaviour actions from greedy ones u: (B, du) (A6).
+
+    Gaussian noise of std noise_eps·max_u, clip to ±max_u, then with probability
+    random_eps per env the whole action is replaced by Uniform(±max_u). All three
+    draws happen every call so the stream's position never depends on the outcome.
+    """
+    b, du = u.shape
+    noise = rng.standard_normal((b, du))
+    coin = rng.random(b)
+    rand_u = rng.uniform(-max_u, max_u, size=(b, du))
+    u = np.clip(u + noise_eps * max_u * noise, -max_u, max_u)
+    return np.where((coin < random_eps)[:, None], rand_u, u).astype(np.float32)
+
+
+class DDPG:
+    def __init__(self, obs_dim: int, goal_dim: int, act_dim: int, cfg: DDPGConfig, gamma: float,
+                 gen: torch.Generator, device: str = "cpu"):
+        self.cfg, self.gamma, self.device = cfg, gamma, torch.device(device)
+        self.max_u = cfg.max_u
+        self.clip_return = 1.0 / (1.0 - gamma) if cfg.clip_return else float("inf")
+        self.o_norm = Normalizer(obs_dim, cfg.norm_eps, cfg.norm_clip)
+        self.g_norm = Normalizer(goal_dim, cfg.norm_eps, cfg.norm_clip)
+        n_in = obs_dim + goal_dim
+        self.actor = Actor(n_in, act_dim, cfg.hidden, cfg.layers, cfg.max_u, gen).to(self.device)
+        self.critic = Critic(n_in, act_dim, cfg.hidden, cfg.layers, cfg.max_u, gen).to(self.device)
+        self.actor_targ = copy.deepcopy(self.actor)
+        self.critic_targ = copy.deepcopy(self.critic)
+        for p in (*self.actor_targ.parameters(), *self.critic_targ.parameters()):
+            p.requires_grad_(False)
+        self.pi_opt = torch.optim.Adam(self.actor.parameters(), lr=cfg.pi_lr, betas=(0.9, 0.999), eps=1e-8)
+        self.q_opt = torch.optim.Adam(self.critic.parameters(), lr=cfg.q_lr, betas=(0.9, 0.999), eps=1e-8)
+
+    # ---- inputs ------------------------------------------------------------------
+    def _input(self, o: np.ndarray, g: np.ndarray) -> torch.Tensor:
+        """Raw o (B, do), g (B, dg) → clip ±clip_obs → normalise → (B, do+dg) tensor (A2)."""
+        c = self.cfg.clip_obs
+        on = self.o_norm.normalize(np.clip(o, -c, c))
+        gn = self.g_norm.normalize(np.clip(g, -c, c))
+        return torch.from_numpy(np.concatenate([on, gn], axis=-1)).to(self.device)
+
+    def update_normalizers(self, o: np.ndarray, g: np.ndarray) -> None:
+        """o (n, do) and relabelled g (n, dg), clipped like the network inputs (A5)."""
+        c = self.cfg.clip_obs
+        self.o_norm.update(np.clip(o, -c, c))
+        self.g_norm.update(np.clip(g, -c, c))
+
+    # ---- acting ------------------------------------------------------------------
+    @torch.no_grad()
+    def act(self, o: np.ndarray, g: np.ndarray, with_q: bool = False):
+        """Greedy actions (B, du) of the main actor; with_q also returns Q(o, g, π(o, g)) (B,)."""
+        x = self._input(o, g)
+        u = self.actor(x)
+        if with_q:
+            return u.cpu().numpy(), self.critic(x, u)[:, 0].cpu().numpy()
+        return u.cpu().numpy()
+
+    # ---- learning ----------------------------------------------------------------
+    def update(self, batch: Mapping[str, np.ndarray]) -> dict[str, torch.Tensor]:
+        """One actor+critic Adam step on a batch of transitions (A3).
+
+        batch: o (B, do), o2 (B, do), g (B, dg), u (B, du), r (B,). Both gradients are taken
+        at the same pre-update parameters, then both optimisers step, as the TF graph did.
+        Returns detached loss/Q tensors (no host sync here; the caller reduces per cycle).
+        """
+        x = self._input(batch["o"], batch["g"])
+        x2 = self._input(batch["o2"], batch["g"])
+        u = torch.from_numpy(batch["u"]).to(self.device)
+        r = torch.from_numpy(batch["r"]).to(self.device)[:, None]
+        with torch.no_grad():
+            q_next = self.critic_targ(x2, self.actor_targ(x2))
+            y = td_target(r, q_next, self.gamma, self.clip_return, self.cfg.clip_pos_returns)
+        q = self.critic(x, u)
+        loss_q = (y - q).pow(2).mean()
+        pi = self.actor(x)
+        loss_pi = -self.critic(x, pi).mean() + self.cfg.action_l2 * (pi / self.max_u).pow(2).mean()
+        # L_π's gradient goes to the actor only, L_Q's to the critic only (A3).
+        g_q = torch.autograd.grad(loss_q, list(self.critic.parameters()))
+        g_pi = torch.autograd.grad(loss_pi, list(self.actor.parameters()))
+        for p, gr in zip(self.critic.parameters(), g_q):
+            p.grad = gr
+        for p, gr in zip(self.actor.parameters(), g_pi):
+            p.grad = gr
+        self.q_opt.step()
+        self.pi_opt.step()
+        return {"loss_q": loss_q.detach(), "loss_pi": loss_pi.detach(), "q": q.detach()}
+
+    @torch.no_grad()
+    def polyak_update(self) -> None:
+        """θ' ← polyak·θ' + (1 − polyak)·θ, once per cycle (A4)."""
+        k = self.cfg.polyak
+        for net, targ in ((self.actor, self.actor_targ), (self.critic, self.critic_targ)):
+            for p, pt in zip(net.parameters(), targ.parameters()):
+                pt.mul_(k).add_(p, alpha=1.0 - k)
+
+    # ---- state -------------------------------------------------------------------
+    def state_dict(self) -> dict:
+        return {
+            "actor": self.actor.state_dict(), "critic": self.critic.state_dict(),
+            "actor_targ": self.actor_targ.state_dict(), "critic_targ": self.critic_targ.state_dict(),
+            "pi_opt": self.pi_opt.state_dict(), "q_opt": self.q_opt.state_dict(),
+            "o_norm": self.o_norm.state_dict(), "g_norm": self.g_norm.state_dict(),
+        }
+
+    def load_state_dict(self, s: dict) -> None:
+        for k in ("actor", "critic", "actor_targ", "critic_targ", "pi_opt", "q_opt"):
+            getattr(self, k).load_state_dict(s[k])
+        self.o_norm.load_state_dict(s["o_norm"])
+        self.g_norm.load_state_dict(s["g_norm"])

@@ -1,0 +1,111 @@
+"""Episode-major replay, one buffer per virtual worker, and HER "future" relabelling (A7, A8)."""
+
+from __future__ import annotations
+
+from typing import Callable
+
+import numpy as np
+
+from .selection.base import Candidates, Selector
+
+RewardFn = Callable[[np.ndarray, np.ndarray], np.ndarray]
+
+_FIELDS = ("o", "ag", "g", "u")
+
+
+class ReplayBuffers:
+    """W per-worker episode buffers held as one array with a leading worker axis.
+
+    o, ag: (W, cap, T+1, d); g, u: (W, cap, T, d). Every worker stores the same number
+    of episodes per cycle (R), so one ``n_stored`` serves all. Storage grows on demand
+    up to ``capacity`` episodes per worker; once full, new episodes overwrite uniformly
+    random slots, not FIFO (A7).
+    """
+
+    def __init__(self, workers: int, capacity: int, T: int, dims: dict[str, int]):
+        self.W, self.capacity, self.T = workers, capacity, T
+        self.dims = dims  # o, ag, g, u → feature size
+        self.n_stored = 0
+        self.data = {k: np.zeros((workers, 0, self._len(k), dims[k]), np.float32) for k in _FIELDS}
+
+    def _len(self, k: str) -> int:
+        return self.T + 1 if k in ("o", "ag") else self.T
+
+    def _grow(self, need: int) -> None:
+        have = self.data["o"].shape[1]
+        if need <= have:
+            return
+        new = min(self.capacity, max(need, 2 * have, 64))
+        for k, a in self.data.items():
+            b = np.zeros((self.W, new) + a.shape[2:], np.float32)
+            b[:, :have] = a
+            self.data[k] = b
+
+    def store(self, ep: dict[str, np.ndarray], rng: np.random.Generator) -> np.ndarray:
+        """Store R episodes per worker: ep[k] shaped (W, R, T(+1), d). Returns their slots (W, R)."""
+        R = ep["o"].shape[1]
+        n, cap = self.n_stored, self.capacity
+        # baselines' _get_storage_idx: sequential while there is room, random slots after.
+        if n + R <= cap:
+            slots = np.broadcast_to(np.arange(n, n + R), (self.W, R)).copy()
+        else:
+            seq = np.arange(n, cap)
+            rand = rng.integers(0, cap, size=(self.W, R - seq.size))
+            slots = np.concatenate([np.broadcast_to(seq, (self.W, seq.size)), rand], axis=1)
+        self._grow(min(cap, n + R))
+        w = np.arange(self.W)[:, None]
+        for k in _FIELDS:
+            self.data[k][w, slots] = ep[k]
+        self.n_stored = min(cap, n + R)
+        return slots
+
+    def sample(self, k: int, selector: Selector, rng: np.random.Generator, sel_rng: np.random.Generator,
+               future_p: float, reward_fn: RewardFn, from_slots: np.ndarray | None = None) -> dict[str, np.ndarray]:
+        """One batch: per worker, candidates → relabel → select → reward; concatenated (A8, A10).
+
+        k: transitions per worker requested. from_slots (W, R) restricts the episodes to
+        those (the normaliser update draws from the just-stored episodes only, A5).
+        Returns o, o2, g, u, ag, ag2 shaped (W·k_out, d) and r (W·k_out,).
+        """
+        W, T = self.W, self.T
+        normalizer = from_slots is not None
+        C = selector.n_normalizer_candidates(k) if normalizer else selector.n_candidates(k)
+        if normalizer:
+            ep = np.take_along_axis(from_slots, rng.integers(0, from_slots.shape[1], size=(W, C)), axis=1)
+        else:
+            ep = selector.sample_episodes(rng, self.n_stored, W, C)
+        t = rng.integers(0, T, size=(W, C))
+        her = rng.random((W, C)) < future_p
+        # t_f uniform on {t+1, …, T}; t_f = t+1 makes g = ag' and so r = 0 (A8 step 3).
+        t_f = t + 1 + (rng.random((W, C)) * (T - t)).astype(np.int64)
+        w = np.arange(W)[:, None]
+        d = self.data
+        ag = d["ag"][w, ep, t]
+        ag2 = d["ag"][w, ep, t + 1]
+        desired = d["g"][w, ep, t]
+        g = np.where(her[..., None], d["ag"][w, ep, t_f], desired)
+        cands = Candidates(g=g, ag=ag, ag_next=ag2, desired=desired, relabelled=her, episode=ep, t=t)
+        idx = selector.select(cands, sel_rng, for_normalizer=normalizer)
+        ep_s, t_s = np.take_along_axis(ep, idx, 1), np.take_along_axis(t, idx, 1)
+        take = lambda a: np.take_along_axis(a, idx[..., None], 1).reshape(-1, a.shape[-1])  # noqa: E731
+        out = {
+            "o": d["o"][w, ep_s, t_s].reshape(-1, self.dims["o"]),
+            "o2": d["o"][w, ep_s, t_s + 1].reshape(-1, self.dims["o"]),
+            "u": d["u"][w, ep_s, t_s].reshape(-1, self.dims["u"]),
+            "g": take(g), "ag": take(ag), "ag2": take(ag2),
+        }
+        # Rewards only for what trains (B2 step 3); equal to recomputing all for HER.
+        out["r"] = reward_fn(out["ag2"], out["g"])
+        return out
+
+    def state_dict(self) -> dict:
+        n = self.n_stored
+        return {"n_stored": n, **{k: v[:, :n].copy() for k, v in self.data.items()}}
+
+    def load_state_dict(self, s: dict) -> None:
+        n = int(s["n_stored"])
+        self.data = {k: np.zeros((self.W, 0, self._len(k), self.dims[k]), np.float32) for k in _FIELDS}
+        self._grow(n)
+        for k in _FIELDS:
+            self.data[k][:, :n] = s[k]
+        self.n_stored = n
