@@ -57,8 +57,8 @@ class DDPG:
         self.critic_targ = copy.deepcopy(self.critic)
         for p in (*self.actor_targ.parameters(), *self.critic_targ.parameters()):
             p.requires_grad_(False)
-        self.pi_opt = torch.optim.Adam(self.actor.parameters(), lr=cfg.pi_lr, betas=(0.9, 0.999), eps=1e-8)
-        self.q_opt = torch.optim.Adam(self.critic.parameters(), lr=cfg.q_lr, betas=(0.9, 0.999), eps=1e-8)
+        self.pi_opt = torch.optim.Adam(self.actor.parameters(), lr=cfg.pi_lr, betas=(0.9, 0.999), eps=1e-8, fused=True)
+        self.q_opt = torch.optim.Adam(self.critic.parameters(), lr=cfg.q_lr, betas=(0.9, 0.999), eps=1e-8, fused=True)
 
     # ---- inputs ------------------------------------------------------------------
     def _input(self, o: np.ndarray, g: np.ndarray) -> torch.Tensor:

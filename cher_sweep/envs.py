@@ -5,9 +5,15 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
+import contextlib
+import io
+
 import gymnasium as gym
-import gymnasium_robotics
 import numpy as np
+
+# gymnasium-robotics prints a notice about the Adroit envs to stderr at import; it is not ours to show.
+with contextlib.redirect_stderr(io.StringIO()):
+    import gymnasium_robotics
 from gymnasium_robotics.utils import rotations
 
 from .config import PAPER_ENVS, ConfigError, _suggest
