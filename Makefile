@@ -27,7 +27,31 @@ test-all: $(STAMP)
 	$(PY) -m pytest -q
 
 smoke: $(STAMP)
-	$(PY) -m cher_sweep.train --env FetchReach-v4 --method her --scale smoke --epochs 2 --seed 0
+	$(PY) -m cher_sweep.run search_spaces/smoke.yaml --scale smoke
+
+sweep: $(STAMP)
+	$(PY) -m cher_sweep.run $(SPEC) --scale $(SCALE)
+
+# The paper's ablations (Fig. 4, 5 and the learning pace η), then their tables.
+ablation: $(STAMP)
+	for s in lambda0 fixed_lambda eta; do \
+	  $(PY) -m cher_sweep.run search_spaces/$$s.yaml --scale $(SCALE) || exit $$?; \
+	  $(PY) -m analysis $(RESULTS)/$$s --out reports/$$s --format md,csv,tex || exit $$?; \
+	done
+
+SWEEPS ?= $(wildcard $(RESULTS)/*)
+tables: $(STAMP)
+	$(PY) -m analysis $(SWEEPS) --out reports --tables-only
+
+figures: $(STAMP)
+	$(PY) -m analysis $(SWEEPS) --out reports --figures-only
+
+report: $(STAMP)
+	$(PY) -m analysis $(SWEEPS) --out reports --report
+
+bench: $(STAMP)
+	$(PY) bench/throughput.py
+	$(PY) bench/selection.py
 
 clean:
 	rm -rf $(VENV) .pytest_cache
