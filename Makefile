@@ -8,7 +8,7 @@ SCALE ?= laptop
 RESULTS ?= results
 export RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER := 0
 
-.PHONY: install test test-all smoke sweep ablation tables figures report bench clean
+.PHONY: install test test-all test-heavy smoke sweep ablation tables figures report bench clean
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -25,6 +25,10 @@ test: $(STAMP)
 
 test-all: $(STAMP)
 	$(PY) -m pytest -q
+
+# What CI adds to `make test`: the learning (slow) and sweep (ray) tests.
+test-heavy: $(STAMP)
+	$(PY) -m pytest -q -m "slow or ray"
 
 smoke: $(STAMP)
 	$(PY) -m cher_sweep.run search_spaces/smoke.yaml --scale smoke

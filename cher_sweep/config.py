@@ -353,8 +353,12 @@ def _coerce(key: str, v: Any, t: Any) -> Any:
             raise ConfigError(key, v, "allowed: an integer")
         return v
     if t is float:
-        if isinstance(v, str) and v.strip().lower() in ("inf", "+inf", "infinity", ".inf"):
-            return math.inf
+        if isinstance(v, str):
+            # PyYAML reads 1e-4 (no dot) as a string; accept any float spelling, inf included.
+            try:
+                v = float(v.strip().lstrip("+").replace(".inf", "inf"))
+            except ValueError:
+                raise ConfigError(key, v, "allowed: a number") from None
         if isinstance(v, bool) or not isinstance(v, (int, float)):
             raise ConfigError(key, v, "allowed: a number")
         if math.isnan(v):

@@ -76,12 +76,16 @@ class DDPG:
 
     # ---- acting ------------------------------------------------------------------
     @torch.no_grad()
-    def act(self, o: np.ndarray, g: np.ndarray, with_q: bool = False):
-        """Greedy actions (B, du) of the main actor; with_q also returns Q(o, g, π(o, g)) (B,)."""
+    def act(self, o: np.ndarray, g: np.ndarray, with_q: bool = False, target: bool = False):
+        """Greedy actions (B, du); with_q also returns Q(o, g, π(o, g)) (B,).
+
+        target picks the Polyak-averaged nets (baselines' test_with_polyak); training always acts with the main ones.
+        """
         x = self._input(o, g)
-        u = self.actor(x)
+        actor, critic = (self.actor_targ, self.critic_targ) if target else (self.actor, self.critic)
+        u = actor(x)
         if with_q:
-            return u.cpu().numpy(), self.critic(x, u)[:, 0].cpu().numpy()
+            return u.cpu().numpy(), critic(x, u)[:, 0].cpu().numpy()
         return u.cpu().numpy()
 
     # ---- learning ----------------------------------------------------------------

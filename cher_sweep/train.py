@@ -122,7 +122,7 @@ class Learner:
         q_all = torch.cat(q_vals)
 
         test_success, test_q = [], []
-        act_test = (lambda o, g: agent.act(o, g, with_q=True))
+        act_test = (lambda o, g: agent.act(o, g, with_q=True, target=cfg.ddpg.test_with_polyak))
         for _ in range(cfg.test_rollouts):
             te = self.test_rollouts.run(None, q_fn=act_test)
             test_success.append(te["success"])
