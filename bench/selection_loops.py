@@ -182,3 +182,87 @@ def loop_energy(ag, *, rotational: bool, w_potential=1.0, w_linear=1.0, w_rotati
         dE = E[t] if t == 0 else E[t] - E[t - 1]
         e += min(max(dE, 0.0), clip_energy)
     return e
+
+
+# ---- the authors' structure (bench side (a)) ------------------------------------------
+
+def authors_fa(k, a_set, v_set, sim, col):
+    """The reference's ``fa``: marginal facility-location gain of k and the updated coverage,
+    scanning every node (v_set) and building a new coverage list each time."""
+    if len(a_set) == 0:
+        init_a_set = []
+        marginal_v = 0
+        for i in v_set:
+            max_ki = 0
+            if k == col[i]:
+                max_ki = sim[i]
+            init_a_set.append(max_ki)
+            marginal_v += max_ki
+        return marginal_v, init_a_set
+    new_a_set = []
+    marginal_v = 0
+    for i in v_set:
+        sim_ik = 0
+        if k == col[i]:
+            sim_ik = sim[i]
+        if sim_ik > a_set[i]:
+            max_ki = sim_ik
+            new_a_set.append(max_ki)
+            marginal_v += max_ki - a_set[i]
+        else:
+            new_a_set.append(a_set[i])
+    return marginal_v, new_a_set
+
+
+def authors_loop_select(goals, ac_goals, u, *, k: int, m: int, lam: float, numpy_scalars: bool = True) -> list[int]:
+    """One worker's selection the way the reference's ``lazier_and_goals_sample_kg`` does it (B3).
+
+    goals, ac_goals: (C, d) numpy arrays (already sliced); u: (S, m) uniforms. The
+    1-NN graph comes from a kd-tree (scipy's here, sklearn's there), ‖g − ag‖ is a
+    numpy norm per evaluation, the gain is the full-scan ``fa`` over numpy arrays
+    ``col`` and ``sim`` as in the reference (the COO arrays of ``kneighbors_graph``), so
+    every ``col[i]``/``sim[i]`` is a numpy scalar; ``numpy_scalars=False`` converts them
+    to Python lists first (a faster loop than the reference's). Two changes, both to
+    share the kernel's random draws: the m-subset comes from ``loop_positions`` instead
+    of ``random.sample``, and the winner leaves the remaining list by swap-with-last
+    instead of ``list.remove``.
+    """
+    from scipy.spatial import cKDTree
+
+    C = len(goals)
+    dd, ii = cKDTree(goals).query(goals, k=2)
+    col, data = [], []
+    for j in range(C):  # the nearest other (self is first unless duplicated)
+        nb = int(ii[j, 0]) if int(ii[j, 0]) != j else int(ii[j, 1])
+        col.append(nb)
+        data.append(float(dd[j, 1]) if int(ii[j, 0]) == j else float(dd[j, 0]))
+    data = np.asarray(data)
+    sigma = np.mean(data)
+    sim = np.exp(-np.divide(np.power(data, 2), sigma ** 2)) if sigma > 0 else (data == 0).astype(float)
+    col = np.asarray(col, np.int32)
+    if not numpy_scalars:
+        sim, col = [float(x) for x in sim], [int(x) for x in col]
+    idx_set = list(range(C))
+    v_set = list(range(C))
+    max_set: list = []
+    sel_idx_set = []
+    for i in range(k):
+        n = C - i
+        pos = loop_positions(u[i], n) if n > m else list(range(n))
+        sub_set = [idx_set[p] for p in pos]
+        sel_q = -1
+        max_marginal = float("-inf")
+        for j in range(len(sub_set)):
+            k_idx = sub_set[j]
+            marginal_v, new_a_set = authors_fa(k_idx, max_set, v_set, sim, col)
+            euc = np.linalg.norm(goals[k_idx] - ac_goals[k_idx])
+            marginal_v = marginal_v - lam * euc
+            if marginal_v > max_marginal:
+                sel_q = j
+                max_marginal = marginal_v
+                max_set = new_a_set  # the coverage quirk (B3 step 3)
+        p = pos[sel_q]
+        sel_idx_set.append(idx_set[p])
+        idx_set[p] = idx_set[n - 1]
+        idx_set.pop()
+    return sel_idx_set

@@ -89,25 +89,34 @@ def _sqdist(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 def knn(X: np.ndarray, K: int) -> tuple[np.ndarray, np.ndarray]:
     """K nearest *other* candidates of every candidate, per worker.
 
-    X: (W, C, d). Returns idx (W, C, K) int in ascending distance and dist (W, C, K).
-    Dense path (C ≤ DENSE_MAX_CANDIDATES): ties broken by the lower index. kd-tree path:
-    exact-distance ties (duplicate goals) may be broken in the tree's order instead.
+    X: (W, C, d). Returns idx (W, C, K) int in ascending distance and dist (W, C, K)
+    (exact Euclidean distances of the chosen pairs).
+
+    Dense path (C ≤ DENSE_MAX_CANDIDATES): ranks by the Gram form |x_i|² − 2 x_j·x_i of
+    the centred goals (one BLAS product per worker block), then recomputes the chosen
+    distances exactly. kd-tree path above that. Ties: for K = 1 the neighbour is the
+    lower index among exact duplicates (``_lowest_duplicate``), on both paths; for K > 1
+    ties are broken by the lower index only up to the rounding of the ranking distance.
     """
     W, C, _ = X.shape
+    idx = np.empty((W, C, K), np.int64)
     if C <= DENSE_MAX_CANDIDATES:
-        idx = np.empty((W, C, K), np.int64)
+        Xc = X - X.mean(1, keepdims=True)  # centring makes the Gram form accurate for close points
+        # ‖x_j − x_i‖² minus the row constant |x_j|² (which does not change a row's ranking)
+        # = [−2x_j, 1]·[x_i, |x_i|²]: one batched product, no extra pass over the C×C block.
+        lhs = np.concatenate([-2.0 * Xc, np.ones((W, C, 1))], -1)
+        rhs = np.concatenate([Xc, np.einsum("wcd,wcd->wc", Xc, Xc)[..., None]], -1).transpose(0, 2, 1)
         step = max(1, _DENSE_BLOCK // (C * C))
         diag = np.arange(C)
-        for w0 in range(0, W, step):  # chunks of workers, not a per-worker loop at C ≤ 512
-            xs = X[w0:w0 + step]
-            d2 = _sqdist(xs[:, :, None, :], xs[:, None, :, :])  # (w, C, C)
+        for w0 in range(0, W, step):  # chunks of workers (one chunk at C = 128, W ≤ 256)
+            d2 = np.matmul(lhs[w0:w0 + step], rhs[w0:w0 + step])
             d2[:, diag, diag] = np.inf  # self excluded (B3)
             if K == 1:
-                idx[w0:w0 + step, :, 0] = d2.argmin(-1)  # first minimum = lower index on ties
+                idx[w0:w0 + step, :, 0] = d2.argmin(-1)
             else:
-                idx[w0:w0 + step] = np.argsort(d2, axis=-1, kind="stable")[..., :K]
+                part = np.argpartition(d2, K - 1, axis=-1)[..., :K]
+                idx[w0:w0 + step] = part
     else:
-        idx = np.empty((W, C, K), np.int64)
         rows = np.arange(C)[:, None]
         for w in range(W):  # one tree per worker; C log C work each, no per-candidate loop
             _, nb = cKDTree(X[w]).query(X[w], k=K + 1)
@@ -116,17 +125,46 @@ def knn(X: np.ndarray, K: int) -> tuple[np.ndarray, np.ndarray]:
             # else the farthest (then all K + 1 were at distance 0).
             is_self = nb == rows
             is_self[:, -1] |= ~is_self.any(1)
-            nb = nb[~is_self].reshape(C, K)
-            idx[w] = nb
-    # Exact distances of the chosen pairs (the tree's own arithmetic may differ by an ulp).
+            idx[w] = nb[~is_self].reshape(C, K)
     w_ix = np.arange(W)[:, None, None]
     dist = np.sqrt(_sqdist(X[:, :, None, :], X[w_ix, idx]))
-    if C > DENSE_MAX_CANDIDATES and K > 1:
-        # Ascending distance, lower index on ties, among the returned neighbours.
-        order = np.lexsort((idx, dist), axis=-1)
+    if K == 1:
+        if (dist == 0).any():
+            idx = _lowest_duplicate(X, idx)
+    else:
+        order = np.lexsort((idx, dist), axis=-1)  # ascending exact distance, then index
         idx = np.take_along_axis(idx, order, -1)
         dist = np.take_along_axis(dist, order, -1)
     return idx, dist
+
+
+def _lowest_duplicate(X: np.ndarray, nn: np.ndarray) -> np.ndarray:
+    """Make 1-NN ties among exact duplicates go to the lowest index, as a per-pair scan would.
+
+    X (W, C, d), nn (W, C, 1) from any ranking. A node with a duplicate of itself gets
+    its lowest-index other duplicate (distance 0); any other node keeps its neighbour's
+    point but the lowest index holding that point. Only runs when some distance is 0.
+    """
+    W, C, d = X.shape
+    flat = X.reshape(W * C, d)
+    wid = np.repeat(np.arange(W), C)
+    order = np.lexsort(tuple(flat[:, j] for j in range(d - 1, -1, -1)) + (wid,))  # stable: equal rows by index
+    xs = flat[order]
+    new = np.ones(W * C, bool)
+    new[1:] = (xs[1:] != xs[:-1]).any(1) | (wid[order][1:] != wid[order][:-1])
+    gid_sorted = np.cumsum(new) - 1
+    gid = np.empty(W * C, np.int64)
+    gid[order] = gid_sorted
+    first = order[new]  # lowest flat index of every group
+    size = np.bincount(gid_sorted)
+    second = np.full(first.size, -1)
+    has2 = size >= 2
+    second[has2] = order[np.flatnonzero(new)[has2] + 1]
+    r = np.arange(W * C)
+    g = gid[r]
+    nn_flat = nn[..., 0].ravel() + wid * C
+    out = np.where(size[g] >= 2, np.where(first[g] == r, second[g], first[g]), first[gid[nn_flat]])
+    return (out - wid * C).reshape(W, C, 1)
 
 
 def rbf(d: np.ndarray, sigma: np.ndarray) -> np.ndarray:
@@ -265,35 +303,39 @@ def stochastic_greedy(graph: Graph, bonus: np.ndarray, u: np.ndarray, k: int, m:
     """
     W, C = bonus.shape
     S = u.shape[0]
-    pos = draw_positions(u, C) + (np.arange(W) * C)[:, None] if S else None  # (S, W, m) flat
     base = np.arange(W) * C
+    pos = draw_positions(u, C) + base[:, None] if S else None  # (S, W, m) flat positions
     ar = np.arange(W)
+    last = base + (C - 1)  # flat position of the last remaining entry at step 0
     rem = np.arange(W * C)  # rem[w·C + p] = flat row (w·C + candidate) at position p
     out = np.empty((k, W), np.int64)
     bonus_f = bonus.ravel()
+    take = np.take
     if graph.disjoint:
         # Each node has exactly one coverer, so a candidate's gain is its full in-sum
-        # until its nodes get covered, and 0 afterwards — they can only be covered by it.
+        # until its nodes get covered, and 0 afterwards — only it can cover them.
         gain = np.bincount((graph.cover[..., 0] + base[:, None]).ravel(), weights=graph.sim[..., 0].ravel(),
                            minlength=W * C)
         score = gain + bonus_f
         for i in range(k):
-            n = C - i
-            p = pos[i] if i < S else base[:, None] + np.arange(n)
+            if i < S:
+                p = pos[i]
+            else:
+                p = base[:, None] + np.arange(C - i)
             rows = rem[p]
             sc = score[rows]
-            win = sc.argmax(1)  # first maximum = strict ">" running best
+            wsel = sc.argmax(1)  # first maximum = the reference's strict ">" running best
+            wsel += ar * p.shape[1]
             if coverage_quirk:
-                # Every prefix maximum became the running best at its turn and covered its
-                # nodes; with disjoint coverage that only zeroes its own gain.
-                run = np.maximum.accumulate(sc, 1)
-                touched = np.empty(sc.shape, bool)
-                touched[:, 0] = True
-                np.greater(sc[:, 1:], run[:, :-1], out=touched[:, 1:])
-                t = rows[touched]
+                # Every strict prefix maximum was the running best at its turn and covered
+                # its nodes; with disjoint coverage that only zeroes its own gain.
+                prev = np.empty_like(sc)
+                prev[:, 0] = -np.inf
+                np.maximum.accumulate(sc[:, :-1], 1, out=prev[:, 1:])
+                t = rows[sc > prev]
                 score[t] = bonus_f[t]
-            out[i] = rows[ar, win]
-            rem[p[ar, win]] = rem[base + (n - 1)]
+            out[i] = take(rows, wsel)
+            rem[take(p, wsel)] = rem[last - i]  # swap-remove: the last remaining fills the gap
         return out.T - base[:, None]
 
     J, Sim = _coverer_lists(graph)
@@ -321,7 +363,7 @@ def stochastic_greedy(graph: Graph, bonus: np.ndarray, u: np.ndarray, k: int, m:
             win = sc.argmax(1)
             cov[j[ar, win]] = np.maximum(cj[ar, win], s[ar, win])
         out[i] = rows[ar, win]
-        rem[p[ar, win]] = rem[base + (n - 1)]
+        rem[p[ar, win]] = rem[last - i]
     return out.T - base[:, None]
 
 
