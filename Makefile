@@ -8,7 +8,7 @@ SCALE ?= laptop
 RESULTS ?= results
 export RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER := 0
 
-.PHONY: install test test-all test-heavy smoke sweep ablation tables figures report bench clean
+.PHONY: install test test-all test-heavy bench-sb3 smoke sweep ablation tables figures report bench clean
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -52,6 +52,11 @@ figures: $(STAMP)
 
 report: $(STAMP)
 	$(PY) -m analysis $(SWEEPS) --out reports --report
+
+# Stable-Baselines3 is only needed here: the optional `bench` extra.
+bench-sb3: $(STAMP)
+	$(PY) -m pip install -q -e '.[dev,bench]'
+	$(PY) bench/vs_sb3.py
 
 bench: $(STAMP)
 	$(PY) bench/throughput.py

@@ -1,0 +1,75 @@
+"""Wall time of Stable-Baselines3 DDPG + HerReplayBuffer vs ours on FetchReach-v4, same budget.
+
+    make bench-sb3        # installs the optional `bench` extra (stable-baselines3), then runs this
+
+Both sides: 2 envs, cycles of 50 steps per env followed by 40 gradient steps on batches of
+64, the same 3×256 actor and critic, future relabelling with k = 4, `--epochs` × 10 cycles.
+Ours also runs one test rollout batch per epoch (extra env steps SB3 does not do; counted
+against us). SB3 gets learning_starts = one cycle, so it takes one cycle's updates fewer.
+Prints both wall times (median of --repeats) and last `vs_sb3 <SB3 / ours>x`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+
+import torch
+
+
+def ours(epochs: int, seed: int) -> float:
+    from cher_sweep.config import TrainConfig
+    from cher_sweep.train import run_training
+    cfg = TrainConfig.from_dict({"env": "FetchReach-v4", "method": "her", "epochs": epochs, "cycles": 10,
+                                 "batches": 40, "batch_size": 64, "workers": 1, "rollouts_per_worker": 2,
+                                 "test_rollouts": 1, "seed": seed})
+    t0 = time.perf_counter()
+    h = run_training(cfg)
+    dt = time.perf_counter() - t0
+    print(f"  ours: {dt:6.1f}s  env_steps {h[-1]['env_steps']} (+{h[-1]['test_env_steps']} test)  "
+          f"grad_steps {h[-1]['grad_steps']}  final test success {h[-1]['test/success_rate']:.2f}", flush=True)
+    return dt
+
+
+def sb3(epochs: int, seed: int) -> float:
+    import gymnasium as gym
+    import gymnasium_robotics
+    import numpy as np
+    from stable_baselines3 import DDPG, HerReplayBuffer
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.noise import NormalActionNoise
+
+    gym.register_envs(gymnasium_robotics)
+    env = make_vec_env("FetchReach-v4", n_envs=2, seed=seed)
+    steps = epochs * 10 * 2 * 50
+    model = DDPG("MultiInputPolicy", env, replay_buffer_class=HerReplayBuffer,
+                 replay_buffer_kwargs=dict(n_sampled_goal=4, goal_selection_strategy="future"),
+                 policy_kwargs=dict(net_arch=[256, 256, 256]), batch_size=64, learning_rate=1e-3,
+                 gamma=0.98, tau=0.05, learning_starts=100, train_freq=(50, "step"), gradient_steps=40,
+                 action_noise=NormalActionNoise(np.zeros(4), 0.2 * np.ones(4)), buffer_size=1_000_000,
+                 seed=seed, device="cpu", verbose=0)
+    t0 = time.perf_counter()
+    model.learn(total_timesteps=steps)
+    dt = time.perf_counter() - t0
+    print(f"  sb3:  {dt:6.1f}s  env_steps {model.num_timesteps}  grad_steps {model._n_updates}", flush=True)
+    return dt
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--epochs", type=int, default=5)
+    ap.add_argument("--repeats", type=int, default=3)
+    a = ap.parse_args()
+    torch.set_num_threads(1)
+    o, s = [], []
+    for r in range(a.repeats):  # interleaved, so drift in machine load hits both
+        o.append(ours(a.epochs, r))
+        s.append(sb3(a.epochs, r))
+    mo, ms = statistics.median(o), statistics.median(s)
+    print(f"ours {mo:.1f}s  sb3 {ms:.1f}s  (medians of {a.repeats})")
+    print(f"vs_sb3 {ms / mo:.2f}x")
+
+
+if __name__ == "__main__":
+    main()
