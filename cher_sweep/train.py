@@ -185,6 +185,26 @@ class Learner:
             set_rng_state(e, st)
 
 
+def train_epoch(learner: Learner, artifact_dir: str | os.PathLike | None = None) -> dict[str, Any]:
+    """One epoch of ``learner`` as run_training does it: TrainingError on non-finite values, and
+    the selection snapshot for cfg.snapshot_epochs in ``artifact_dir/selection_snapshots/epoch_XXX.npz``.
+
+    Shared with the sweep's seed groups, which step several learners in lockstep.
+    """
+    cfg = learner.cfg
+    try:
+        res = learner.run_epoch()
+    except NonFiniteError as e:
+        raise TrainingError(f"epoch {learner.epoch}: non-finite {e} (seed {cfg.seed}, env {cfg.env})") from None
+    if artifact_dir is not None and learner.epoch in cfg.snapshot_epochs:
+        snap = learner.selector.snapshot()
+        if snap is not None:
+            d = Path(artifact_dir) / "selection_snapshots"
+            d.mkdir(parents=True, exist_ok=True)
+            np.savez_compressed(d / f"epoch_{learner.epoch:03d}.npz", epoch=learner.epoch, **snap)
+    return res
+
+
 def run_training(cfg: TrainConfig, report: Report | None = None, restore: dict | None = None,
                  artifact_dir: str | os.PathLike | None = None) -> list[dict[str, Any]]:
     """Train for cfg.epochs epochs (continuing from ``restore`` if given).
@@ -198,16 +218,7 @@ def run_training(cfg: TrainConfig, report: Report | None = None, restore: dict |
         learner.load_state_dict(restore)
     history = []
     while learner.epoch < cfg.epochs:
-        try:
-            res = learner.run_epoch()
-        except NonFiniteError as e:
-            raise TrainingError(f"epoch {learner.epoch}: non-finite {e} (seed {cfg.seed}, env {cfg.env})") from None
-        if artifact_dir is not None and learner.epoch in cfg.snapshot_epochs:
-            snap = learner.selector.snapshot()
-            if snap is not None:
-                d = Path(artifact_dir) / "selection_snapshots"
-                d.mkdir(parents=True, exist_ok=True)
-                np.savez_compressed(d / f"epoch_{learner.epoch:03d}.npz", epoch=learner.epoch, **snap)
+        res = train_epoch(learner, artifact_dir)
         history.append(res)
         if report is not None:
             report(res, learner.state_dict)
