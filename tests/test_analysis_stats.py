@@ -1,0 +1,103 @@
+"""analysis.stats on hand-computed examples (no Ray, no torch)."""
+
+import numpy as np
+import pytest
+from scipy import stats as sps
+
+from analysis import stats
+
+
+def test_median_iqr_five_seeds_per_epoch():
+    x = np.array([[1, 2], [2, 4], [3, 6], [4, 8], [5, 10]], float)  # (runs=5, epochs=2)
+    med, q25, q75 = stats.median_iqr(x)
+    # Sorted a ≤ b ≤ c ≤ d ≤ e: median c, IQR [b, d] (linear interpolation, type 7).
+    np.testing.assert_allclose(med, [3, 6])
+    np.testing.assert_allclose(q25, [2, 4])
+    np.testing.assert_allclose(q75, [4, 8])
+
+
+def test_median_iqr_four_seeds_interpolates_and_ignores_nan():
+    x = np.array([[0.0, 1.0], [1.0, np.nan], [2.0, 3.0], [10.0, np.nan]])
+    med, q25, q75 = stats.median_iqr(x)
+    # [0, 1, 2, 10]: positions 0.75 and 2.25 → 0.75 and 2 + 0.25·8 = 4; median (1 + 2)/2.
+    assert (med[0], q25[0], q75[0]) == (1.5, 0.75, 4.0)
+    # Second epoch, NaN dropped: [1, 3] → median 2, q25 1.5, q75 2.5.
+    assert (med[1], q25[1], q75[1]) == (2.0, 1.5, 2.5)
+
+
+def test_iqm_trims_a_quarter_each_side():
+    assert stats.iqm([1, 2, 3, 4, 100]) == pytest.approx(3.0)  # int(0.25·5) = 1 cut each side
+    assert stats.iqm(np.arange(1, 9)) == pytest.approx(4.5)  # 2 cut each side: mean(3, 4, 5, 6)
+    np.testing.assert_allclose(stats.iqm(np.array([[1, 2, 3, 4, 100], [0, 0, 1, 1, 1]]), axis=1), [3.0, 2 / 3])
+
+
+def test_auc_and_epochs_to_reach():
+    assert stats.auc([0.0, 0.5, 1.0]) == pytest.approx(0.5)
+    assert stats.auc([1.0] * 7) == 1.0
+    c = [0.1, 0.6, 0.95, 0.9]
+    assert stats.epochs_to_reach(c, 0.5) == 2
+    assert stats.epochs_to_reach(c, 0.9) == 3
+    assert stats.epochs_to_reach(c, 0.99) is None
+    assert stats.epochs_to_reach(c, 0.5, epochs=np.array([5, 10, 15, 20])) == 10
+
+
+def test_prob_improvement_counts_pairs_and_ties():
+    # 1<2, 1<2, 2=2, 2=2, 3>2, 3>2 → (2 + ½·2) / 6
+    assert stats.prob_improvement([1, 2, 3], [2, 2]) == pytest.approx(0.5)
+    assert stats.prob_improvement([3, 4], [1, 2]) == 1.0
+    assert stats.prob_improvement([1, 3], [2]) == 0.5
+    assert stats.prob_improvement([0.9, 0.8, 1.0], [0.8, 0.7]) == pytest.approx((1 + 0.5) / 6 + 4 / 6)
+
+
+def test_prob_improvement_is_mann_whitney_u_over_nm():
+    rng = np.random.default_rng(3)
+    x, y = rng.integers(0, 5, 7).astype(float), rng.integers(0, 5, 5).astype(float)
+    u = sps.mannwhitneyu(x, y, alternative="two-sided").statistic
+    assert stats.prob_improvement(x, y) == pytest.approx(u / (7 * 5))
+
+
+def test_bootstrap_is_seeded_and_brackets_the_point():
+    xs = [np.array([0.2, 0.4, 0.5, 0.7, 0.9])]
+    a = stats.iqm_ci(xs, np.random.default_rng(1), reps=500)
+    b = stats.iqm_ci(xs, np.random.default_rng(1), reps=500)
+    assert a == b
+    p, lo, hi = a
+    assert p == pytest.approx((0.4 + 0.5 + 0.7) / 3)
+    assert lo <= p <= hi and 0.2 <= lo and hi <= 0.9
+
+
+def test_stratified_bootstrap_resamples_within_tasks():
+    # Task A always 0, task B always 1: any within-task resample has IQM of [0]*5+[1]*5 = 0.5 exactly;
+    # pooling across tasks would not.
+    p, lo, hi = stats.iqm_ci([np.zeros(5), np.ones(5)], np.random.default_rng(0), reps=300)
+    assert (p, lo, hi) == (0.5, 0.5, 0.5)
+
+
+def test_compare_separates_five_clear_seeds():
+    x, y = np.array([0.9, 0.92, 0.95, 0.97, 1.0]), np.array([0.1, 0.2, 0.3, 0.4, 0.5])
+    c = stats.compare("CHER", "HER", [x], [y], np.random.default_rng(0), where="FetchReach-v4", reps=500)
+    assert c.p_improve == 1.0 and (c.lo, c.hi) == (1.0, 1.0)
+    assert c.p_value == pytest.approx(2 / 252)  # exact two-sided: 2 of C(10, 5) orderings
+    assert c.separated
+    assert c.statement.startswith("FetchReach-v4: CHER beats HER (5 vs 5 seeds)")
+
+
+def test_compare_says_plainly_when_five_seeds_cannot_separate():
+    x, y = np.array([0.5, 0.7, 0.8, 0.9, 1.0]), np.array([0.6, 0.65, 0.75, 0.85, 0.95])
+    c = stats.compare("CHER", "HER", [x], [y], np.random.default_rng(0), reps=500)
+    assert not c.separated
+    assert c.lo < 0.5 < c.hi and c.p_value >= 0.05
+    assert "5 vs 5 seeds cannot separate CHER from HER" in c.statement
+    assert "CI includes 0.5" in c.statement
+
+
+def test_compare_identical_scores():
+    c = stats.compare("CHER", "HER", [np.ones(5)], [np.ones(5)], np.random.default_rng(0), reps=100)
+    assert (c.p_improve, c.lo, c.hi, c.p_value, c.separated) == (0.5, 0.5, 0.5, 1.0, False)
+
+
+def test_aggregate_prob_improvement_is_mean_over_envs():
+    xs = [np.array([1.0, 1.0]), np.array([0.0, 0.0])]
+    ys = [np.array([0.0, 0.0]), np.array([0.0, 0.0])]
+    p, lo, hi = stats.prob_improvement_ci(xs, ys, np.random.default_rng(0), reps=100)
+    assert (p, lo, hi) == (0.75, 0.75, 0.75)  # env 1: 1.0, env 2: all ties 0.5
