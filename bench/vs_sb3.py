@@ -56,18 +56,37 @@ def sb3(epochs: int, seed: int) -> float:
     return dt
 
 
+def env_alone(epochs: int) -> float:
+    """Our env steps (training + test) with random actions and nothing else: a floor for any learner."""
+    import numpy as np
+
+    from cher_sweep.envs import make_env
+    envs = [make_env("FetchReach-v4") for _ in range(2)]
+    rng = np.random.default_rng(0)
+    t0 = time.perf_counter()
+    for _ in range(epochs * 11):  # 10 training cycles + 1 test batch per epoch
+        for e in envs:
+            e.reset(seed=int(rng.integers(1 << 30)))
+        for _t in range(50):
+            for e in envs:
+                e.step(rng.uniform(-1, 1, 4).astype(np.float32))
+    return time.perf_counter() - t0
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--epochs", type=int, default=5)
     ap.add_argument("--repeats", type=int, default=3)
     a = ap.parse_args()
     torch.set_num_threads(1)
-    o, s = [], []
-    for r in range(a.repeats):  # interleaved, so drift in machine load hits both
+    o, s, e = [], [], []
+    for r in range(a.repeats):  # interleaved, so drift in machine load hits all three
         o.append(ours(a.epochs, r))
         s.append(sb3(a.epochs, r))
-    mo, ms = statistics.median(o), statistics.median(s)
-    print(f"ours {mo:.1f}s  sb3 {ms:.1f}s  (medians of {a.repeats})")
+        e.append(env_alone(a.epochs))
+    mo, ms, me = statistics.median(o), statistics.median(s), statistics.median(e)
+    print(f"ours {mo:.1f}s  sb3 {ms:.1f}s  env alone {me:.1f}s  (medians of {a.repeats})")
+    print(f"ceiling with free updates: sb3 / env alone = {ms / me:.2f}x")
     print(f"vs_sb3 {ms / mo:.2f}x")
 
 
