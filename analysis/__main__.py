@@ -1,0 +1,76 @@
+"""python -m analysis SWEEP_DIR [SWEEP_DIR ...] [--out DIR] [--format md,csv,tex] [--metric NAME]
+                     [--tables-only | --figures-only | --report]
+
+Reads Ray Tune experiment folders (finished or still running), prints the comparison tables as
+Markdown and writes tables (CSV, LaTeX, Markdown), figures (PNG, PDF) and, with --report, one
+Markdown report to --out. Errors about the input folders are one line and exit status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from cher_sweep import metrics as M
+
+FORMATS = ("md", "csv", "tex")
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m analysis", description=__doc__.splitlines()[0].split("  ")[0])
+    p.add_argument("sweeps", nargs="*", help="Tune experiment folders (results/<sweep>), or a storage folder of them")
+    p.add_argument("--out", default="reports", help="output folder (default: reports)")
+    p.add_argument("--format", default="md,csv,tex", help="table formats to write, comma-separated (md,csv,tex)")
+    p.add_argument("--metric", default=M.TEST_SUCCESS, help=f"metric of the tables and curves (default {M.TEST_SUCCESS})")
+    mode = p.add_mutually_exclusive_group()
+    mode.add_argument("--tables-only", action="store_true", help="print and write the tables only")
+    mode.add_argument("--figures-only", action="store_true", help="write the figures only")
+    mode.add_argument("--report", action="store_true", help="tables, figures and DIR/report.md")
+    p.add_argument("--bootstrap", type=int, default=2000, help="bootstrap replicates (default 2000)")
+    p.add_argument("--quiet", action="store_true", help="do not print the tables")
+    a = p.parse_args(argv)
+
+    formats = [f.strip() for f in a.format.split(",") if f.strip()]
+    bad = [f for f in formats if f not in FORMATS]
+    if bad or not formats:
+        print(f"error: --format: got {a.format!r}; allowed: a comma-separated subset of {','.join(FORMATS)}",
+              file=sys.stderr)
+        return 2
+
+    from .load import AnalysisError, load_sweeps  # after argparse: --help stays instant
+    from . import report
+
+    try:
+        results = load_sweeps(a.sweeps)
+        analyses = report.analyse(results, a.metric, reps=a.bootstrap)
+    except AnalysisError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    except KeyError as e:
+        print(f"error: --metric: {e.args[0]}", file=sys.stderr)
+        return 2
+
+    out = Path(a.out)
+    do_tables = not a.figures_only
+    do_figures = not a.tables_only
+    for an in analyses:
+        for w in an.warnings:
+            print(f"warning: {w}", file=sys.stderr)
+        if do_tables:
+            if not a.quiet:
+                report.print_tables(an)
+            report.write_tables(an, out, formats)
+        if do_figures:
+            report.write_figures(an, out, a.metric)
+    if a.report:
+        path = report.write_report(analyses, out, a.metric)
+        print(f"report: {path}", file=sys.stderr)
+    written = sorted({str(report.sweep_dir(out, an.name)) for an in analyses if an.files})
+    if written:
+        print(f"wrote: {', '.join(written)}", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

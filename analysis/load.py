@@ -1,0 +1,434 @@
+"""Read Ray Tune experiment folders written by ``cher_sweep.run`` into one tidy DataFrame.
+
+A sweep folder ``<storage>/<name>/`` holds Tune's own files (``experiment_state-*.json``,
+``tuner.pkl``, ...), our ``sweep.json``, and one folder per trial. Each trial folder holds
+Tune's ``progress.csv``/``params.json``/``result.json`` and ours:
+
+* ``curves.csv`` — one row per (seed, epoch), appended after every epoch: provenance
+  columns (``PROVENANCE_COLUMNS``) then the metrics of ``cher_sweep.metrics``;
+* ``provenance.json`` — seeds, the full train config per seed, package versions;
+* ``seed_<seed>/selection_snapshots/epoch_XXX.npz`` — CHER's selection at some epochs.
+
+``load_sweeps`` returns a ``Results``: the frame (one row per trial × seed × epoch, every
+metric a column, plus ``trial_dir``), one ``Sweep`` per folder (sweep.json, versions, warnings)
+and the configuration columns that identify "one configuration trained on several seeds".
+
+Loading is meant to run while a sweep is still writing: a half-written last line of a
+curves.csv is dropped, duplicated epochs (a trial restored from a checkpoint re-appending)
+keep the last row, and unfinished runs are reported as warnings, not errors.
+"""
+
+from __future__ import annotations
+
+import glob
+import io
+import json
+import math
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Iterable, Sequence
+
+import numpy as np
+import pandas as pd
+
+from cher_sweep import metrics as M
+
+PROVENANCE_COLUMNS = (
+    "sweep", "trial_id", "group_id", "env", "method", "cher_variant", "lambda0", "eta",
+    "fixed_lambda", "lambda_schedule", "seed", "scale", "workers", "epochs_planned",
+)
+STRING_COLUMNS = ("sweep", "trial_id", "group_id", "env", "method", "cher_variant", "lambda_schedule", "scale")
+FLOAT_COLUMNS = ("lambda0", "eta", "fixed_lambda")
+INT_COLUMNS = ("seed", "workers", "epochs_planned", M.EPOCH)
+
+# What makes one configuration: rows that agree on these (plus any extra config key found to vary,
+# see ``Results.extra_columns``) are seeds of the same configuration.
+CONFIG_COLUMNS = ("sweep", "env", "method", "cher_variant", "lambda_schedule", "lambda0", "eta",
+                  "fixed_lambda", "scale", "workers")
+RUN_COLUMNS = ("trial_dir", "seed")  # one learning run (a trial may train several seeds)
+
+# Train-config keys already represented by a provenance column (or meaningless for grouping).
+_CONFIG_KEYS_COVERED = {
+    "env", "method", "seed", "scale", "workers", "epochs", "snapshot_epochs", "device",
+    "cher.variant", "cher.lambda0", "cher.eta", "cher.fixed_lambda", "cher.lambda_schedule",
+}
+
+
+class AnalysisError(Exception):
+    """A problem with the user's input folders; the CLI prints it as one line and exits 2."""
+
+
+@dataclass
+class Sweep:
+    """One Tune experiment folder."""
+
+    path: Path
+    name: str
+    meta: dict[str, Any]  # sweep.json ({} when missing)
+    n_trial_dirs: int
+    trials_without_curves: list[str] = field(default_factory=list)
+    errored_trials: list[str] = field(default_factory=list)
+    provenance: dict[str, dict[str, Any]] = field(default_factory=dict)  # trial dir name → provenance.json
+    warnings: list[str] = field(default_factory=list)
+
+    @property
+    def versions(self) -> dict[str, Any]:
+        if self.meta.get("versions"):
+            return dict(self.meta["versions"])
+        for p in self.provenance.values():
+            if p.get("versions"):
+                return dict(p["versions"])
+        return {}
+
+
+@dataclass
+class Results:
+    frame: pd.DataFrame  # one row per (trial, seed, epoch)
+    sweeps: list[Sweep]
+    extra_columns: list[str]  # config keys (dotted, e.g. "cher.proximity") that vary besides CONFIG_COLUMNS
+
+    @property
+    def config_columns(self) -> list[str]:
+        return list(CONFIG_COLUMNS) + list(self.extra_columns)
+
+    @property
+    def warnings(self) -> list[str]:
+        return [w for s in self.sweeps for w in s.warnings]
+
+    def sweep(self, name: str) -> Sweep:
+        for s in self.sweeps:
+            if s.name == name:
+                return s
+        raise KeyError(name)
+
+
+# --------------------------------------------------------------------------------------
+# folder detection
+
+
+def _is_trial_dir(d: os.DirEntry | Path) -> bool:
+    p = Path(d)
+    return (p / "progress.csv").exists() or (p / "params.json").exists() or (p / "curves.csv").exists()
+
+
+def _is_tune_folder(path: Path) -> bool:
+    if glob.glob(glob.escape(str(path)) + "/experiment_state-*.json"):
+        return True
+    return any(e.is_dir() and _is_trial_dir(e) for e in os.scandir(path))
+
+
+def resolve_sweep_dirs(paths: Sequence[str | os.PathLike]) -> list[Path]:
+    """Check each path is a Tune experiment folder; a storage folder holding sweeps expands to them.
+
+    Raises AnalysisError("<path>: ...") for a missing, empty or non-Tune folder.
+    """
+    if not paths:
+        raise AnalysisError("no sweep folders given (is results/ empty? run a sweep first)")
+    out: list[Path] = []
+    for raw in paths:
+        p = Path(raw)
+        if not p.exists():
+            raise AnalysisError(f"{raw}: no such folder")
+        if not p.is_dir():
+            raise AnalysisError(f"{raw}: not a folder (expected a Tune experiment folder, results/<sweep>)")
+        entries = [e for e in os.scandir(p) if not e.name.startswith(".")]
+        if not entries:
+            raise AnalysisError(f"{raw}: empty folder (no Tune experiment state, no trials)")
+        if _is_tune_folder(p):
+            out.append(p)
+            continue
+        inner = sorted(Path(e.path) for e in entries if e.is_dir() and _is_tune_folder(Path(e.path)))
+        if inner:  # e.g. `python -m analysis results`: every sweep in the storage folder
+            out.extend(inner)
+            continue
+        raise AnalysisError(f"{raw}: not a Tune experiment folder (no experiment_state-*.json and no "
+                            f"trial folders with progress.csv or params.json)")
+    seen, uniq = set(), []
+    for p in out:
+        r = p.resolve()
+        if r not in seen:
+            seen.add(r)
+            uniq.append(p)
+    return uniq
+
+
+# --------------------------------------------------------------------------------------
+# reading
+
+
+def _read_curve_files(files: list[tuple[str, str]]) -> pd.DataFrame:
+    """Parse many curves.csv at once: files with the same header are concatenated and parsed in one
+    ``read_csv`` call (≈100× faster than one call per file). files: [(trial_dir, path)]."""
+    groups: dict[bytes, tuple[list[bytes], list[str], list[int]]] = {}
+    for trial_dir, path in files:
+        with open(path, "rb") as f:
+            data = f.read()
+        if not data.endswith(b"\n"):
+            # The writer may be mid-line: keep only complete lines.
+            data = data[: data.rfind(b"\n") + 1]
+        nl = data.find(b"\n")
+        if nl < 0:
+            continue
+        header, body = data[:nl].rstrip(b"\r"), data[nl + 1:]
+        if header in body:  # a header written again (e.g. after a restore): drop those lines
+            body = b"".join(ln for ln in body.splitlines(keepends=True) if ln.rstrip(b"\r\n") != header)
+        n = body.count(b"\n")
+        if n == 0:
+            continue
+        bodies, dirs, counts = groups.setdefault(header, ([], [], []))
+        bodies.append(body)
+        dirs.append(trial_dir)
+        counts.append(n)
+    frames = []
+    for header, (bodies, dirs, counts) in groups.items():
+        cols = header.decode().split(",")
+        dtype = {c: str for c in STRING_COLUMNS if c in cols}
+        df = pd.read_csv(io.BytesIO(header + b"\n" + b"".join(bodies)), dtype=dtype, keep_default_na=True,
+                         skip_blank_lines=False)
+        if len(df) != sum(counts):  # blank lines etc.: fall back to exact per-file parsing
+            parts = [pd.read_csv(io.BytesIO(header + b"\n" + b), dtype=dtype) for b in bodies]
+            counts = [len(x) for x in parts]
+            df = pd.concat(parts, ignore_index=True)
+        df["trial_dir"] = np.repeat(np.array(dirs, dtype=object), counts)
+        frames.append(df)
+    if not frames:
+        return pd.DataFrame(columns=list(PROVENANCE_COLUMNS) + [M.EPOCH, "trial_dir"])
+    return pd.concat(frames, ignore_index=True, sort=False)
+
+
+def _flatten(d: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for k, v in d.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, dict):
+            out.update(_flatten(v, key + "."))
+        else:
+            out[key] = tuple(v) if isinstance(v, list) else v
+    return out
+
+
+def _read_json(path: Path) -> dict[str, Any]:
+    try:
+        with open(path) as f:
+            d = json.load(f)
+        return d if isinstance(d, dict) else {}
+    except (OSError, ValueError):
+        return {}
+
+
+def _load_one(path: Path) -> tuple[Sweep, pd.DataFrame]:
+    meta = _read_json(path / "sweep.json")
+    files, no_curves, errored, prov = [], [], [], {}
+    n_trials = 0
+    for e in os.scandir(path):
+        if not e.is_dir() or e.name.startswith("."):
+            continue
+        curves = os.path.join(e.path, "curves.csv")
+        has_curves = os.path.exists(curves)
+        if not has_curves and not _is_trial_dir(Path(e.path)):
+            continue
+        n_trials += 1
+        if has_curves:
+            files.append((e.path, curves))
+        else:
+            no_curves.append(e.name)
+        if os.path.exists(os.path.join(e.path, "error.txt")):
+            errored.append(e.name)
+        pj = os.path.join(e.path, "provenance.json")
+        if os.path.exists(pj):
+            prov[e.path] = _read_json(Path(pj))
+    files.sort()
+    df = _read_curve_files(files)
+    name = str(meta.get("name") or path.name)
+    if "sweep" not in df.columns or df["sweep"].isna().all():
+        df["sweep"] = name
+    df["sweep"] = df["sweep"].fillna(name)
+    sweep = Sweep(path=path, name=name, meta=meta, n_trial_dirs=n_trials, trials_without_curves=sorted(no_curves),
+                  errored_trials=sorted(errored), provenance=prov)
+    return sweep, df
+
+
+def _normalise(df: pd.DataFrame) -> pd.DataFrame:
+    for c in PROVENANCE_COLUMNS:
+        if c not in df.columns:
+            df[c] = np.nan
+    for c in STRING_COLUMNS:
+        df[c] = df[c].astype(object).where(df[c].notna(), "")
+        df[c] = df[c].astype(str)
+    for c in FLOAT_COLUMNS:
+        df[c] = pd.to_numeric(df[c], errors="coerce").astype(float)
+    for c in INT_COLUMNS:
+        if c in df.columns:
+            v = pd.to_numeric(df[c], errors="coerce")
+            df[c] = v.astype("Int64") if v.isna().any() else v.astype(np.int64)
+    df = df[df[M.EPOCH].notna()]
+    # A restored trial may append an epoch again: the last row wins.
+    df = df.drop_duplicates(subset=["trial_dir", "seed", M.EPOCH], keep="last")
+    return df
+
+
+def _extra_config_columns(sweeps: list[Sweep], df: pd.DataFrame) -> pd.DataFrame | None:
+    """Config keys (from provenance.json's train_configs) that differ between runs agreeing on every
+    CONFIG_COLUMNS value: without them such runs would wrongly be pooled as seeds of one config."""
+    rows = []
+    for s in sweeps:
+        for tdir, p in s.provenance.items():
+            for seed, cfg in (p.get("train_configs") or {}).items():
+                if isinstance(cfg, dict):
+                    try:
+                        seed_i = int(seed)
+                    except ValueError:
+                        continue
+                    flat = {k: v for k, v in _flatten(cfg).items() if k not in _CONFIG_KEYS_COVERED}
+                    rows.append(({"trial_dir": tdir, "seed": seed_i}, flat))
+    if not rows:
+        return None
+    runs = df.drop_duplicates(list(RUN_COLUMNS))[list(RUN_COLUMNS) + list(CONFIG_COLUMNS)]
+    key_of = {(r.trial_dir, int(r.seed)): tuple(getattr(r, c) for c in CONFIG_COLUMNS) for r in runs.itertuples()}
+    by_group: dict[tuple, list[dict]] = {}
+    for run, flat in rows:
+        k = key_of.get((run["trial_dir"], run["seed"]))
+        if k is not None:
+            by_group.setdefault(_nan_safe(k), []).append(flat)
+    varying: set[str] = set()
+    for flats in by_group.values():
+        if len(flats) < 2:
+            continue
+        keys = set().union(*flats)
+        for k in keys:
+            vals = {_hashable(f.get(k)) for f in flats}
+            if len(vals) > 1:
+                varying.add(k)
+    if not varying:
+        return None
+    cols = sorted(varying)
+    recs = [dict(run, **{c: _display_value(flat.get(c)) for c in cols}) for run, flat in rows]
+    return pd.DataFrame.from_records(recs, columns=list(RUN_COLUMNS) + cols)
+
+
+def _nan_safe(t: tuple) -> tuple:
+    return tuple("nan" if isinstance(x, float) and math.isnan(x) else x for x in t)
+
+
+def _hashable(v: Any) -> Any:
+    return repr(v)
+
+
+def _display_value(v: Any) -> str:
+    return "" if v is None else str(v)
+
+
+def load_sweeps(paths: Sequence[str | os.PathLike] | str | os.PathLike) -> Results:
+    """Load one or more Tune experiment folders (finished or still running) into a ``Results``.
+
+    Raises AnalysisError for a missing/empty/non-Tune folder, or when no trial has reported an epoch.
+    """
+    if isinstance(paths, (str, os.PathLike)):
+        paths = [paths]
+    dirs = resolve_sweep_dirs(paths)
+    sweeps, frames = [], []
+    for d in dirs:
+        s, df = _load_one(d)
+        sweeps.append(s)
+        if len(df):
+            frames.append(df)
+        else:
+            s.warnings.append(f"{s.name}: no trial has reported an epoch yet ({s.n_trial_dirs} trial folders)")
+    if not frames:
+        if len(dirs) == 1:
+            raise AnalysisError(f"{paths[0]}: no results yet: {sweeps[0].n_trial_dirs} trial folders, "
+                                f"none with a curves.csv")
+        raise AnalysisError(f"{', '.join(map(str, paths))}: no results yet (no trial has a curves.csv)")
+    df = _normalise(pd.concat(frames, ignore_index=True, sort=False))
+    extra = _extra_config_columns(sweeps, df)
+    extra_cols: list[str] = []
+    if extra is not None:
+        extra_cols = [c for c in extra.columns if c not in RUN_COLUMNS]
+        extra["seed"] = extra["seed"].astype(df["seed"].dtype)
+        df = df.merge(extra, on=list(RUN_COLUMNS), how="left")
+        for c in extra_cols:
+            df[c] = df[c].fillna("")
+    order = [c for c in PROVENANCE_COLUMNS] + extra_cols + [M.EPOCH, M.ENV_STEPS]
+    order = [c for c in order if c in df.columns]
+    rest = [c for c in df.columns if c not in order and c != "trial_dir"]
+    df = df[order + rest + ["trial_dir"]]
+    df = df.sort_values(["sweep", "env", "method", "trial_dir", "seed", M.EPOCH], kind="stable").reset_index(drop=True)
+    for s in sweeps:
+        s.warnings.extend(_sweep_warnings(s, df[df["sweep"] == s.name]))
+    return Results(frame=df, sweeps=sweeps, extra_columns=extra_cols)
+
+
+def run_progress(df: pd.DataFrame) -> pd.DataFrame:
+    """Per run (trial_dir, seed): last epoch reached, epochs planned, finished flag."""
+    g = df.groupby(list(RUN_COLUMNS), sort=False, dropna=False)
+    out = g.agg(last_epoch=(M.EPOCH, "max"), epochs_planned=("epochs_planned", "max")).reset_index()
+    out["finished"] = out["last_epoch"] >= out["epochs_planned"].fillna(0)
+    return out
+
+
+def _sweep_warnings(s: Sweep, df: pd.DataFrame) -> list[str]:
+    w = []
+    if s.trials_without_curves:
+        w.append(f"{s.name}: {len(s.trials_without_curves)} of {s.n_trial_dirs} trials have not reported an epoch "
+                 f"yet (pending, running their first epoch, or failed)")
+    if s.errored_trials:
+        w.append(f"{s.name}: {len(s.errored_trials)} trials have an error.txt (failed at least once): "
+                 f"{', '.join(s.errored_trials[:3])}{' …' if len(s.errored_trials) > 3 else ''}")
+    if not len(df):
+        return w
+    prog = run_progress(df)
+    un = prog[~prog["finished"]]
+    if len(un):
+        w.append(f"{s.name}: {len(un)} of {len(prog)} runs (trial × seed) unfinished, at epoch "
+                 f"{int(un['last_epoch'].min())}–{int(un['last_epoch'].max())} of "
+                 f"{int(un['epochs_planned'].max()) if un['epochs_planned'].notna().any() else '?'}; "
+                 f"tables use the epochs every seed of a configuration reached")
+    # Seeds listed in provenance but absent from curves.csv.
+    missing = 0
+    have = set(zip(prog["trial_dir"], prog["seed"].astype(int)))
+    for tdir, p in s.provenance.items():
+        for seed in p.get("seeds") or []:
+            try:
+                if (tdir, int(seed)) not in have:
+                    missing += 1
+            except (TypeError, ValueError):
+                pass
+    if missing:
+        w.append(f"{s.name}: {missing} seeds listed in provenance.json have no epoch in curves.csv yet")
+    return w
+
+
+# --------------------------------------------------------------------------------------
+# selection snapshots
+
+
+def snapshot_files(trial_dir: str | os.PathLike, seed: int) -> dict[int, Path]:
+    """epoch → path of ``<trial_dir>/seed_<seed>/selection_snapshots/epoch_XXX.npz``."""
+    d = Path(trial_dir) / f"seed_{int(seed)}" / "selection_snapshots"
+    out = {}
+    if d.is_dir():
+        for p in d.glob("epoch_*.npz"):
+            try:
+                out[int(p.stem.split("_", 1)[1])] = p
+            except ValueError:
+                continue
+    return dict(sorted(out.items()))
+
+
+def load_snapshot(path: str | os.PathLike) -> dict[str, np.ndarray]:
+    """{epoch: int, candidates: (C, dg) float, selected: (C,) bool, desired: (C, dg) float}."""
+    with np.load(path) as z:
+        snap = {k: z[k] for k in ("candidates", "selected", "desired")}
+        snap["epoch"] = int(z["epoch"]) if "epoch" in z.files else int(Path(path).stem.split("_")[1])
+    snap["selected"] = snap["selected"].astype(bool)
+    return snap
+
+
+def iter_snapshot_runs(df: pd.DataFrame) -> Iterable[tuple[pd.Series, dict[int, Path]]]:
+    """(first row of a run, its snapshot files) for every run of df that saved snapshots."""
+    runs = df.drop_duplicates(list(RUN_COLUMNS))
+    for _, row in runs.iterrows():
+        files = snapshot_files(row["trial_dir"], row["seed"])
+        if files:
+            yield row, files

@@ -1,0 +1,181 @@
+"""Tie load → tables/stats → plots together per sweep, and write the one-file Markdown report.
+
+Output layout under ``--out DIR`` (default ``reports``): one folder per sweep, ``DIR/<sweep>/``, or
+``DIR`` itself when its name is the sweep's (``make ablation`` writes ``reports/lambda0/``):
+
+    main.{md,csv,tex}        per env × configuration (the paper's layout)
+    ablation.{md,csv,tex}    the same with one column per varying CHER setting (when one varies)
+    stats.md, iqm.csv, comparisons.csv   IQM + bootstrap CIs, P(CHER > HER), plain statements
+    curves.{png,pdf}         Fig. 2a / 3;  ablation.{png,pdf}: Fig. 4 / 5;  selection_<env>.{png,pdf}: Fig. 2b/c
+    DIR/report.md            everything above for all sweeps given, with scale, workers and versions
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+import pandas as pd
+
+from cher_sweep import metrics as M
+
+from . import plots, tables
+from .load import Results, Sweep, iter_snapshot_runs, load_snapshot
+
+
+@dataclass
+class SweepAnalysis:
+    sweep: Sweep
+    frame: pd.DataFrame
+    curves: list[tables.ConfigCurve]
+    summary: pd.DataFrame
+    factors: list[str]  # CHER settings that vary (ablation columns)
+    iqm: pd.DataFrame
+    comparisons: pd.DataFrame
+    statements: list[str]
+    warnings: list[str]
+    files: dict[str, list[Path]] = field(default_factory=dict)
+
+    @property
+    def name(self) -> str:
+        return self.sweep.name
+
+
+def analyse(results: Results, metric: str = M.TEST_SUCCESS, rng: np.random.Generator | None = None,
+            reps: int = 2000) -> list[SweepAnalysis]:
+    rng = rng if rng is not None else np.random.default_rng(0)
+    df = results.frame
+    if metric not in df.columns or df[metric].isna().all():
+        have = [c for c in df.columns if "/" in c or c in (M.ENV_STEPS, M.TIME_S)]
+        raise KeyError(f"metric {metric!r} not in the results; have: {', '.join(have)}")
+    out = []
+    for s in results.sweeps:
+        d = df[df["sweep"] == s.name]
+        if not len(d) or d[metric].isna().all():
+            out.append(SweepAnalysis(s, d, [], pd.DataFrame(), [], pd.DataFrame(), pd.DataFrame(), [],
+                                     list(s.warnings)))
+            continue
+        curves = tables.config_curves(d, metric, results.config_columns)
+        summary = tables.summarize(curves)
+        factors = tables.varying_factors(c for c in curves if c.method == "cher")
+        iqm = tables.iqm_table(curves, rng, reps)
+        comps, cl = tables.comparisons(curves, rng, reps=reps)
+        out.append(SweepAnalysis(s, d, curves, summary, factors, iqm, comps, [c.statement for c in cl],
+                                 list(s.warnings) + tables.seed_warnings(curves)))
+    return out
+
+
+def sweep_dir(out: Path, name: str) -> Path:
+    return out if out.name == name else out / name
+
+
+def write_tables(a: SweepAnalysis, out: Path, formats: Sequence[str]) -> None:
+    if not a.curves:
+        return
+    d = sweep_dir(out, a.name)
+    a.files["main"] = tables.write_table(a.summary, d / "main", formats,
+                                         caption=f"{a.name}: {_metric_caption(a)}")
+    if a.factors:
+        abl = a.summary[(a.summary["method"] == "cher") | (a.summary["method"] == "her")]
+        a.files["ablation"] = tables.write_table(abl, d / "ablation", formats, factors=a.factors, ablation=True,
+                                                 caption=f"{a.name}: ablation over "
+                                                         f"{', '.join(tables.FACTOR_NAMES.get(f, f) for f in a.factors)}")
+    d.mkdir(parents=True, exist_ok=True)
+    (d / "stats.md").write_text(tables.stats_markdown(a.iqm, a.comparisons))
+    a.iqm.to_csv(d / "iqm.csv", index=False)
+    a.comparisons.to_csv(d / "comparisons.csv", index=False)
+    a.files["stats"] = [d / "stats.md", d / "iqm.csv", d / "comparisons.csv"]
+
+
+def _metric_caption(a: SweepAnalysis) -> str:
+    return "final-epoch median over seeds (IQR = 25th–75th percentile); AUC = mean of the median curve"
+
+
+def write_figures(a: SweepAnalysis, out: Path, metric: str = M.TEST_SUCCESS) -> None:
+    if not a.curves:
+        return
+    d = sweep_dir(out, a.name)
+    scale = a.sweep.meta.get("scale", "")
+    a.files["curves"] = plots.plot_curves(a.curves, d / "curves", metric,
+                                          title=f"{a.name}{f' ({scale} scale)' if scale else ''}: median and IQR over seeds")
+    if a.factors:
+        a.files["ablation_fig"] = plots.plot_ablation(
+            a.curves, d / "ablation", metric,
+            title=f"{a.name}: CHER by {', '.join(tables.FACTOR_NAMES.get(f, f) for f in a.factors)} (HER dashed)")
+    # Selection scatter: the first CHER run per env that saved snapshots, its first and last epoch.
+    done: set[str] = set()
+    cher = a.frame[a.frame["method"] == "cher"]
+    for row, files in iter_snapshot_runs(cher):
+        if row["env"] in done:
+            continue
+        done.add(row["env"])
+        eps = sorted(files)
+        picks = [eps[0], eps[-1]] if len(eps) > 1 else eps[:1]
+        snaps = [load_snapshot(files[e]) for e in picks]
+        env_tag = str(row["env"]).split("-")[0]
+        a.files.setdefault("selection", []).extend(plots.plot_selection(
+            snaps, d / f"selection_{env_tag}", title=f"{row['env']}: CHER selection, seed {row['seed']} "
+                                                     f"({'early vs late' if len(picks) > 1 else 'one snapshot'})"))
+
+
+def print_tables(a: SweepAnalysis, file=None) -> None:
+    if not a.curves:
+        return
+    print(f"## {a.name}\n", file=file)
+    print(tables.to_markdown(a.summary), file=file)
+    if a.factors:
+        abl = a.summary[(a.summary["method"] == "cher") | (a.summary["method"] == "her")]
+        print(tables.to_markdown(abl, a.factors, ablation=True), file=file)
+    st = tables.stats_markdown(a.iqm, a.comparisons)
+    if st:
+        print(st, file=file)
+
+
+def _rel(p: Path, start: Path) -> str:
+    return os.path.relpath(p, start).replace(os.sep, "/")
+
+
+def write_report(analyses: Sequence[SweepAnalysis], out: Path, metric: str = M.TEST_SUCCESS) -> Path:
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / "report.md"
+    L = ["# Sweep report", "", f"Metric: `{metric}`. Tables: median over seeds at the final epoch every seed "
+         "reached, IQR = 25th–75th percentile, AUC = area under the median curve / number of epochs, epochs to "
+         "0.5 / 0.9 of the median curve (— never). Best per env in bold. Statistics on final-epoch scores: IQM "
+         "with a stratified bootstrap 95 % CI; P(X > Y) = P(X > Y) + ½ P(X = Y) over seed pairs with a bootstrap "
+         "CI, and a two-sided Mann–Whitney U test.", ""]
+    for a in analyses:
+        s = a.sweep
+        L += [f"## {a.name}", ""]
+        if s.meta.get("description"):
+            L += [str(s.meta["description"]).strip(), ""]
+        workers = sorted({int(w) for w in a.frame["workers"].dropna().unique()}) if len(a.frame) else []
+        n_runs = len(a.frame.drop_duplicates(["trial_dir", "seed"])) if len(a.frame) else 0
+        vers = ", ".join(f"{k} {v}" for k, v in s.versions.items()) or "not recorded"
+        scale = s.meta.get("scale") or (", ".join(sorted(a.frame["scale"].unique())) if len(a.frame) else "?")
+        L += [f"- folder: `{s.path}`",
+              f"- spec: `{s.meta.get('spec_file', '?')}`; scale: **{scale}**; "
+              f"workers: {', '.join(map(str, workers)) or '?'}",
+              f"- {s.n_trial_dirs} trials, {n_runs} runs (trial × seed)",
+              f"- versions: {vers}", ""]
+        if a.warnings:
+            L += [f"> **warning:** {w}" + "  " for w in a.warnings] + [""]
+        if not a.curves:
+            L += ["No results yet.", ""]
+            continue
+        L += ["### Final performance", "", tables.to_markdown(a.summary)]
+        if a.factors:
+            abl = a.summary[(a.summary["method"] == "cher") | (a.summary["method"] == "her")]
+            L += ["### Ablation", "", tables.to_markdown(abl, a.factors, ablation=True)]
+        st = tables.stats_markdown(a.iqm, a.comparisons)
+        if st:
+            L += ["### Statistics", "", st]
+        figs = [("Learning curves", "curves"), ("Ablation", "ablation_fig"), ("Selection", "selection")]
+        for title, key in figs:
+            pngs = [p for p in a.files.get(key, []) if p.suffix == ".png"]
+            if pngs:
+                L += [f"### {title}", ""] + [f"![{title} — {p.stem}]({_rel(p, out)})" for p in pngs] + [""]
+    path.write_text("\n".join(L) + "\n")
+    return path

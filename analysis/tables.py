@@ -1,0 +1,415 @@
+"""The paper's comparison tables from a tidy frame: per env × configuration, over seeds.
+
+Columns of a summary (one row per configuration = env × method × whatever else varies):
+
+* ``final_median`` [``final_q25``, ``final_q75``]: the metric at the final epoch, median and IQR over seeds;
+* ``best_median`` / ``best_epoch``: the highest point of the median curve and where it is;
+* ``auc``: the area under the median curve divided by the number of epochs (``stats.auc``), in [0, 1]
+  for success rates;
+* ``epochs_to_0.5`` / ``epochs_to_0.9``: the first epoch where the median curve reaches it (— if never);
+* ``n_seeds``, and ``note`` for fewer than 5 seeds or unfinished runs.
+
+"Final epoch" is the last epoch that every seed of the configuration has reached: for a finished
+sweep the planned last epoch, for a running one the epoch the slowest seed is at (noted). The
+best configuration per env (highest final median; ties all marked) is bold in Markdown and LaTeX.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Iterable, Sequence
+
+import numpy as np
+import pandas as pd
+
+from cher_sweep import metrics as M
+
+from . import stats
+
+METHOD_ORDER = {"ddpg": 0, "her": 1, "herebp": 2, "cher": 3}
+# The paper's env order (cher_sweep.config.PAPER_ENVS; not imported: analysis stays light).
+ENV_ORDER = {e: i for i, e in enumerate(("FetchReach", "HandReach", "HandManipulateBlock", "HandManipulateEgg",
+                                         "HandManipulatePen"))}
+METHOD_NAMES = {"ddpg": "DDPG", "her": "HER", "herebp": "HEREBP", "cher": "CHER"}
+FACTOR_NAMES = {"cher_variant": "variant", "lambda_schedule": "schedule", "lambda0": "λ0", "eta": "η",
+                "fixed_lambda": "fixed λ", "workers": "workers", "scale": "scale"}
+FACTOR_TEX = {"lambda0": r"$\lambda_0$", "eta": r"$\eta$", "fixed_lambda": r"fixed $\lambda$"}
+MIN_SEEDS = 5
+THRESHOLDS = (0.5, 0.9)
+DASH = "—"
+
+
+@dataclass
+class ConfigCurve:
+    """One configuration's runs on the common epochs."""
+
+    key: dict[str, Any]  # config column → value
+    label: str  # e.g. "CHER λ0=0.5"
+    factors: dict[str, Any]  # the config columns that vary within (sweep, env, method) → value
+    epochs: np.ndarray  # (E,) common epochs (every run has a value)
+    runs: np.ndarray  # (runs, E)
+    run_ids: list[tuple[str, int]]  # (trial_dir, seed) per run
+    epochs_planned: int
+    n_unfinished: int
+    median: np.ndarray = field(init=False)
+    q25: np.ndarray = field(init=False)
+    q75: np.ndarray = field(init=False)
+
+    def __post_init__(self) -> None:
+        self.median, self.q25, self.q75 = stats.median_iqr(self.runs)
+
+    @property
+    def env(self) -> str:
+        return self.key["env"]
+
+    @property
+    def method(self) -> str:
+        return self.key["method"]
+
+    @property
+    def sweep(self) -> str:
+        return self.key["sweep"]
+
+    def at_epoch(self, epoch: int) -> np.ndarray:
+        """(runs,) values at one of the common epochs."""
+        return self.runs[:, int(np.flatnonzero(self.epochs == epoch)[0])]
+
+    @property
+    def final(self) -> np.ndarray:
+        """(runs,) values at the final common epoch."""
+        return self.runs[:, -1] if self.runs.shape[1] else np.full(len(self.runs), np.nan)
+
+
+def fmt_value(v: Any) -> str:
+    """A factor value for labels: inf → ∞, 1e-4 stays compact, empty → —."""
+    if v is None or v is pd.NA or (isinstance(v, float) and math.isnan(v)) or (isinstance(v, str) and v == ""):
+        return DASH
+    if isinstance(v, (float, np.floating)):
+        if math.isinf(v):
+            return "∞" if v > 0 else "-∞"
+        return f"{v:g}"
+    return str(v)
+
+
+def _isnan(v: Any) -> bool:
+    return isinstance(v, float) and math.isnan(v)
+
+
+def _sort_value(v: Any) -> tuple:
+    if v is None or _isnan(v) or v == "":
+        return (2, 0, "")
+    if isinstance(v, (int, float, np.integer, np.floating)):
+        return (0, float(v), "")
+    return (1, 0, str(v))
+
+
+def config_curves(df: pd.DataFrame, metric: str = M.TEST_SUCCESS,
+                  config_columns: Sequence[str] | None = None) -> list[ConfigCurve]:
+    """Group the frame into configurations and pivot each to (runs × common epochs)."""
+    from .load import CONFIG_COLUMNS
+
+    cols = [c for c in (config_columns or CONFIG_COLUMNS) if c in df.columns]
+    if metric not in df.columns:
+        raise KeyError(metric)
+    d = df[df[metric].notna()]
+    out: list[ConfigCurve] = []
+    for key_vals, g in d.groupby(cols, sort=False, dropna=False):
+        key = dict(zip(cols, key_vals))
+        wide = g.pivot_table(index=["trial_dir", "seed"], columns=M.EPOCH, values=metric, aggfunc="last")
+        wide = wide.reindex(columns=sorted(wide.columns))
+        vals = wide.to_numpy(float)
+        common = ~np.isnan(vals).any(axis=0)
+        # Common epochs: the prefix every run has reached (a run missing a middle epoch cuts there).
+        n_common = int(np.argmin(common)) if not common.all() else len(common)
+        epochs = np.asarray(wide.columns[:n_common], dtype=int)
+        last = g.groupby(["trial_dir", "seed"])[M.EPOCH].max()
+        planned = int(pd.to_numeric(g["epochs_planned"], errors="coerce").max()) if g["epochs_planned"].notna().any() else int(last.max())
+        out.append(ConfigCurve(key=key, label="", factors={}, epochs=epochs, runs=vals[:, :n_common],
+                               run_ids=[(str(a), int(b)) for a, b in wide.index], epochs_planned=planned,
+                               n_unfinished=int((last < planned).sum())))
+    _label(out, cols)
+    out.sort(key=lambda c: (c.sweep, env_rank(c.env), c.env, METHOD_ORDER.get(c.method, 9), c.method,
+                            tuple(_sort_value(v) for v in c.factors.values())))
+    return out
+
+
+def _label(curves: list[ConfigCurve], cols: Sequence[str]) -> None:
+    factor_cols = [c for c in cols if c not in ("sweep", "env", "method")]
+    by: dict[tuple, list[ConfigCurve]] = {}
+    for c in curves:
+        by.setdefault((c.sweep, c.env, c.method), []).append(c)
+    # A factor varies for a method when it takes two values within any (sweep, env, method).
+    varying: dict[tuple, list[str]] = {}
+    for (sw, _env, m), cs in by.items():
+        vs = varying.setdefault((sw, m), [])
+        for f in factor_cols:
+            vals = {fmt_value(c.key[f]) for c in cs}
+            if len(vals) > 1 and f not in vs:
+                vs.append(f)
+    for c in curves:
+        fs = [f for f in factor_cols if f in varying[(c.sweep, c.method)]]
+        c.factors = {f: c.key[f] for f in fs}
+        name = METHOD_NAMES.get(c.method, c.method)
+        c.label = name + ("" if not fs else " " + ", ".join(f"{FACTOR_NAMES.get(f, f.split('.')[-1])}={fmt_value(c.key[f])}" for f in fs))
+
+
+def env_rank(env: str) -> int:
+    return next((i for prefix, i in ENV_ORDER.items() if env.startswith(prefix)), len(ENV_ORDER))
+
+
+def varying_factors(curves: Iterable[ConfigCurve]) -> list[str]:
+    seen: list[str] = []
+    for c in curves:
+        for f in c.factors:
+            if f not in seen:
+                seen.append(f)
+    return seen
+
+
+def summarize(curves: Sequence[ConfigCurve]) -> pd.DataFrame:
+    """One row per configuration with the paper's numbers (see the module docstring)."""
+    rows = []
+    factors = varying_factors(curves)
+    for c in curves:
+        has = c.runs.shape[1] > 0
+        fin = c.final
+        fm, f25, f75 = (stats.median_iqr(fin[:, None]) if has else ([np.nan],) * 3)
+        row = {"sweep": c.sweep, "env": c.env, "method": c.method, "label": c.label}
+        for f in factors:
+            row[f] = c.factors.get(f, np.nan if f in ("lambda0", "eta", "fixed_lambda") else "")
+        best_i = int(np.nanargmax(c.median)) if has and not np.isnan(c.median).all() else None
+        row.update({
+            "n_seeds": len(c.runs),
+            "final_epoch": int(c.epochs[-1]) if has else 0,
+            "epochs_planned": c.epochs_planned,
+            "final_median": float(fm[0]), "final_q25": float(f25[0]), "final_q75": float(f75[0]),
+            "best_median": float(c.median[best_i]) if best_i is not None else np.nan,
+            "best_epoch": int(c.epochs[best_i]) if best_i is not None else None,
+            "auc": stats.auc(c.median) if has else np.nan,
+        })
+        for t in THRESHOLDS:
+            row[f"epochs_to_{t:g}"] = stats.epochs_to_reach(c.median, t, c.epochs) if has else None
+        row["n_unfinished"] = c.n_unfinished
+        row["note"] = _note(c)
+        rows.append(row)
+    df = pd.DataFrame(rows)
+    if len(df):
+        # Best to the shown precision: configurations that print the same top value are all marked.
+        shown = df["final_median"].round(2)
+        df["best"] = (shown == shown.groupby([df["sweep"], df["env"]]).transform("max")) & shown.notna()
+        for t in THRESHOLDS:
+            df[f"epochs_to_{t:g}"] = df[f"epochs_to_{t:g}"].astype("Int64")
+        df["best_epoch"] = df["best_epoch"].astype("Int64")
+    return df
+
+
+def _note(c: ConfigCurve) -> str:
+    notes = []
+    if len(c.runs) < MIN_SEEDS:
+        notes.append(f"n<{MIN_SEEDS}")
+    if c.n_unfinished:
+        at = int(c.epochs[-1]) if c.runs.shape[1] else 0
+        notes.append(f"{c.n_unfinished}/{len(c.runs)} unfinished (epoch {at}/{c.epochs_planned})")
+    return "; ".join(notes)
+
+
+def seed_warnings(curves: Sequence[ConfigCurve]) -> list[str]:
+    """One line per sweep naming configurations with fewer than MIN_SEEDS seeds."""
+    by: dict[str, list[str]] = {}
+    for c in curves:
+        if len(c.runs) < MIN_SEEDS:
+            by.setdefault(c.sweep, []).append(f"{c.label} on {c.env}: {len(c.runs)}")
+    return [f"{sw}: {len(v)} configurations have fewer than {MIN_SEEDS} seeds, so medians and IQRs are rough "
+            f"({'; '.join(v[:4])}{' …' if len(v) > 4 else ''})" for sw, v in by.items()]
+
+
+# --------------------------------------------------------------------------------------
+# statistics tables
+
+
+def iqm_table(curves: Sequence[ConfigCurve], rng: np.random.Generator, reps: int = 2000) -> pd.DataFrame:
+    """IQM of the final scores per configuration with a bootstrap CI over seeds, and per label over all envs
+    (rliable's aggregate: the IQM of all runs × envs, runs resampled within each env)."""
+    rows = []
+    for c in curves:
+        if c.runs.shape[1]:
+            p, lo, hi = stats.iqm_ci([c.final], rng, reps)
+            rows.append({"sweep": c.sweep, "env": c.env, "label": c.label, "n_runs": len(c.runs),
+                         "iqm": p, "lo": lo, "hi": hi})
+    by: dict[tuple, list[ConfigCurve]] = {}
+    for c in curves:
+        if c.runs.shape[1]:
+            by.setdefault((c.sweep, c.label), []).append(c)
+    n_envs = {sw: len({c.env for c in curves if c.sweep == sw}) for sw in {c.sweep for c in curves}}
+    for (sw, label), cs in by.items():
+        if len(cs) > 1 and n_envs[sw] > 1:
+            p, lo, hi = stats.iqm_ci([c.final for c in cs], rng, reps)
+            rows.append({"sweep": sw, "env": f"all ({len(cs)} envs)", "label": label,
+                         "n_runs": sum(len(c.runs) for c in cs), "iqm": p, "lo": lo, "hi": hi})
+    return pd.DataFrame(rows, columns=["sweep", "env", "label", "n_runs", "iqm", "lo", "hi"])
+
+
+def comparisons(curves: Sequence[ConfigCurve], rng: np.random.Generator, x_method: str = "cher",
+                y_method: str = "her", reps: int = 2000) -> tuple[pd.DataFrame, list[stats.Comparison]]:
+    """P(X improves on Y) on final scores, per env and aggregated over envs, for every X configuration
+    against the (single) Y configuration of the same sweep and env."""
+    rows, comps = [], []
+    pairs: dict[tuple, list[tuple[ConfigCurve, ConfigCurve]]] = {}
+    for sw in dict.fromkeys(c.sweep for c in curves):
+        for env in dict.fromkeys(c.env for c in curves if c.sweep == sw):
+            here = [c for c in curves if c.sweep == sw and c.env == env and c.runs.shape[1]]
+            ys = [c for c in here if c.method == y_method]
+            if len(ys) != 1:
+                continue
+            for x in (c for c in here if c.method == x_method):
+                pairs.setdefault((sw, x.label, ys[0].label), []).append((x, ys[0]))
+    for (sw, xl, yl), ps in pairs.items():
+        finals = []
+        for x, y in ps:
+            # Both at the same epoch: the last one every seed of both reached (a running sweep may differ).
+            ep = int(min(x.epochs[-1], y.epochs[-1]))
+            fx, fy = x.at_epoch(ep), y.at_epoch(ep)
+            finals.append((fx, fy))
+            where = x.env if ep == max(x.epochs_planned, y.epochs_planned) else f"{x.env} at epoch {ep}"
+            cmp = stats.compare(xl, yl, [fx], [fy], rng, where=where, reps=reps)
+            comps.append(cmp)
+            rows.append(_cmp_row(sw, x.env, cmp, ep))
+        if len(ps) > 1:
+            cmp = stats.compare(xl, yl, [f for f, _ in finals], [f for _, f in finals], rng,
+                                where=f"all {len(ps)} envs", reps=reps)
+            comps.append(cmp)
+            rows.append(_cmp_row(sw, f"all ({len(ps)} envs)", cmp, None))
+    cols = ["sweep", "env", "epoch", "x", "y", "n_x", "n_y", "p_improve", "lo", "hi", "mann_whitney_p", "separated",
+            "statement"]
+    return pd.DataFrame(rows, columns=cols), comps
+
+
+def _cmp_row(sw: str, env: str, c: stats.Comparison, epoch: int | None) -> dict[str, Any]:
+    return {"sweep": sw, "env": env, "epoch": epoch, "x": c.x_name, "y": c.y_name, "n_x": c.n_x, "n_y": c.n_y,
+            "p_improve": c.p_improve, "lo": c.lo, "hi": c.hi, "mann_whitney_p": c.p_value,
+            "separated": c.separated, "statement": c.statement}
+
+
+# --------------------------------------------------------------------------------------
+# rendering
+
+
+def _num(v: Any, digits: int = 2) -> str:
+    if v is None or v is pd.NA or (isinstance(v, float) and math.isnan(v)):
+        return DASH
+    if isinstance(v, (int, np.integer)):
+        return str(int(v))
+    return f"{float(v):.{digits}f}"
+
+
+def display_table(summary: pd.DataFrame, factors: Sequence[str] = (), ablation: bool = False,
+                  tex: bool = False) -> tuple[list[str], list[list[str]], list[bool]]:
+    """(header, rows of cells, bold flags) shared by the Markdown and LaTeX renderers."""
+    fac_head = [FACTOR_TEX.get(f, FACTOR_NAMES.get(f, f)) if tex else FACTOR_NAMES.get(f, f) for f in factors]
+    head = ["env", "method", *fac_head, "final median (IQR)", "best median (epoch)", "AUC",
+            "epochs to 0.5", "epochs to 0.9", "n seeds", "note"]
+    rows, bold = [], []
+    for _, d in summary.iterrows():
+        method = METHOD_NAMES.get(d["method"], d["method"]) if ablation else d["label"]
+        fac = []
+        for f in factors:
+            s = fmt_value(d[f])
+            if tex:
+                s = s.replace("∞", r"$\infty$").replace("—", "--")
+            fac.append(s)
+        iqr = f"{_num(d['final_q25'])}–{_num(d['final_q75'])}" if not tex else f"{_num(d['final_q25'])}--{_num(d['final_q75'])}"
+        best_ep = "" if d["best_epoch"] is pd.NA or d["best_epoch"] is None else f" ({int(d['best_epoch'])})"
+        cells = [d["env"], method, *fac, (_num(d["final_median"]), f" ({iqr})"),
+                 _num(d["best_median"]) + best_ep, _num(d["auc"]), _num(d["epochs_to_0.5"]), _num(d["epochs_to_0.9"]),
+                 str(d["n_seeds"]), d["note"]]
+        rows.append(cells)
+        bold.append(bool(d.get("best", False)))
+    return head, rows, bold
+
+
+def to_markdown(summary: pd.DataFrame, factors: Sequence[str] = (), ablation: bool = False) -> str:
+    head, rows, bold = display_table(summary, factors, ablation)
+    lines = ["| " + " | ".join(head) + " |", "|" + "|".join("---" for _ in head) + "|"]
+    for cells, b in zip(rows, bold):
+        out = []
+        for c in cells:
+            if isinstance(c, tuple):
+                c = (f"**{c[0]}**" if b else c[0]) + c[1]
+            out.append(str(c).replace("|", "\\|"))
+        lines.append("| " + " | ".join(out) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def _tex_escape(s: str) -> str:
+    if "$" in s:
+        return s
+    for a, b in (("\\", r"\textbackslash{}"), ("&", r"\&"), ("%", r"\%"), ("_", r"\_"), ("#", r"\#"),
+                 ("λ", r"$\lambda$"), ("η", r"$\eta$"), ("<", r"$<$"), ("—", "--"), ("–", "--")):
+        s = s.replace(a, b)
+    return s
+
+
+def to_latex(summary: pd.DataFrame, factors: Sequence[str] = (), ablation: bool = False, caption: str = "") -> str:
+    head, rows, bold = display_table(summary, factors, ablation, tex=True)
+    lines = [r"\begin{table}[t]", r"\centering", r"\small",
+             r"\begin{tabular}{" + "l" * (2 + len(factors)) + "r" * (len(head) - 2 - len(factors) - 1) + "l}",
+             r"\toprule", " & ".join(_tex_escape(h) for h in head) + r" \\", r"\midrule"]
+    prev_env = None
+    for cells, b in zip(rows, bold):
+        if prev_env is not None and cells[0] != prev_env:
+            lines.append(r"\midrule")
+        prev_env = cells[0]
+        out = []
+        for c in cells:
+            if isinstance(c, tuple):
+                c = (rf"\textbf{{{c[0]}}}" if b else c[0]) + _tex_escape(c[1])
+            else:
+                c = _tex_escape(str(c))
+            out.append(c)
+        lines.append(" & ".join(out) + r" \\")
+    lines += [r"\bottomrule", r"\end{tabular}"]
+    if caption:
+        lines.append(r"\caption{" + _tex_escape(caption) + "}")
+    lines.append(r"\end{table}")
+    return "\n".join(lines) + "\n"
+
+
+def write_table(summary: pd.DataFrame, base: Path, formats: Sequence[str], factors: Sequence[str] = (),
+                ablation: bool = False, caption: str = "") -> list[Path]:
+    """Write base.md / base.csv / base.tex as asked; the CSV keeps raw numbers (inf as 'inf')."""
+    base.parent.mkdir(parents=True, exist_ok=True)
+    written = []
+    if "md" in formats:
+        p = base.with_suffix(".md")
+        p.write_text((f"{caption}\n\n" if caption else "") + to_markdown(summary, factors, ablation))
+        written.append(p)
+    if "csv" in formats:
+        p = base.with_suffix(".csv")
+        summary.to_csv(p, index=False)
+        written.append(p)
+    if "tex" in formats:
+        p = base.with_suffix(".tex")
+        p.write_text(to_latex(summary, factors, ablation, caption))
+        written.append(p)
+    return written
+
+
+def stats_markdown(iqm: pd.DataFrame, comps: pd.DataFrame) -> str:
+    lines = []
+    if len(iqm):
+        lines += ["| env | configuration | runs | IQM of final (95 % CI) |", "|---|---|---|---|"]
+        for r in iqm.itertuples(index=False):
+            lines.append(f"| {r.env} | {r.label} | {r.n_runs} | {r.iqm:.2f} ({r.lo:.2f}–{r.hi:.2f}) |")
+        lines.append("")
+    if len(comps):
+        lines += ["| env | X | Y | P(X > Y) (95 % CI) | Mann–Whitney p | separated |", "|---|---|---|---|---|---|"]
+        for r in comps.itertuples(index=False):
+            p = DASH if r.mann_whitney_p is None or (isinstance(r.mann_whitney_p, float) and math.isnan(r.mann_whitney_p)) else f"{r.mann_whitney_p:.3f}"
+            lines.append(f"| {r.env} | {r.x} | {r.y} | {r.p_improve:.2f} ({r.lo:.2f}–{r.hi:.2f}) | {p} | "
+                         f"{'yes' if r.separated else 'no'} |")
+        lines.append("")
+        lines += [f"- {s}" for s in comps["statement"]]
+        lines.append("")
+    return "\n".join(lines)
