@@ -18,7 +18,7 @@ coverage_quirk     True (B3 step 3)             False (clean stochastic greedy)
 =================  ===========================  ==============================
 
 Graph convention (both variants). Node j is *covered* by its K nearest other
-candidates N_K(j) (Euclidean on X, self excluded, ties broken by lower index) and, with
+candidates N_K(j) (Euclidean on X, self excluded; see ``knn`` for ties) and, with
 ``self_similarity``, by itself (sim_jj = 1). i covers j with sim_ij = exp(−d_ij²/σ²)
 (Eq. 1) and F_div(A) = Σ_j max_{i ∈ A ∩ cover(j)} sim_ij (Eq. 5 on the sparse graph,
 Wei et al. 2014; 0 if no coverer of j is in A). With K = 1 and no self-similarity this
@@ -78,7 +78,7 @@ def _sqdist(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Σ_d (a − b)², summed dimension by dimension in order.
 
     Elementwise rather than the Gram identity |a|² + |b|² − 2a·b, so duplicates are
-    exactly 0 and distances are bitwise those of a per-pair loop (ties break identically).
+    exactly 0 and distances are bitwise those of a per-pair loop over dimensions.
     """
     out = np.square(a[..., 0] - b[..., 0])
     for d in range(1, a.shape[-1]):
