@@ -55,6 +55,9 @@ _CONFIG_KEYS_COVERED = {
 }
 
 
+_METHOD_SECTIONS = ("cher", "herebp")  # train-config sections that only their method reads
+
+
 class AnalysisError(Exception):
     """A problem with the user's input folders; the CLI prints it as one line and exits 2."""
 
@@ -280,7 +283,10 @@ def _extra_config_columns(sweeps: list[Sweep], df: pd.DataFrame) -> pd.DataFrame
                         seed_i = int(seed)
                     except ValueError:
                         continue
-                    flat = {k: v for k, v in _flatten(cfg).items() if k not in _CONFIG_KEYS_COVERED}
+                    method = cfg.get("method")
+                    # Another method's section (cher.* for a HER run) changes nothing about the run.
+                    flat = {k: v for k, v in _flatten(cfg).items() if k not in _CONFIG_KEYS_COVERED
+                            and not any(k.startswith(f"{m}.") for m in _METHOD_SECTIONS if m != method)}
                     rows.append(({"trial_dir": tdir, "seed": seed_i}, flat))
     if not rows:
         return None

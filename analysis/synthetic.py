@@ -108,13 +108,16 @@ def make_sweep(root: str | Path, name: str, trials: Sequence[TrialSpec], *, epoc
             cfg = {"env": t.env, "method": t.method, "seed": s, "scale": scale, "workers": t.workers, "epochs": epochs,
                    "cher": ch, **t.extra}
             cfgs[str(s)] = cfg
+            # Like cher_sweep.trainable: a hash of the config without its seed, the same for every seed.
+            gid = hashlib.sha1(json.dumps({k: v for k, v in cfg.items() if k != "seed"}, sort_keys=True,
+                                          default=str).encode()).hexdigest()[:12]
             done = t.epochs_done if not isinstance(t.epochs_done, dict) else t.epochs_done.get(s)
             done = epochs if done is None else done
             ccfg = {"env": t.env, "method": t.method, "epochs": epochs, "lambda0": ch.get("lambda0")}
             for e in range(1, done + 1):
                 v = curve(ccfg, s, e)
-                prov = [name, trial_id, trial_id, t.env, t.method, ch.get("variant"), ch.get("lambda0"), ch.get("eta"),
-                        ch.get("fixed_lambda"),
+                fixed = ch.get("fixed_lambda") if ch.get("lambda_schedule") == "fixed" else None  # as the trainable
+                prov = [name, trial_id, gid, t.env, t.method, ch.get("variant"), ch.get("lambda0"), ch.get("eta"), fixed,
                         ch.get("lambda_schedule"), s, scale, t.workers, epochs]
                 met = [e, e * 1000 * t.workers, e * 400, e * 12.5, v, min(1.0, v + 0.05), -1.5 + v,
                        (ch["lambda0"] + 0.1 * e) if is_cher else None,
@@ -133,7 +136,7 @@ def make_sweep(root: str | Path, name: str, trials: Sequence[TrialSpec], *, epoc
         (tdir / "result.json").write_text("")
         (tdir / "checkpoint_000000").mkdir(exist_ok=True)
         (tdir / "provenance.json").write_text(json.dumps({
-            "sweep": name, "trial_id": trial_id, "group_id": trial_id, "scale": scale, "workers": t.workers,
+            "sweep": name, "trial_id": trial_id, "group_id": gid, "scale": scale, "workers": t.workers,
             "cher_variant": ch.get("variant"), "seeds": list(t.seeds), "train_configs": cfgs, "versions": VERSIONS}))
     return sweep
 

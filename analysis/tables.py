@@ -53,6 +53,7 @@ class ConfigCurve:
     run_ids: list[tuple[str, int]]  # (trial_dir, seed) per run
     epochs_planned: int
     n_unfinished: int
+    n_repeated_seeds: int = 0  # runs dropped because their seed already ran in this configuration
     median: np.ndarray = field(init=False)
     q25: np.ndarray = field(init=False)
     q75: np.ndarray = field(init=False)
@@ -119,16 +120,21 @@ def config_curves(df: pd.DataFrame, metric: str = M.TEST_SUCCESS,
         key = dict(zip(cols, key_vals))
         wide = g.pivot_table(index=["trial_dir", "seed"], columns=M.EPOCH, values=metric, aggfunc="last")
         wide = wide.reindex(columns=sorted(wide.columns))
+        # The same seed twice in one configuration (e.g. HER trained once per λ0 value of a grid, where λ0
+        # does not apply): the runs repeat each other, so count that seed once.
+        dup = wide.index.get_level_values("seed").duplicated()
+        n_dup = int(dup.sum())
+        wide = wide[~dup]
         vals = wide.to_numpy(float)
         common = ~np.isnan(vals).any(axis=0)
         # Common epochs: the prefix every run has reached (a run missing a middle epoch cuts there).
         n_common = int(np.argmin(common)) if not common.all() else len(common)
         epochs = np.asarray(wide.columns[:n_common], dtype=int)
-        last = g.groupby(["trial_dir", "seed"])[M.EPOCH].max()
+        last = g.groupby(["trial_dir", "seed"])[M.EPOCH].max().reindex(wide.index)
         planned = int(pd.to_numeric(g["epochs_planned"], errors="coerce").max()) if g["epochs_planned"].notna().any() else int(last.max())
         out.append(ConfigCurve(key=key, label="", factors={}, epochs=epochs, runs=vals[:, :n_common],
                                run_ids=[(str(a), int(b)) for a, b in wide.index], epochs_planned=planned,
-                               n_unfinished=int((last < planned).sum())))
+                               n_unfinished=int((last < planned).sum()), n_repeated_seeds=n_dup))
     _label(out, cols)
     out.sort(key=lambda c: (c.sweep, env_rank(c.env), c.env, METHOD_ORDER.get(c.method, 9), c.method,
                             tuple(_sort_value(v) for v in c.factors.values())))
@@ -221,8 +227,15 @@ def seed_warnings(curves: Sequence[ConfigCurve]) -> list[str]:
     for c in curves:
         if len(c.runs) < MIN_SEEDS:
             by.setdefault(c.sweep, []).append(f"{c.label} on {c.env}: {len(c.runs)}")
-    return [f"{sw}: {len(v)} configurations have fewer than {MIN_SEEDS} seeds, so medians and IQRs are rough "
-            f"({'; '.join(v[:4])}{' …' if len(v) > 4 else ''})" for sw, v in by.items()]
+    out = [f"{sw}: {len(v)} configurations have fewer than {MIN_SEEDS} seeds, so medians and IQRs are rough "
+           f"({'; '.join(v[:4])}{' …' if len(v) > 4 else ''})" for sw, v in by.items()]
+    rep: dict[str, list[str]] = {}
+    for c in curves:
+        if c.n_repeated_seeds:
+            rep.setdefault(c.sweep, []).append(f"{c.label} on {c.env}: {c.n_repeated_seeds}")
+    out += [f"{sw}: runs repeating a seed of the same configuration were counted once ({'; '.join(v[:4])}"
+            f"{' …' if len(v) > 4 else ''})" for sw, v in rep.items()]
+    return out
 
 
 # --------------------------------------------------------------------------------------

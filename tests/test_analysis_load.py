@@ -98,12 +98,25 @@ def test_fixed_lambda_inf_and_extra_varying_config_key(tmp_path):
                                                                     "fixed_lambda": 1.0, "proximity": p}})
                for p in ("distance_penalty", "rbf_to_desired") for s in (0, 1)]
     res = load_sweeps(make_sweep(tmp_path, "fl", trials, epochs=2))
-    assert res.frame["fixed_lambda"].isin([0.0, math.inf, 1.0]).all()
+    fixed = res.frame["lambda_schedule"] == "fixed"
+    assert set(res.frame.loc[fixed, "fixed_lambda"]) == {0.0, math.inf}
+    assert res.frame.loc[~fixed, "fixed_lambda"].isna().all()  # empty unless the schedule is fixed
     assert res.extra_columns == ["cher.proximity"]
     labels = [c.label for c in config_curves(res.frame, config_columns=res.config_columns)]
     assert len(labels) == 4
     assert any("fixed λ=∞" in lab for lab in labels)
     assert any("proximity=rbf_to_desired" in lab for lab in labels)
+
+
+def test_repeated_seed_in_one_configuration_counts_once(tmp_path):
+    # A grid crossing method with cher.lambda0 trains HER once per λ0 value: same seeds, same run.
+    trials = [TrialSpec(method="her", seeds=(s,), extra={"cher": {"lambda0": v}}) for v in (0.0, 1.0) for s in range(5)]
+    res = load_sweeps(make_sweep(tmp_path, "grid", trials, epochs=2))
+    assert res.extra_columns == []  # cher.* does not apply to HER
+    (c,) = config_curves(res.frame, config_columns=res.config_columns)
+    assert c.runs.shape == (5, 2) and c.n_repeated_seeds == 5
+    from analysis.tables import seed_warnings
+    assert "counted once" in " ".join(seed_warnings([c]))
 
 
 def test_snapshots(tmp_path):
