@@ -1,0 +1,124 @@
+"""python -m cher_sweep.run SPEC.yaml — run a sweep with Ray Tune.
+
+Starts a local Ray on loopback (all CPUs, one per trial) unless --address / RAY_ADDRESS
+names a cluster, validates the spec, runs every trial with Tune's progress table, stores
+results under <storage>/<name>/ and ends with where they are and a comparison table.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+
+from .config import ConfigError
+from .sweep import SpecError, load_spec
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="python -m cher_sweep.run", description=__doc__.splitlines()[0])
+    p.add_argument("spec", help="a sweep spec, e.g. search_spaces/lambda0.yaml")
+    p.add_argument("--scale", help="paper | laptop | smoke (budget presets; default: the spec's scale)")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a training-config key in every trial, dotted (e.g. cher.eta=1e-3); "
+                        "value parsed as YAML; validated like the file")
+    p.add_argument("--storage", default=None,
+                   help="results root: a local path (default ./results, made absolute) or a URI Tune "
+                        "accepts (s3://…, gs://…, file://…)")
+    p.add_argument("--address", default=None,
+                   help="join this Ray cluster (e.g. auto, or ray://head:10001); default: $RAY_ADDRESS, "
+                        "else a local Ray on 127.0.0.1")
+    p.add_argument("--resume", action="store_true",
+                   help="continue <storage>/<name>: finished trials stay, unfinished ones continue from "
+                        "their last checkpoint, errored ones are retried")
+    p.add_argument("--overwrite", action="store_true", help="delete an existing <storage>/<name> and start again")
+    p.add_argument("--dry-run", action="store_true",
+                   help="list the trials, total env and gradient steps, and a core-hours estimate; start nothing")
+    p.add_argument("--max-concurrent", type=int, default=None, metavar="N", help="at most N trials at once")
+    p.add_argument("--verbose", type=int, default=1, choices=(0, 1, 2, 3),
+                   help="Tune's output: 0 silent, 1 the progress table (default), 2 + each result, 3 + details")
+    p.add_argument("--num-cpus", type=int, default=None, help="CPUs of the local Ray (default: all)")
+    return p
+
+
+def _init_ray(address: str | None, num_cpus: int | None) -> bool:
+    """Connect to / start Ray. Returns whether we started it (and so shut it down)."""
+    import ray  # noqa: PLC0415
+    if ray.is_initialized():
+        return False
+    address = address or os.environ.get("RAY_ADDRESS") or None
+    if address:
+        ray.init(address=address, include_dashboard=False, log_to_driver=True)
+        return True
+    # Keep the embedded local Ray on loopback (by default it listens on all interfaces).
+    os.environ.setdefault("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "0")
+    ray.init(num_cpus=num_cpus, include_dashboard=False, log_to_driver=True)
+    return True
+
+
+def main(argv: list[str] | None = None) -> int:
+    a = _parser().parse_args(argv)
+    try:
+        spec = load_spec(a.spec, scale=a.scale, sets=a.set)
+        if a.max_concurrent is not None and a.max_concurrent < 1:
+            raise ConfigError("--max-concurrent", a.max_concurrent, "allowed: an integer ≥ 1", source="command line")
+    except (ConfigError, SpecError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+
+    from . import sweep as S  # noqa: PLC0415
+    if a.dry_run:
+        budgets, notes = S.plan(spec)
+        print(S.format_plan(spec, budgets, notes))
+        return 0
+
+    storage = S.resolve_storage(a.storage)
+    exp = S.experiment_path(storage, spec.name)
+    if a.resume and a.overwrite:
+        print("error: --resume and --overwrite exclude each other", file=sys.stderr)
+        return 2
+    started = _init_ray(a.address, a.num_cpus)
+    try:
+        if a.resume:
+            if not S.can_restore(storage, spec.name):
+                print(f"error: {exp}: nothing to resume (no Tune experiment there)", file=sys.stderr)
+                return 2
+            if a.set or a.scale:
+                print("note: --resume continues the stored configuration; --set/--scale are ignored", file=sys.stderr)
+            tuner = S.restore_tuner(spec, storage)
+        else:
+            if S.exists(exp) and S.can_restore(storage, spec.name):
+                if not a.overwrite:
+                    print(f"error: {exp} already holds this sweep; pass --resume to continue it or "
+                          "--overwrite to start again", file=sys.stderr)
+                    return 2
+                S.remove_tree(exp)
+            S.write_sweep_json(spec, storage)
+            tuner = S.build_tuner(spec, storage, max_concurrent=a.max_concurrent, verbose=a.verbose)
+        results = tuner.fit()
+    finally:
+        if started:
+            import ray  # noqa: PLC0415
+            ray.shutdown()
+
+    metric = spec.search.metric if spec.search else "test/success_rate"
+    print()
+    print(S.summary(results, metric))
+    print(f"\nresults: {exp}")
+    errors = [r for r in results if r.error is not None]
+    # Grid trials end at their planned epoch unless a stop criterion ends them (search: pruning does).
+    unfinished = [] if (spec.search or spec.stop) else [
+        r for r in results if r.error is None
+        and (r.metrics or {}).get("epoch", 0) < (r.metrics or {}).get("epochs_planned", 1)]
+    if unfinished:
+        print(f"{len(unfinished)} trial(s) did not finish; continue with: python -m cher_sweep.run {a.spec} --resume"
+              + (f" --storage {a.storage}" if a.storage else ""))
+    if errors:
+        for r in errors:
+            print(f"error: trial {r.path}: {str(r.error).strip().splitlines()[-1]}", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
