@@ -7,4 +7,18 @@ never torch or ray, so it runs while a sweep is running, anywhere the files are.
 
 from .load import AnalysisError, Results, Sweep, load_sweeps
 
-__all__ = ["AnalysisError", "Results", "Sweep", "load_sweeps"]
+__all__ = ["AnalysisError", "Results", "Sweep", "comparison_markdown", "load_sweeps"]
+
+
+def comparison_markdown(paths, metric: str = "test/success_rate") -> str:
+    """The main comparison table(s) of the given sweep folders as Markdown, plus warnings and the
+    CHER-vs-HER statements; for ``cher_sweep.run`` to print at the end of a sweep. Raises AnalysisError."""
+    from . import report, tables  # noqa: PLC0415 (lazy: keeps `import analysis` light)
+
+    parts = []
+    for a in report.analyse(load_sweeps(paths), metric, reps=1000):
+        parts += [f"{a.name}:", ""]
+        if a.curves:
+            parts.append(tables.to_markdown(a.summary))
+        parts += [f"- {s}" for s in a.statements] + [f"warning: {w}" for w in a.warnings] + [""]
+    return "\n".join(parts)

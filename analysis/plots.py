@@ -24,6 +24,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+from matplotlib.ticker import MaxNLocator  # noqa: E402
 import numpy as np  # noqa: E402
 
 from cher_sweep import metrics as M  # noqa: E402
@@ -89,9 +90,10 @@ def _style(ax, env: str, metric: str, first: bool) -> None:
     if metric.endswith("success_rate"):
         ax.set_ylim(-0.03, 1.03)
     ax.grid(alpha=0.3)
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
 
 
-def _legend(fig, axes) -> None:
+def _legend(fig, axes, panel_cols: int = 1) -> None:
     handles, labels = {}, []
     for ax in axes:
         for h, lab in zip(*ax.get_legend_handles_labels()):
@@ -99,8 +101,9 @@ def _legend(fig, axes) -> None:
                 handles[lab] = h
                 labels.append(lab)
     if labels:
-        fig.legend([handles[lab] for lab in labels], labels, loc="lower center", ncol=min(len(labels), 5),
-                   frameon=False, bbox_to_anchor=(0.5, -0.02 - 0.035 * ((len(labels) - 1) // 5)))
+        ncol = max(1, min(len(labels), 2 * panel_cols if max(map(len, labels)) > 12 else 3 * panel_cols))
+        fig.legend([handles[lab] for lab in labels], labels, loc="upper center", ncol=ncol, frameon=False,
+                   bbox_to_anchor=(0.5, 0.0), fontsize=9)
 
 
 def plot_curves(curves: Sequence[ConfigCurve], base: Path, metric: str = M.TEST_SUCCESS,
@@ -121,8 +124,8 @@ def fig_curves(curves: Sequence[ConfigCurve], metric: str = M.TEST_SUCCESS, titl
         _style(ax, env, metric, i == 0)
     if title:
         fig.suptitle(title, fontsize=11)
-    fig.tight_layout(rect=(0, 0.06, 1, 1))
-    _legend(fig, axes)
+    fig.tight_layout()
+    _legend(fig, axes, min(len(axes), 3))
     return fig
 
 
@@ -150,8 +153,8 @@ def fig_ablation(curves: Sequence[ConfigCurve], metric: str = M.TEST_SUCCESS, me
         _style(ax, env, metric, i == 0)
     if title:
         fig.suptitle(title, fontsize=11)
-    fig.tight_layout(rect=(0, 0.06, 1, 1))
-    _legend(fig, axes)
+    fig.tight_layout()
+    _legend(fig, axes, min(len(axes), 3))
     return fig
 
 
@@ -191,9 +194,12 @@ def fig_selection(snaps: Sequence[dict[str, np.ndarray]], title: str = ""):
     for k, (s, ax) in enumerate(zip(snaps, axes)):
         cand, des = proj[2 * k], proj[2 * k + 1]
         sel = np.asarray(s["selected"], bool)
-        ax.scatter(des[:, 0], des[:, 1], s=14, c="#2ca02c", marker="x", label="desired goals", zorder=2)
+        # Transitions of one episode share its desired goal: say how many distinct ones there are.
+        n_des = len(np.unique(np.round(np.asarray(s["desired"], float), 6), axis=0))
         ax.scatter(cand[~sel, 0], cand[~sel, 1], s=12, c="#b0b0b0", label="candidates", zorder=1)
-        ax.scatter(cand[sel, 0], cand[sel, 1], s=14, c="#d62728", label="selected", zorder=3)
+        ax.scatter(cand[sel, 0], cand[sel, 1], s=14, c="#d62728", label="selected", zorder=2)
+        ax.scatter(des[:, 0], des[:, 1], s=22, c="#2ca02c", marker="x", label=f"desired goals ({n_des} distinct)",
+                   zorder=3)
         ax.set_title(f"epoch {int(s['epoch'])}  ({sel.sum()}/{len(sel)} selected)", fontsize=10)
         ax.set_xlim(lo[0], hi[0])
         ax.set_ylim(lo[1], hi[1])

@@ -159,7 +159,7 @@ def write_report(analyses: Sequence[SweepAnalysis], out: Path, metric: str = M.T
               f"- spec: `{s.meta.get('spec_file', '?')}`; scale: **{scale}**; "
               f"workers: {', '.join(map(str, workers)) or '?'}",
               f"- {s.n_trial_dirs} trials, {n_runs} runs (trial × seed)",
-              f"- versions: {vers}", ""]
+              f"- versions: {vers}" + (f"; git commit {s.meta['git_commit']}" if s.meta.get("git_commit") else ""), ""]
         if a.warnings:
             L += [f"> **warning:** {w}" + "  " for w in a.warnings] + [""]
         if not a.curves:

@@ -154,6 +154,17 @@ def _label(curves: list[ConfigCurve], cols: Sequence[str]) -> None:
             vals = {fmt_value(c.key[f]) for c in cs}
             if len(vals) > 1 and f not in vs:
                 vs.append(f)
+    # Drop a factor that the ones before it already determine (the paper variant brings its own λ
+    # schedule: "variant=paper" says it all).
+    for (sw, m), vs in varying.items():
+        cs = [c for c in curves if c.sweep == sw and c.method == m]
+        kept: list[str] = []
+        for f in vs:
+            before = {tuple(fmt_value(c.key[k]) for k in kept) for c in cs}
+            after = {tuple(fmt_value(c.key[k]) for k in kept + [f]) for c in cs}
+            if len(after) > len(before):
+                kept.append(f)
+        vs[:] = [f for f in factor_cols if f in kept]
     for c in curves:
         fs = [f for f in factor_cols if f in varying[(c.sweep, c.method)]]
         c.factors = {f: c.key[f] for f in fs}

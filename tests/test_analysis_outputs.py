@@ -117,7 +117,7 @@ def test_selection_scatter_early_and_late(fetch):
     fig = fig_selection(snaps)
     assert len(fig.axes) == 2 and fig.axes[1].get_title().startswith("epoch 10")
     colours = [tuple(np.round(c.get_facecolor()[0][:3], 2)) for c in fig.axes[0].collections]
-    assert len(colours) == 3  # desired, candidates, selected
+    assert len(colours) == 3  # candidates, selected, desired
     plt.close(fig)
 
 
@@ -131,3 +131,9 @@ def test_project_2d():
     (q, r), labels = project_2d([hi[:30], hi[30:]])
     assert q.shape == (30, 2) and r.shape == (20, 2) and labels[0].startswith("PC1")
     assert np.var(np.r_[q, r][:, 0]) > np.var(np.r_[q, r][:, 1])
+
+
+def test_comparison_markdown_for_the_sweep_cli(fetch):
+    from analysis import comparison_markdown
+    text = comparison_markdown(fetch)
+    assert text.startswith("fetchreach:") and "| FetchReach-v4 | CHER |" in text and "P(CHER > HER)" in text
