@@ -47,9 +47,6 @@ def main(argv: list[str] | None = None) -> int:
     except AnalysisError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
-    except KeyError as e:
-        print(f"error: --metric: {e.args[0]}", file=sys.stderr)
-        return 2
 
     out = Path(a.out)
     do_tables = not a.figures_only

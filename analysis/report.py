@@ -23,7 +23,7 @@ import pandas as pd
 from cher_sweep import metrics as M
 
 from . import plots, tables
-from .load import Results, Sweep, iter_snapshot_runs, load_snapshot
+from .load import AnalysisError, Results, Sweep, iter_snapshot_runs, load_snapshot
 
 
 @dataclass
@@ -50,7 +50,7 @@ def analyse(results: Results, metric: str = M.TEST_SUCCESS, rng: np.random.Gener
     df = results.frame
     if metric not in df.columns or df[metric].isna().all():
         have = [c for c in df.columns if "/" in c or c in (M.ENV_STEPS, M.TIME_S)]
-        raise KeyError(f"metric {metric!r} not in the results; have: {', '.join(have)}")
+        raise AnalysisError(f"--metric: {metric!r} is not in the results; have: {', '.join(have)}")
     out = []
     for s in results.sweeps:
         d = df[df["sweep"] == s.name]

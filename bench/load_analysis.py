@@ -38,9 +38,10 @@ def main() -> None:
     try:
         if not (sweep / "sweep.json").exists():
             t0 = time.perf_counter()
-            # A λ0 × env × method grid, one seed per trial, like a grid sweep.
-            trials = [TrialSpec(env=ENVS[i % 5], method=("her", "cher")[(i // 5) % 2], seeds=(i % 5,),
-                                cher={"lambda0": [0.0, 0.5, 1.0, 2.0][(i // 10) % 4]}) for i in range(a.trials)]
+            # A grid sweep, one seed per trial: 5 envs × (HER + CHER at 4 λ0 values) × trials/25 seeds.
+            configs = [("her", {})] + [("cher", {"lambda0": v}) for v in (0.0, 0.5, 1.0, 2.0)]
+            trials = [TrialSpec(env=ENVS[i % 5], method=configs[(i // 5) % 5][0], cher=configs[(i // 5) % 5][1],
+                                seeds=(i // 25,)) for i in range(a.trials)]
             make_sweep(root, name, trials, epochs=a.epochs)
             print(f"wrote {a.trials} trials × {a.epochs} epochs in {time.perf_counter() - t0:.1f}s: {sweep}")
         t0 = time.perf_counter()

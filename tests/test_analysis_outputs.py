@@ -85,7 +85,7 @@ def test_cli_bad_metric_and_format(fetch, tmp_path, capsys):
     assert main([str(fetch), "--metric", "test/nope", "--out", str(tmp_path)]) == 2
     assert main([str(fetch), "--format", "md,xls", "--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert err[0].startswith("error: --metric: metric 'test/nope' not in the results")
+    assert err[0].startswith("error: --metric: 'test/nope' is not in the results; have: ")
     assert err[1].startswith("error: --format:")
 
 
