@@ -522,37 +522,46 @@ def _trainable(spec: SweepSpec):
     return tune.with_resources(train_trial, {"cpu": spec.resources["cpu"], "gpu": spec.resources["gpu"]})
 
 
+def search_components(spec: SweepSpec) -> dict[str, Any]:
+    """metric, mode, num_samples, search_alg and scheduler of the sweep's TuneConfig.
+
+    Grid: every point × seed once, FIFO. Search: OptunaSearch (TPE, seeded) over seed groups;
+    ASHA or the median stopping rule prune on the reported metric, which is the seed median."""
+    out: dict[str, Any] = {"metric": M.TEST_SUCCESS, "mode": "max", "num_samples": 1, "search_alg": None,
+                           "scheduler": None}
+    s = spec.search
+    if s is None:
+        return out
+    import optuna  # noqa: PLC0415
+    from ray.tune.search.optuna import OptunaSearch  # noqa: PLC0415
+    epochs = spec.train_config(spec.points[0], 0).epochs
+    out.update(metric=s.metric, mode=s.mode, num_samples=s.num_samples,
+               search_alg=OptunaSearch(sampler=optuna.samplers.TPESampler(seed=s.seed)))
+    if s.pruner == "asha":
+        from ray.tune.schedulers import ASHAScheduler  # noqa: PLC0415
+        out["scheduler"] = ASHAScheduler(time_attr="training_iteration", max_t=epochs,
+                                         grace_period=min(s.grace_period, epochs), reduction_factor=s.reduction_factor)
+    elif s.pruner == "median":
+        from ray.tune.schedulers import MedianStoppingRule  # noqa: PLC0415
+        out["scheduler"] = MedianStoppingRule(time_attr="training_iteration", grace_period=s.grace_period,
+                                              min_samples_required=3)
+    return out
+
+
 def build_tuner(spec: SweepSpec, storage: str, max_concurrent: int | None = None,
                 extra_config: Mapping[str, Any] | None = None, verbose: int | None = None):
-    """The Tuner of a sweep. Grid: every point × seed, FIFO. Search: OptunaSearch (TPE) over seed
-    groups, pruned by ASHA / the median rule on the seed-median metric."""
+    """The Tuner of a sweep (see search_components); results under <storage>/<spec.name>/."""
     from ray import tune  # noqa: PLC0415
 
     from . import trainable as T  # noqa: PLC0415
-    epochs = spec.train_config(spec.points[0], 0).epochs
-    search_alg = scheduler = None
-    metric, mode, num_samples = M.TEST_SUCCESS, "max", 1
-    if spec.search is not None:
-        import optuna  # noqa: PLC0415
-        from ray.tune.search.optuna import OptunaSearch  # noqa: PLC0415
-        s = spec.search
-        metric, mode, num_samples = s.metric, s.mode, s.num_samples
-        search_alg = OptunaSearch(sampler=optuna.samplers.TPESampler(seed=s.seed))
-        if s.pruner == "asha":
-            from ray.tune.schedulers import ASHAScheduler  # noqa: PLC0415
-            scheduler = ASHAScheduler(time_attr="training_iteration", max_t=epochs,
-                                      grace_period=min(s.grace_period, epochs), reduction_factor=s.reduction_factor)
-        elif s.pruner == "median":
-            from ray.tune.schedulers import MedianStoppingRule  # noqa: PLC0415
-            scheduler = MedianStoppingRule(time_attr="training_iteration", grace_period=s.grace_period,
-                                           min_samples_required=3)
-    tune_config = tune.TuneConfig(metric=metric, mode=mode, search_alg=search_alg, scheduler=scheduler,
-                                  num_samples=num_samples, max_concurrent_trials=max_concurrent,
+    tune_config = tune.TuneConfig(**search_components(spec), max_concurrent_trials=max_concurrent,
                                   trial_dirname_creator=T.trial_dirname)
     run_config = tune.RunConfig(
         name=spec.name, storage_path=storage, stop=spec.stop or None,
         failure_config=tune.FailureConfig(max_failures=spec.max_failures),
         checkpoint_config=tune.CheckpointConfig(num_to_keep=2),
+        # Trial artifacts (curves.csv, provenance.json, snapshots) live in the trial's working
+        # directory and reach storage on every checkpoint, from any node.
         sync_config=tune.SyncConfig(sync_artifacts=True),
         callbacks=[T.ResumableCSVLogger(), T.ResumableJsonLogger()],
         verbose=verbose,

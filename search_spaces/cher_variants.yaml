@@ -1,0 +1,20 @@
+name: cher_variants
+description: >
+  The authors' code against the paper's equations (ALGORITHM.md B5), one switch at a time from
+  the authors' variant, then all of them (cher.variant = paper): coverage quirk off, self-coverage,
+  a K = 7 graph, RBF proximity to the desired goal, the per-episode and the no-reset per-call
+  lambda schedules, plain-HER normaliser samples. HandReach and Pen (lambda0 = 1), 5 seeds:
+  9 variants x 2 envs x 5 seeds = 90 trials. Laptop scale: about 1-2 min per trial, about
+  1.5-2 h on this 2-core machine.
+scale: laptop
+base:
+  method: cher
+grid:
+  - {env: &envs [HandReach-v3, HandManipulatePenRotate-v1], cher.variant: [authors, paper]}
+  - {env: *envs, cher.coverage_quirk: [false]}
+  - {env: *envs, cher.self_similarity: [true]}
+  - {env: *envs, cher.graph_k: [7]}
+  - {env: *envs, cher.proximity: [rbf_to_desired]}
+  - {env: *envs, cher.lambda_schedule: [per_episode, per_call]}
+  - {env: *envs, cher.select_normalizer: [false]}
+seeds: 5

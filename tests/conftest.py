@@ -1,0 +1,85 @@
+"""Shared fixtures: a 2-CPU local Ray on loopback for the `ray` tests; helpers for the processes
+those tests start (ended by PID, never by name)."""
+
+from __future__ import annotations
+
+import os
+import signal
+import time
+from pathlib import Path
+
+import pytest
+
+# Keep every Ray these tests start on 127.0.0.1 (by default it listens on all interfaces).
+os.environ.setdefault("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "0")
+
+
+@pytest.fixture(scope="module")
+def ray_start_2_cpus():
+    """A local 2-CPU Ray for one test module (Tune's `ray_start_2_cpus` fixture, module-scoped:
+    starting Ray costs ~3 s)."""
+    import ray
+
+    if ray.is_initialized():
+        ray.shutdown()
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    yield
+    ray.shutdown()
+
+
+# --------------------------------------------------------------------------------------
+# processes, by PID
+
+
+def _stat(pid: int) -> tuple[int, int, int] | None:
+    """(ppid, session id, start time) of a live process, from /proc; None if it is gone or a zombie."""
+    try:
+        raw = Path(f"/proc/{pid}/stat").read_text()
+    except (FileNotFoundError, ProcessLookupError, PermissionError):
+        return None
+    fields = raw[raw.rindex(")") + 2:].split()  # after "pid (comm) ": state, ppid, pgrp, session, ...
+    if fields[0] in ("Z", "X"):
+        return None
+    return int(fields[1]), int(fields[3]), int(fields[19])
+
+
+def process_tree(root: int) -> dict[int, int]:
+    """{pid: start time} of root, its descendants, and every process of root's session
+    (root was started with start_new_session=True, so its session id is its PID). Record this
+    *before* killing root: once it is dead its children are re-parented and the chain is lost."""
+    procs = {}
+    for d in Path("/proc").iterdir():
+        if d.name.isdigit():
+            st = _stat(int(d.name))
+            if st is not None:
+                procs[int(d.name)] = st
+    keep = {p for p, (_pp, sid, _t) in procs.items() if sid == root}
+    keep.add(root)
+    grew = True
+    while grew:
+        new = {p for p, (pp, _sid, _t) in procs.items() if pp in keep} - keep
+        keep |= new
+        grew = bool(new)
+    return {p: procs[p][2] for p in keep if p in procs}
+
+
+def end_processes(recorded: dict[int, int], grace_s: float = 5.0) -> list[int]:
+    """SIGTERM, then SIGKILL, each recorded PID that is still the same process (same start
+    time, so a reused PID is never hit). Returns the PIDs that had to be ended."""
+    alive = [p for p, t in recorded.items() if (st := _stat(p)) is not None and st[2] == t]
+    for p in alive:
+        try:
+            os.kill(p, signal.SIGTERM)
+        except ProcessLookupError:
+            pass
+    deadline = time.time() + grace_s
+    while time.time() < deadline and any((st := _stat(p)) is not None and st[2] == recorded[p] for p in alive):
+        time.sleep(0.1)
+    for p in alive:
+        st = _stat(p)
+        if st is not None and st[2] == recorded[p]:
+            try:
+                os.kill(p, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+    return alive

@@ -1,0 +1,198 @@
+"""Spec validation and --dry-run: no Ray is started here (fast, part of `make test`)."""
+
+from __future__ import annotations
+
+import math
+import textwrap
+from pathlib import Path
+
+import pytest
+
+from cher_sweep import run
+from cher_sweep.config import ConfigError
+from cher_sweep.sweep import SpecError, load_spec, plan
+
+ROOT = Path(__file__).resolve().parents[1]
+SPECS = sorted((ROOT / "search_spaces").glob("*.yaml"))
+
+GOOD = """
+name: t
+scale: smoke
+base: {env: FetchReach-v4}
+grid:
+  method: [her, cher]
+"""
+
+
+def write(tmp_path: Path, text: str, name: str = "spec.yaml") -> Path:
+    p = tmp_path / name
+    p.write_text(textwrap.dedent(text))
+    return p
+
+
+def cli_error(capsys, argv: list[str]) -> str:
+    rc = run.main(argv)
+    err = capsys.readouterr().err
+    assert rc == 2, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: "), err
+    assert "Traceback" not in err
+    return lines[0]
+
+
+# ---- every shipped spec is valid ------------------------------------------------------
+
+@pytest.mark.parametrize("path", SPECS, ids=[p.stem for p in SPECS])
+def test_shipped_specs_validate(path):
+    spec = load_spec(path)
+    assert spec.description.strip(), "each spec says what it runs and how long it takes"
+    assert spec.name == path.stem
+    for scale in ("paper", "laptop", "smoke"):
+        load_spec(path, scale=scale)
+
+
+def test_expected_shipped_specs():
+    names = {p.stem for p in SPECS}
+    assert {"fetchreach", "baselines", "lambda0", "fixed_lambda", "eta", "cher_variants", "optuna", "smoke"} <= names
+
+
+def test_fetchreach_and_baselines_shapes():
+    fr = load_spec(ROOT / "search_spaces/fetchreach.yaml")
+    assert sorted(p["method"] for p in fr.points) == ["cher", "ddpg", "her", "herebp"]
+    assert fr.seeds == [0, 1, 2, 3, 4]
+    bl = load_spec(ROOT / "search_spaces/baselines.yaml")
+    assert len(bl.points) == 16 and len(bl.trials()) == 80
+    lam = {p["env"]: bl.train_config(p, 0).cher.lambda0 for p in bl.points if p["method"] == "cher"}
+    assert lam["HandManipulateBlockRotateXYZ-v1"] == 0.0  # Fig. 3
+    assert all(v == 1.0 for e, v in lam.items() if "Block" not in e)
+
+
+def test_fixed_lambda_includes_inf():
+    fl = load_spec(ROOT / "search_spaces/fixed_lambda.yaml")
+    vals = {fl.train_config(p, 0).cher.fixed_lambda for p in fl.points}
+    assert math.inf in vals
+    assert all(fl.train_config(p, 0).cher.lambda_schedule == "fixed" for p in fl.points)
+
+
+def test_grid_union_and_overrides(tmp_path):
+    p = write(tmp_path, """
+        name: u
+        scale: smoke
+        base: {method: cher}
+        grid:
+          - {cher.lambda0: [0, 1]}
+          - {cher.coverage_quirk: [false]}
+          - {cher.lambda0: [1]}          # a repeat of a point above, dropped
+        seeds: 3
+    """)
+    spec = load_spec(p, sets=["epochs=1", "cher.eta=0.001"])
+    assert spec.points == [{"cher.lambda0": 0}, {"cher.lambda0": 1}, {"cher.coverage_quirk": False}]
+    assert spec.seeds == [0, 1, 2]
+    cfg = spec.train_config(spec.points[2], 2)
+    assert (cfg.epochs, cfg.cher.eta, cfg.cher.coverage_quirk, cfg.seed, cfg.scale) == (1, 0.001, False, 2, "smoke")
+    assert len(spec.trials()) == 9
+    assert load_spec(p, scale="laptop").train_config({}, 0).cycles == 10
+
+
+def test_search_block(tmp_path):
+    p = write(tmp_path, """
+        name: s
+        scale: smoke
+        base: {method: cher}
+        seeds: [3, 4, 5]
+        search:
+          num_samples: 4
+          seeds_per_trial: 2
+          pruner: median
+          space:
+            cher.lambda0: {type: loguniform, low: 0.01, high: 10}
+            cher.m: {type: int, low: 2, high: 4}
+            cher.variant: {type: choice, values: [authors, paper]}
+    """)
+    spec = load_spec(p)
+    assert spec.search.seeds_per_trial == 2 and spec.trial_seed_groups == [[3, 4]]
+    assert len(spec.trials()) == 4
+
+
+# ---- ten kinds of bad spec, through the CLI ---------------------------------------------
+
+BAD = {
+    "unknown key": ("gird: {method: [her]}\nname: t\n", "gird: got {'method': ['her']}; unknown key (did you mean 'grid'?)"),
+    "wrong type": (GOOD + "  epochs: [ten]\n", "grid.epochs: got 'ten'; allowed: an integer"),
+    "negative lambda0": (GOOD + "  cher.lambda0: [1, -0.5]\n", "grid.cher.lambda0: got -0.5; allowed: a value in [0.0, inf]"),
+    "unknown env": (GOOD.replace("FetchReach-v4", "FetchRech-v4"),
+                    "base.env: got 'FetchRech-v4'; allowed: a gymnasium-robotics goal env id"),
+    "unknown method": (GOOD.replace("[her, cher]", "[her, chr]"),
+                       "grid.method: got 'chr'; allowed: ddpg | her | cher | herebp (did you mean 'cher'?)"),
+    "empty grid": (GOOD.replace("[her, cher]", "[]"), "grid.method: got []; allowed: a non-empty list of values"),
+    "empty grid mapping": ("name: t\ngrid: {}\n", "grid: got {}; allowed: a mapping of dotted keys to non-empty lists"),
+    "low > high": ("""
+name: t
+search:
+  space:
+    cher.lambda0: {type: uniform, low: 2, high: 1}
+""", "search.space.cher.lambda0.low: got 2; allowed: low < high (high = 1)"),
+    "invalid YAML": ("name: t\ngrid: {method: [her\n", "invalid YAML at line"),
+    "seeds not integers": (GOOD + "seeds: [0, one]\n", "seeds: got [0, 'one']; allowed: a list of integers ≥ 0"),
+    "search bound out of range": ("""
+name: t
+search:
+  space:
+    cher.lambda0: {type: uniform, low: -1, high: 1}
+""", "search.space.cher.lambda0.low: got -1.0; allowed: a value in [0.0, inf]"),
+    "negative base lambda0": ("name: t\nbase: {cher: {lambda0: -1}}\n", "base.cher.lambda0: got -1.0"),
+    "grid with search": (GOOD + "search: {space: {cher.eta: {type: choice, values: [0]}}}\n",
+                         "grid: got {'method': ['her', 'cher']}; not allowed with search"),
+    "seed in base": ("name: t\nbase: {seed: 3}\n", "base.seed: got 3; not a base key; use the spec's `seeds`"),
+}
+
+
+@pytest.mark.parametrize("kind", list(BAD), ids=list(BAD))
+def test_bad_spec_one_line_exit_2(tmp_path, capsys, kind):
+    text, expected = BAD[kind]
+    p = tmp_path / "bad.yaml"
+    p.write_text(text)
+    line = cli_error(capsys, [str(p), "--dry-run"])
+    assert line.startswith(f"error: {p}: "), line
+    assert expected in line, line
+
+
+def test_missing_file(capsys, tmp_path):
+    line = cli_error(capsys, [str(tmp_path / "nope.yaml")])
+    assert line == f"error: {tmp_path / 'nope.yaml'}: no such file"
+
+
+def test_bad_set_override(capsys, tmp_path):
+    p = write(tmp_path, GOOD)
+    line = cli_error(capsys, [str(p), "--set", "cher.lambda0=-1"])
+    assert line == "error: --set: cher.lambda0: got -1.0; allowed: a value in [0.0, inf]"
+    line = cli_error(capsys, [str(p), "--set", "epochs"])
+    assert line.startswith("error: --set: epochs")
+    line = cli_error(capsys, [str(p), "--set", "seed=1"])
+    assert "use the spec's `seeds`" in line
+
+
+def test_load_spec_raises_typed_errors(tmp_path):
+    with pytest.raises(SpecError):
+        load_spec(tmp_path / "missing.yaml")
+    with pytest.raises(ConfigError) as e:
+        load_spec(write(tmp_path, GOOD.replace("[her, cher]", "[her, chr]")))
+    assert e.value.key == "grid.method"
+
+
+# ---- --dry-run -------------------------------------------------------------------------
+
+def test_plan_budgets_without_measuring():
+    spec = load_spec(ROOT / "search_spaces/fetchreach.yaml", scale="laptop")
+    budgets, _ = plan(spec, measure=False)
+    assert len(budgets) == 20
+    b = budgets[0]
+    # laptop FetchReach: 10 epochs × 10 cycles × 2 envs × T=50; 10 × 10 × 40 updates
+    assert (b.env_steps, b.grad_steps, b.test_env_steps) == (10_000, 4_000, 10_000)
+
+
+def test_dry_run_cli(capsys, tmp_path):
+    p = write(tmp_path, GOOD)
+    assert run.main([str(p), "--dry-run", "--set", "epochs=1"]) == 0
+    out = capsys.readouterr().out
+    assert "2 trials" in out and "core-hours" in out and "measured here" in out
