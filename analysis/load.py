@@ -72,7 +72,7 @@ class Sweep:
     n_trial_dirs: int
     trials_without_curves: list[str] = field(default_factory=list)
     errored_trials: list[str] = field(default_factory=list)
-    provenance: dict[str, dict[str, Any]] = field(default_factory=dict)  # trial dir name → provenance.json
+    provenance: dict[str, dict[str, Any]] = field(default_factory=dict)  # trial dir path → provenance.json
     warnings: list[str] = field(default_factory=list)
 
     @property
