@@ -29,6 +29,13 @@ Random draws. Step i of the greedy takes an ordered, uniformly random m-subset o
 C − i remaining candidates. It is generated from uniforms u (S, W, m) drawn up front
 (``greedy_uniforms``) by ``draw_positions``, so a plain-loop oracle can consume the very
 same draws. Steps with m ≥ C − i take all remaining candidates (exact greedy).
+
+Compiled code. The greedy (k dependent steps) and ``draw_positions`` are numba
+``@njit(cache=True)`` functions; the graph stays numpy/scipy (one BLAS product, or a kd-tree
+above DENSE_MAX_CANDIDATES). The first call on a machine compiles them: measured 5–7 s
+on a busy 2-core box (numba's own import adds ~0.3 s to importing this module). The
+machine code is cached in this package's ``__pycache__``; a later process loads it in
+~0.2–0.3 s, so the compile is paid once per machine (and again after this file changes).
 """
 
 from __future__ import annotations
@@ -39,6 +46,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from numba import njit
 from scipy.spatial import cKDTree
 
 from .. import metrics as M
@@ -64,14 +72,11 @@ class Graph:
     cover: (W, C, E) int   candidates covering node j (E = K, or K + 1 with self last)
     sim:   (W, C, E)       sim(cover[w, j, e], j) (Eq. 1)
     sigma: (W,)            RBF bandwidth = mean 1-NN distance (B3)
-    disjoint: bool         each candidate covers a set disjoint from every other's
-                           (K = 1, no self): then gains never interact (fast path)
     """
 
     cover: np.ndarray
     sim: np.ndarray
     sigma: np.ndarray
-    disjoint: bool
 
 
 def _sqdist(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -189,7 +194,7 @@ def build_graph(X: np.ndarray, K: int = 1, self_similarity: bool = False) -> Gra
     if self_similarity:
         idx = np.concatenate([idx, np.broadcast_to(np.arange(C)[None, :, None], (W, C, 1))], -1)
         sim = np.concatenate([sim, np.ones((W, C, 1))], -1)
-    return Graph(cover=idx, sim=sim, sigma=sigma, disjoint=(K == 1 and not self_similarity))
+    return Graph(cover=idx, sim=sim, sigma=sigma)
 
 
 def facility_location(graph: Graph, selected: np.ndarray) -> np.ndarray:
@@ -237,6 +242,28 @@ def greedy_uniforms(rng: np.random.Generator, W: int, C: int, k: int, m: int) ->
     return rng.random((n_random_steps(C, k, m), W, m))
 
 
+@njit(cache=True)
+def _draw_row(u: np.ndarray, n: int, out: np.ndarray, srt: np.ndarray) -> None:
+    """m distinct positions of [0, n) into out[:m] from the m uniforms u (see ``draw_positions``).
+
+    srt (≥ m) is scratch: the draws so far in ascending order.
+    """
+    m = u.shape[0]
+    for q in range(m):
+        # min(): u·N can round up to N for u just below 1.
+        x = min(int(u[q] * (n - q)), n - q - 1)
+        for p in range(q):  # step over the earlier draws in ascending order
+            if x >= srt[p]:
+                x += 1
+        out[q] = x
+        p = q  # insert x into srt[:q]
+        while p > 0 and srt[p - 1] > x:
+            srt[p] = srt[p - 1]
+            p -= 1
+        srt[p] = x
+
+
+@njit(cache=True)
 def draw_positions(u: np.ndarray, C: int) -> np.ndarray:
     """Ordered uniformly random m-subsets of remaining positions from uniforms.
 
@@ -244,43 +271,83 @@ def draw_positions(u: np.ndarray, C: int) -> np.ndarray:
     in [0, C − i). Draw q is the r_q-th (r_q = ⌊u_q·(n − q)⌋) of the positions not yet
     drawn, found by stepping r_q over the earlier draws in ascending order.
     """
-    S, _, m = u.shape
-    n = (C - np.arange(S))[:, None]
-    pos = np.empty(u.shape, np.int64)
-    for q in range(m):
-        # min(): u·N can round up to N for u just below 1.
-        x = np.minimum((u[..., q] * (n - q)).astype(np.int64), n - q - 1)
-        if q:
-            prev = np.sort(pos[..., :q], axis=-1)
-            for p in range(q):
-                x += x >= prev[..., p]
-        pos[..., q] = x
+    S, W, m = u.shape
+    pos = np.empty((S, W, m), np.int64)
+    srt = np.empty(m, np.int64)
+    for i in range(S):
+        for w in range(W):
+            _draw_row(u[i, w], C - i, pos[i, w], srt)
     return pos
 
 
-def _coverer_lists(graph: Graph) -> tuple[np.ndarray, np.ndarray]:
-    """Invert the graph: for each candidate row r = w·C + i, the nodes it covers.
-
-    Returns J (W·C, Dmax) indices into a flat coverage vector of W·(C + 1) entries and
-    S (W·C, Dmax) their similarities. Padding points at each worker's extra "sink"
-    entry (index w·(C + 1) + C) with sim 0, whose coverage stays 0, so padded slots add
-    max(0, 0 − 0) = 0 to a gain and never collide with a real node in a scatter.
-    """
-    W, C, E = graph.cover.shape
-    wc = np.arange(W)[:, None, None]
-    coverer = (graph.cover + wc * C).ravel()
-    node = np.broadcast_to(wc * (C + 1) + np.arange(C)[None, :, None], graph.cover.shape).ravel()
-    order = np.argsort(coverer, kind="stable")  # keeps nodes in ascending j per coverer
-    cs = coverer[order]
-    counts = np.bincount(coverer, minlength=W * C)
-    starts = np.cumsum(counts) - counts
-    rank = np.arange(cs.size) - starts[cs]
-    dmax = max(1, int(counts.max()))
-    J = np.repeat(np.arange(W) * (C + 1) + C, C)[:, None].repeat(dmax, 1)
-    S = np.zeros((W * C, dmax))
-    J[cs, rank] = node[order]
-    S[cs, rank] = graph.sim.ravel()[order]
-    return J, S
+@njit(cache=True)
+def _greedy_kernel(cover: np.ndarray, sim: np.ndarray, bonus: np.ndarray, u: np.ndarray, k: int,
+                   coverage_quirk: bool) -> np.ndarray:
+    """Compiled body of ``stochastic_greedy``: one worker after another, plain loops."""
+    W, C, E = cover.shape
+    S, _, m = u.shape
+    out = np.empty((W, k), np.int64)
+    # Inverted graph per worker (CSR): the nodes candidate c covers, ascending j (then e),
+    # the order in which a per-node scan (the oracle's) meets them.
+    start = np.empty(C + 1, np.int64)
+    node = np.empty(C * E, np.int64)
+    nsim = np.empty(C * E)
+    fill = np.empty(C, np.int64)
+    cov = np.empty(C)
+    rem = np.empty(C, np.int64)
+    pos = np.empty(C, np.int64)
+    srt = np.empty(max(m, 1), np.int64)
+    for w in range(W):
+        start[:] = 0
+        for j in range(C):
+            for e in range(E):
+                start[cover[w, j, e] + 1] += 1
+        for c in range(C):
+            start[c + 1] += start[c]
+        fill[:] = start[:C]
+        for j in range(C):
+            for e in range(E):
+                c = cover[w, j, e]
+                node[fill[c]] = j
+                nsim[fill[c]] = sim[w, j, e]
+                fill[c] += 1
+        cov[:] = 0.0
+        for p in range(C):
+            rem[p] = p
+        for i in range(k):
+            n = C - i
+            if i < S:
+                _draw_row(u[i, w], n, pos, srt)
+                mi = m
+            else:  # m ≥ n: exact greedy over all remaining, in position order
+                for p in range(n):
+                    pos[p] = p
+                mi = n
+            best = -np.inf
+            win = -1
+            for q in range(mi):
+                c = rem[pos[q]]
+                gain = 0.0
+                for t in range(start[c], start[c + 1]):
+                    d = nsim[t] - cov[node[t]]
+                    if d > 0.0:
+                        gain += d
+                score = gain + bonus[w, c]
+                if score > best:  # strict: the first maximum is the running best
+                    best = score
+                    win = q
+                    if coverage_quirk:  # B3 step 3: later draws see this candidate's coverage
+                        for t in range(start[c], start[c + 1]):
+                            if nsim[t] > cov[node[t]]:
+                                cov[node[t]] = nsim[t]
+            c = rem[pos[win]]
+            if not coverage_quirk:  # clean: only the winner covers
+                for t in range(start[c], start[c + 1]):
+                    if nsim[t] > cov[node[t]]:
+                        cov[node[t]] = nsim[t]
+            out[w, i] = c
+            rem[pos[win]] = rem[n - 1]  # swap-remove: the last remaining fills the gap
+    return out
 
 
 def stochastic_greedy(graph: Graph, bonus: np.ndarray, u: np.ndarray, k: int, m: int,
@@ -292,79 +359,26 @@ def stochastic_greedy(graph: Graph, bonus: np.ndarray, u: np.ndarray, k: int, m:
     worker, in selection order.
 
     Step i: the drawn candidates are scored in draw order with the marginal gain
-    F(c | A) = bonus_c + Σ_{j covered by c} max(0, sim_cj − cov_j) (Eq. 6) and the first
-    strict maximum wins (the reference's running best with ``>``).
+    F(c | A) = bonus_c + Σ_{j covered by c} max(0, sim_cj − cov_j) (Eq. 6), summed in
+    ascending j, and the first strict maximum wins (the reference's running best with ``>``).
       coverage_quirk (B3 step 3): each time a candidate becomes the running best, cov
         is overwritten with cov ∨ that candidate's coverage and the rest of the draw is
         scored against it, so cov keeps coverage of candidates never selected.
       clean: all drawn candidates are scored against cov(A); only the winner updates cov.
     The remaining set is an array; the winner is removed by moving the last remaining
     entry into its position (the oracle does the same, so draws map to the same ids).
+
+    Compiled with numba (``@njit(cache=True)``): the loop is sequential by definition
+    (k dependent steps), so it runs as plain loops, not as k numpy steps of ~10 µs
+    overhead each. First call on a machine: a 5–7 s compile (see the module docstring).
     """
     W, C = bonus.shape
-    S = u.shape[0]
-    base = np.arange(W) * C
-    pos = draw_positions(u, C) + base[:, None] if S else None  # (S, W, m) flat positions
-    ar = np.arange(W)
-    last = base + (C - 1)  # flat position of the last remaining entry at step 0
-    rem = np.arange(W * C)  # rem[w·C + p] = flat row (w·C + candidate) at position p
-    out = np.empty((k, W), np.int64)
-    bonus_f = bonus.ravel()
-    take = np.take
-    if graph.disjoint:
-        # Each node has exactly one coverer, so a candidate's gain is its full in-sum
-        # until its nodes get covered, and 0 afterwards — only it can cover them.
-        gain = np.bincount((graph.cover[..., 0] + base[:, None]).ravel(), weights=graph.sim[..., 0].ravel(),
-                           minlength=W * C)
-        score = gain + bonus_f
-        for i in range(k):
-            if i < S:
-                p = pos[i]
-            else:
-                p = base[:, None] + np.arange(C - i)
-            rows = rem[p]
-            sc = score[rows]
-            wsel = sc.argmax(1)  # first maximum = the reference's strict ">" running best
-            wsel += ar * p.shape[1]
-            if coverage_quirk:
-                # Every strict prefix maximum was the running best at its turn and covered
-                # its nodes; with disjoint coverage that only zeroes its own gain.
-                prev = np.empty_like(sc)
-                prev[:, 0] = -np.inf
-                np.maximum.accumulate(sc[:, :-1], 1, out=prev[:, 1:])
-                t = rows[sc > prev]
-                score[t] = bonus_f[t]
-            out[i] = take(rows, wsel)
-            rem[take(p, wsel)] = rem[last - i]  # swap-remove: the last remaining fills the gap
-        return out.T - base[:, None]
-
-    J, Sim = _coverer_lists(graph)
-    cov = np.zeros(W * (C + 1))
-    for i in range(k):
-        n = C - i
-        p = pos[i] if i < S else base[:, None] + np.arange(n)
-        rows = rem[p]  # (W, m_i)
-        if coverage_quirk:
-            best = np.full(W, -np.inf)
-            win = np.zeros(W, np.int64)
-            for q in range(rows.shape[1]):  # sequential by definition: later draws see the running best's cov
-                r = rows[:, q]
-                j, s = J[r], Sim[r]
-                cj = cov[j]
-                sc = np.maximum(s - cj, 0.0).sum(1) + bonus_f[r]
-                better = sc > best
-                cov[j] = np.where(better[:, None], np.maximum(cj, s), cj)
-                best = np.where(better, sc, best)
-                win[better] = q
-        else:
-            j, s = J[rows], Sim[rows]  # (W, m_i, Dmax)
-            cj = cov[j]
-            sc = np.maximum(s - cj, 0.0).sum(-1) + bonus_f[rows]
-            win = sc.argmax(1)
-            cov[j[ar, win]] = np.maximum(cj[ar, win], s[ar, win])
-        out[i] = rows[ar, win]
-        rem[p[ar, win]] = rem[last - i]
-    return out.T - base[:, None]
+    want = (n_random_steps(C, k, m), W, m)
+    if not 0 <= k <= C or u.shape != want:  # the compiled loop does not check bounds
+        raise ValueError(f"stochastic_greedy: k = {k} of C = {C}, u {u.shape}; need u {want}")
+    u = np.ascontiguousarray(u, np.float64)
+    return _greedy_kernel(np.ascontiguousarray(graph.cover, np.int64), np.ascontiguousarray(graph.sim, np.float64),
+                          np.ascontiguousarray(bonus, np.float64), u, k, bool(coverage_quirk))
 
 
 def top_k(signed: np.ndarray, k: int) -> np.ndarray:
