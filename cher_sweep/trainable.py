@@ -29,6 +29,7 @@ from __future__ import annotations
 import csv
 import hashlib
 import json
+import logging
 import math
 import os
 import platform
@@ -199,6 +200,8 @@ class InjectedFailure(RuntimeError):
 
 def train_trial(config: dict) -> None:
     """Tune function trainable: config → Learners (one per seed) → per-epoch report + checkpoint."""
+    # One "Checkpoint successfully created" line per trial and epoch would drown the progress table.
+    logging.getLogger("ray.train._internal.storage").setLevel(logging.WARNING)
     ctx = tune.get_context()
     trial_id = ctx.get_trial_id()
     sweep = str(config.get("sweep", ""))
