@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import difflib
 import itertools
+import os
 import json
 import math
 import re
@@ -768,14 +769,18 @@ def plan(spec: SweepSpec, measure: bool = True) -> tuple[list[TrialBudget], list
             notes.append(f"measured here: {env_id} {1e3 * t:.3f} ms per env step")
         for (key, b), t in rates.upd.items():
             notes.append(f"measured here: update of batch {b} (obs {key[0]}, goal {key[1]}) {1e3 * t:.2f} ms")
+        sel: dict[tuple, list[float]] = {}
         for skey, t in rates.sel.items():
             if skey[0] == "cher" and t:
-                notes.append(f"measured here: CHER selection, {skey[1]}, {skey[2]} worker(s) {1e3 * t:.2f} ms per call")
+                sel.setdefault((skey[1], skey[2]), []).append(1e3 * t)
+        for (env_id, w), ts in sel.items():
+            span = f"{min(ts):.2f}" if len(ts) == 1 else f"{min(ts):.2f}–{max(ts):.2f}"
+            notes.append(f"measured here: CHER selection, {env_id}, {w} worker(s) {span} ms per call")
+        notes.append(f"load average {os.getloadavg()[0]:.2f} while measuring (other load slows these rates)")
     return out, notes
 
 
 def format_plan(spec: SweepSpec, budgets: list[TrialBudget], notes: list[str], cpus: int | None = None) -> str:
-    import os  # noqa: PLC0415
     keys: list[str] = []
     for b in budgets:
         keys += [k for k in b.point if k not in keys and k not in ("env", "method")]
