@@ -6,6 +6,8 @@ STAMP := $(VENV)/.installed
 SPEC ?= search_spaces/fetchreach.yaml
 SCALE ?= laptop
 RESULTS ?= results
+# Extra cher_sweep.run options, e.g. ARGS=--resume or ARGS=--overwrite.
+ARGS ?=
 export RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER := 0
 
 .PHONY: install test test-all test-heavy bench-sb3 smoke sweep ablation tables figures report bench clean
@@ -31,15 +33,15 @@ test-heavy: $(STAMP)
 	$(PY) -m pytest -q -m "slow or ray"
 
 smoke: $(STAMP)
-	$(PY) -m cher_sweep.run search_spaces/smoke.yaml --scale smoke
+	$(PY) -m cher_sweep.run search_spaces/smoke.yaml --scale smoke $(ARGS)
 
 sweep: $(STAMP)
-	$(PY) -m cher_sweep.run $(SPEC) --scale $(SCALE)
+	$(PY) -m cher_sweep.run $(SPEC) --scale $(SCALE) $(ARGS)
 
 # The paper's ablations (Fig. 4, 5 and the learning pace η), then their tables.
 ablation: $(STAMP)
 	for s in lambda0 fixed_lambda eta; do \
-	  $(PY) -m cher_sweep.run search_spaces/$$s.yaml --scale $(SCALE) || exit $$?; \
+	  $(PY) -m cher_sweep.run search_spaces/$$s.yaml --scale $(SCALE) --storage $(RESULTS) $(ARGS) || exit $$?; \
 	  $(PY) -m analysis $(RESULTS)/$$s --out reports/$$s --format md,csv,tex || exit $$?; \
 	done
 

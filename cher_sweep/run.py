@@ -8,8 +8,11 @@ results under <storage>/<name>/ and ends with where they are and a comparison ta
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import os
+import subprocess
 import sys
+import tempfile
 
 from .config import ConfigError
 from .sweep import SpecError, load_spec
@@ -54,6 +57,24 @@ def _init_ray(address: str | None, num_cpus: int | None) -> bool:
     os.environ.setdefault("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "0")
     ray.init(num_cpus=num_cpus, include_dashboard=False, log_to_driver=True)
     return True
+
+
+def comparison_table(exp: str, metric: str) -> str | None:
+    """The sweep's tables from `python -m analysis` (a subprocess: nothing imports analysis), or
+    None when it is unavailable or fails; its files go to a temporary folder (`make tables` keeps them)."""
+    if "://" in exp or importlib.util.find_spec("analysis") is None:
+        return None
+    with tempfile.TemporaryDirectory() as out:
+        try:
+            r = subprocess.run([sys.executable, "-m", "analysis", exp, "--tables-only", "--format", "md",
+                                "--metric", metric, "--out", out], capture_output=True, text=True, timeout=600)
+        except (OSError, subprocess.SubprocessError):
+            return None
+    if r.returncode != 0 or not r.stdout.strip():
+        return None
+    if r.stderr.strip():
+        print(r.stderr.strip(), file=sys.stderr)
+    return r.stdout.rstrip()
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -103,7 +124,7 @@ def main(argv: list[str] | None = None) -> int:
 
     metric = spec.search.metric if spec.search else "test/success_rate"
     print()
-    print(S.summary(results, metric))
+    print(comparison_table(exp, metric) or S.summary(results, metric))
     print(f"\nresults: {exp}")
     errors = [r for r in results if r.error is not None]
     # Grid trials end at their planned epoch unless a stop criterion ends them (search: pruning does).

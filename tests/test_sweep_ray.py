@@ -39,7 +39,8 @@ def test_smoke_spec_end_to_end(ray_start_2_cpus, tmp_path, capsys):
     out = capsys.readouterr().out
     assert rc == 0, out
     exp = storage / "smoke"
-    assert f"results: {exp}" in out and "median test/success_rate" in out
+    assert f"results: {exp}" in out
+    assert "final median" in out or "median test/success_rate" in out  # analysis' table, or the built-in one
 
     sweep = json.loads((exp / "sweep.json").read_text())
     assert {"name", "description", "scale", "spec_file", "spec", "versions"} <= set(sweep)
