@@ -37,9 +37,9 @@ from __future__ import annotations
 
 import difflib
 import itertools
-import os
 import json
 import math
+import os
 import re
 import time
 from dataclasses import dataclass, field
@@ -49,7 +49,7 @@ from typing import Any, Mapping
 import yaml
 
 from . import metrics as M
-from .config import ConfigError, TrainConfig, _deep_merge, env_family, flatten, unflatten
+from .config import ConfigError, TrainConfig, _deep_merge, flatten, unflatten
 
 
 class SpecError(ValueError):

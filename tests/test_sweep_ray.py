@@ -147,3 +147,35 @@ def test_optuna_seed_groups_with_asha(ray_start_2_cpus, tmp_path):
             assert float(p[f"seed_min/{M.TEST_MEAN_Q}"]) == pytest.approx(min(per_seed))
             assert p["n_seeds"] == "2"
     assert len(suggested) == 3
+
+
+class _FakeTrial:
+    """What the loggers touch of a Tune Trial (no Ray needed)."""
+
+    checkpoint = None
+    config: dict = {}
+
+    def __init__(self, path: Path):
+        self.local_path = str(path)
+
+    def init_local_path(self):
+        Path(self.local_path).mkdir(parents=True, exist_ok=True)
+
+
+def test_loggers_drop_rows_past_the_restored_epoch(tmp_path):
+    from cher_sweep.trainable import ResumableCSVLogger, ResumableJsonLogger
+
+    trial = _FakeTrial(tmp_path)
+    first = ResumableCSVLogger(), ResumableJsonLogger()
+    for e in range(1, 6):  # a driver that logged epochs 1..5, then died
+        for cb in first:
+            cb.log_trial_result(e, trial, {"epoch": e, "training_iteration": e, "x": e * 10})
+    # The resumed driver restores from the checkpoint of epoch 2; its first result is epoch 3.
+    second = ResumableCSVLogger(), ResumableJsonLogger()
+    for e in (3, 4):
+        for cb in second:
+            cb.log_trial_result(e, trial, {"training_iteration": e, "epoch": e, "x": e * 10, "new_key": 1})
+    assert [int(r["epoch"]) for r in rows(tmp_path / "progress.csv")] == [1, 2, 3, 4]
+    assert [r["x"] for r in rows(tmp_path / "progress.csv")] == ["10", "20", "30", "40"]  # header kept aligned
+    lines = [json.loads(x) for x in (tmp_path / "result.json").read_text().splitlines()]
+    assert [r["epoch"] for r in lines] == [1, 2, 3, 4]
