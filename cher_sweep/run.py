@@ -53,10 +53,21 @@ def _init_ray(address: str | None, num_cpus: int | None) -> bool:
     if address:
         ray.init(address=address, include_dashboard=False, log_to_driver=True)
         return True
-    # Keep the embedded local Ray on loopback (by default it listens on all interfaces).
-    os.environ.setdefault("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "0")
+    from ray._private import ray_constants  # noqa: PLC0415
+    if ray_constants.ENABLE_RAY_CLUSTER:
+        print("warning: Ray was imported before RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER=0 was set, so this local "
+              "Ray listens on all interfaces, not only 127.0.0.1", file=sys.stderr)
     ray.init(num_cpus=num_cpus, include_dashboard=False, log_to_driver=True)
     return True
+
+
+def _loopback_if_local(address: str | None) -> None:
+    """Keep the embedded local Ray on 127.0.0.1 (by default it listens on all interfaces).
+
+    Ray reads this variable once, at import, so it is set before anything imports ray; never
+    for a cluster, where the driver must advertise a reachable address."""
+    if not (address or os.environ.get("RAY_ADDRESS")):
+        os.environ.setdefault("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "0")
 
 
 def comparison_table(exp: str, metric: str) -> str | None:
@@ -79,6 +90,7 @@ def comparison_table(exp: str, metric: str) -> str | None:
 
 def main(argv: list[str] | None = None) -> int:
     a = _parser().parse_args(argv)
+    _loopback_if_local(a.address)
     try:
         spec = load_spec(a.spec, scale=a.scale, sets=a.set)
         if a.max_concurrent is not None and a.max_concurrent < 1:
