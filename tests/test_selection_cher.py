@@ -121,6 +121,18 @@ def test_kdtree_path_agrees_with_dense_path(monkeypatch):
     np.testing.assert_allclose(tree[1][1], dense[1][1])  # same distances; ties may pick other twins
 
 
+def test_dense_knn_matches_loop_order_with_ties():
+    """The dense scan orders neighbours by (distance, index) exactly, K > 1 ties included."""
+    rng = np.random.default_rng(10)
+    X = np.round(rng.normal(size=(3, 40, 3)))  # integer points: many exactly equal distances
+    X[:, 30:] = X[:, :10]
+    for K in (1, 3, 6):
+        idx, dist = ch.knn(X, K)
+        for w in range(3):
+            cover, _, _ = loop_graph(X[w].tolist(), K, False)
+            assert idx[w].tolist() == cover
+
+
 def test_facility_location_matches_loop():
     rng = np.random.default_rng(4)
     X, _, _ = _sets(rng, C=16)

@@ -31,8 +31,8 @@ C − i remaining candidates. It is generated from uniforms u (S, W, m) drawn up
 same draws. Steps with m ≥ C − i take all remaining candidates (exact greedy).
 
 Compiled code. The greedy (k dependent steps) and ``draw_positions`` are numba
-``@njit(cache=True)`` functions; the graph stays numpy/scipy (one BLAS product, or a kd-tree
-above DENSE_MAX_CANDIDATES). The first call on a machine compiles them: measured 5–7 s
+``@njit(cache=True)`` functions, and so is the all-pairs kNN scan up to DENSE_MAX_CANDIDATES
+(scipy's kd-tree above). The first call on a machine compiles them: measured 5–7 s
 on a busy 2-core box (numba's own import adds ~0.3 s to importing this module). The
 machine code is cached in this package's ``__pycache__``; a later process loads it in
 ~0.2–0.3 s, so the compile is paid once per machine (and again after this file changes).
@@ -53,11 +53,9 @@ from .. import metrics as M
 from ..config import CherConfig
 from .base import Candidates, Selector
 
-# Up to this many candidates the kNN graph is built densely (exact distances, batched over
-# workers); above it one kd-tree per worker (a W·C² matrix would not fit at C = 8192).
+# Up to this many candidates the kNN graph comes from a compiled scan over all pairs;
+# above it from one kd-tree per worker (C² work per worker would dominate at C = 8192).
 DENSE_MAX_CANDIDATES = 512
-# Dense distance blocks are chunked over workers to stay below this many float64 entries.
-_DENSE_BLOCK = 1 << 22
 ROTATION = slice(3, 7)  # the object quaternion (w, x, y, z) of the hand-manipulation goals (B3)
 
 
@@ -91,46 +89,70 @@ def _sqdist(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return out
 
 
+@njit(cache=True)
+def _knn_scan(X: np.ndarray, K: int) -> tuple[np.ndarray, np.ndarray]:
+    """Dense path of ``knn``: every pair, per worker; exact (distance, index) order."""
+    W, C, d = X.shape
+    idx = np.empty((W, C, K), np.int64)
+    dist = np.empty((W, C, K))
+    XT = np.empty((d, C))
+    s = np.empty(C)
+    bs = np.empty(K)
+    for w in range(W):
+        for t in range(d):
+            for i in range(C):
+                XT[t, i] = X[w, i, t]
+        for j in range(C):
+            # squared distances of j to every i, dimension by dimension (as ``_sqdist``)
+            for i in range(C):
+                s[i] = (XT[0, j] - XT[0, i]) ** 2
+            for t in range(1, d):
+                for i in range(C):
+                    s[i] += (XT[t, j] - XT[t, i]) ** 2
+            s[j] = np.inf  # self excluded (B3)
+            bd, bi = dist[w, j], idx[w, j]
+            bd[:] = np.inf
+            bs[:] = np.inf
+            for i in range(C):
+                if s[i] > bs[K - 1]:
+                    continue  # sqrt is monotone: cannot beat the K-th best
+                r = np.sqrt(s[i])
+                if r < bd[K - 1]:  # strict: an equal distance keeps the lower index (i ascends)
+                    p = K - 1
+                    while p > 0 and bd[p - 1] > r:
+                        bd[p], bs[p], bi[p] = bd[p - 1], bs[p - 1], bi[p - 1]
+                        p -= 1
+                    bd[p], bs[p], bi[p] = r, s[i], i
+    return idx, dist
+
+
 def knn(X: np.ndarray, K: int) -> tuple[np.ndarray, np.ndarray]:
     """K nearest *other* candidates of every candidate, per worker.
 
     X: (W, C, d). Returns idx (W, C, K) int in ascending distance and dist (W, C, K)
     (exact Euclidean distances of the chosen pairs).
 
-    Dense path (C ≤ DENSE_MAX_CANDIDATES): ranks by the Gram form |x_i|² − 2 x_j·x_i of
-    the centred goals (one BLAS product per worker block), then recomputes the chosen
-    distances exactly. kd-tree path above that. Ties: for K = 1 the neighbour is the
-    lower index among exact duplicates (``_lowest_duplicate``), on both paths; for K > 1
-    ties are broken by the lower index only up to the rounding of the ranking distance.
+    Dense path (C ≤ DENSE_MAX_CANDIDATES): a compiled scan over all pairs (``_knn_scan``)
+    with the per-pair distances of ``_sqdist``; order is by (distance, index) exactly,
+    as in a per-pair loop. kd-tree path above that: for K = 1 the neighbour is the lower
+    index among exact duplicates (``_lowest_duplicate``); for K > 1 a tie at the K-th
+    distance may keep a different member of the tie.
     """
     W, C, _ = X.shape
-    idx = np.empty((W, C, K), np.int64)
+    if not 1 <= K < C:
+        raise ValueError(f"cher.graph_k: need 1 ≤ K < |B| = {C} (K other candidates per node), got {K}")
     if C <= DENSE_MAX_CANDIDATES:
-        Xc = X - X.mean(1, keepdims=True)  # centring makes the Gram form accurate for close points
-        # ‖x_j − x_i‖² minus the row constant |x_j|² (which does not change a row's ranking)
-        # = [−2x_j, 1]·[x_i, |x_i|²]: one batched product, no extra pass over the C×C block.
-        lhs = np.concatenate([-2.0 * Xc, np.ones((W, C, 1))], -1)
-        rhs = np.concatenate([Xc, np.einsum("wcd,wcd->wc", Xc, Xc)[..., None]], -1).transpose(0, 2, 1)
-        step = max(1, _DENSE_BLOCK // (C * C))
-        diag = np.arange(C)
-        for w0 in range(0, W, step):  # chunks of workers (one chunk at C = 128, W ≤ 256)
-            d2 = np.matmul(lhs[w0:w0 + step], rhs[w0:w0 + step])
-            d2[:, diag, diag] = np.inf  # self excluded (B3)
-            if K == 1:
-                idx[w0:w0 + step, :, 0] = d2.argmin(-1)
-            else:
-                part = np.argpartition(d2, K - 1, axis=-1)[..., :K]
-                idx[w0:w0 + step] = part
-    else:
-        rows = np.arange(C)[:, None]
-        for w in range(W):  # one tree per worker; C log C work each, no per-candidate loop
-            _, nb = cKDTree(X[w]).query(X[w], k=K + 1)
-            nb = nb.reshape(C, K + 1)
-            # Self is usually first, but not among exact duplicates: drop it wherever it is,
-            # else the farthest (then all K + 1 were at distance 0).
-            is_self = nb == rows
-            is_self[:, -1] |= ~is_self.any(1)
-            idx[w] = nb[~is_self].reshape(C, K)
+        return _knn_scan(np.ascontiguousarray(X, np.float64), K)
+    idx = np.empty((W, C, K), np.int64)
+    rows = np.arange(C)[:, None]
+    for w in range(W):  # one tree per worker; C log C work each, no per-candidate loop
+        _, nb = cKDTree(X[w]).query(X[w], k=K + 1)
+        nb = nb.reshape(C, K + 1)
+        # Self is usually first, but not among exact duplicates: drop it wherever it is,
+        # else the farthest (then all K + 1 were at distance 0).
+        is_self = nb == rows
+        is_self[:, -1] |= ~is_self.any(1)
+        idx[w] = nb[~is_self].reshape(C, K)
     w_ix = np.arange(W)[:, None, None]
     dist = np.sqrt(_sqdist(X[:, :, None, :], X[w_ix, idx]))
     if K == 1:
