@@ -631,9 +631,9 @@ def summary(results, metric: str = M.TEST_SUCCESS) -> str:
 # --------------------------------------------------------------------------------------
 # --dry-run: budgets and a core-hours estimate from rates measured on this machine
 
-# The loop's cost beyond env steps, policy calls, updates and selection (storing, sampling,
-# normaliser, Python): calibrated here against measured laptop-scale epochs of
-# FetchReach/HandReach/Block with HER (see README "Sweeps").
+# An allowance for the loop's cost beyond env steps, policy calls, updates and CHER selection
+# (storing, sampling, normaliser, Python). Checked once here: a laptop-scale FetchReach HER
+# epoch measured 3.9 s; the estimate from rates measured at a load average of ~2 gave 4.7 s.
 LOOP_OVERHEAD = 1.15
 
 

@@ -56,6 +56,15 @@ def _snapshot(exp: Path) -> dict[int, tuple[str, int]]:
     return out
 
 
+def _listening(pids) -> list[str]:
+    """Local addresses the given processes listen on (TCP), from `ss`; [] where ss is missing."""
+    try:
+        out = subprocess.run(["ss", "-ltnpH"], capture_output=True, text=True, timeout=10).stdout
+    except (OSError, subprocess.SubprocessError):
+        return []
+    return [line.split()[3] for line in out.splitlines() if any(f"pid={p}," in line for p in pids)]
+
+
 def _epochs(path: Path) -> list[int]:
     with open(path, newline="") as f:
         return [int(r["epoch"]) for r in csv.DictReader(f)]
@@ -87,6 +96,8 @@ def test_sigkill_then_resume(tmp_path):
             time.sleep(0.2)
         time.sleep(1.5)  # a few more epochs after the snapshot
         recorded = process_tree(p.pid)
+        addrs = _listening(recorded)
+        assert all(a.startswith(("127.0.0.1:", "[::ffff:127.0.0.1]:", "[::1]:")) for a in addrs), addrs
         os.kill(p.pid, signal.SIGKILL)
         p.wait(timeout=30)
     finally:
