@@ -85,7 +85,7 @@ def comparison_table(exp: str, metric: str) -> str | None:
         return None
     if r.stderr.strip():
         print(r.stderr.strip(), file=sys.stderr)
-    return r.stdout.rstrip()
+    return "\n".join(line for line in r.stdout.rstrip().splitlines() if not line.startswith("wrote: "))
 
 
 def main(argv: list[str] | None = None) -> int:
