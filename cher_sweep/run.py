@@ -83,9 +83,11 @@ def comparison_table(exp: str, metric: str) -> str | None:
             return None
     if r.returncode != 0 or not r.stdout.strip():
         return None
-    if r.stderr.strip():
-        print(r.stderr.strip(), file=sys.stderr)
-    return "\n".join(line for line in r.stdout.rstrip().splitlines() if not line.startswith("wrote: "))
+    # Analysis' warnings are worth showing; its "wrote: <tmp>" names a folder that is gone by now.
+    warnings = [line for line in r.stderr.strip().splitlines() if not line.startswith("wrote: ")]
+    if warnings:
+        print("\n".join(warnings), file=sys.stderr)
+    return r.stdout.rstrip()
 
 
 def main(argv: list[str] | None = None) -> int:
