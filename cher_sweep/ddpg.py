@@ -103,16 +103,12 @@ class DDPG:
         with torch.no_grad():
             q_next = self.critic_targ(x2, self.actor_targ(x2))
             y = td_target(r, q_next, self.gamma, self.clip_return, self.cfg.clip_pos_returns)
-        pi = self.actor(x)
-        # Q(o, g, u) and Q(o, g, π(o, g)) in one critic pass over the stacked batch: the same
-        # numbers, half the per-op overhead, which dominates at batch 64 on one CPU thread.
-        n = x.shape[0]
-        q_both = self.critic(torch.cat([x, x]), torch.cat([u, pi]))
-        q, q_pi = q_both[:n], q_both[n:]
+        q = self.critic(x, u)
         loss_q = (y - q).pow(2).mean()
-        loss_pi = -q_pi.mean() + self.cfg.action_l2 * (pi / self.max_u).pow(2).mean()
+        pi = self.actor(x)
+        loss_pi = -self.critic(x, pi).mean() + self.cfg.action_l2 * (pi / self.max_u).pow(2).mean()
         # L_π's gradient goes to the actor only, L_Q's to the critic only (A3).
-        g_q = torch.autograd.grad(loss_q, list(self.critic.parameters()), retain_graph=True)
+        g_q = torch.autograd.grad(loss_q, list(self.critic.parameters()))
         g_pi = torch.autograd.grad(loss_pi, list(self.actor.parameters()))
         for p, gr in zip(self.critic.parameters(), g_q):
             p.grad = gr
