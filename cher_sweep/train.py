@@ -278,6 +278,9 @@ def main(argv: list[str] | None = None) -> int:
     except TrainingError as e:
         print(f"error: {e}", file=sys.stderr)
         return 1
+    except BrokenPipeError:  # `... --json | head`: the reader has gone, which is not an error
+        sys.stderr.close()
+        return 0
     return 0
 
 
