@@ -93,6 +93,10 @@ def comparison_table(exp: str, metric: str) -> str | None:
 def main(argv: list[str] | None = None) -> int:
     a = _parser().parse_args(argv)
     _loopback_if_local(a.address)
+    # Tune forces an experiment snapshot whenever a trial has made num_to_keep checkpoints (that keeps
+    # a resume exact), and with one checkpoint per short epoch it warns about it every few seconds.
+    # Here that is by design, so the warning only buries the progress table.
+    os.environ.setdefault("TUNE_WARN_EXCESSIVE_EXPERIMENT_CHECKPOINT_SYNC_THRESHOLD_S", "0")
     try:
         spec = load_spec(a.spec, scale=a.scale, sets=a.set)
         if a.max_concurrent is not None and a.max_concurrent < 1:
