@@ -14,6 +14,7 @@ A spec (README "Sweeps"; one per experiment in search_spaces/):
     resources: {cpu: 1, gpu: 0}        # per trial
     stop: {time_total_s: 3600}         # Tune stop criteria (result key → threshold)
     max_failures: 3                    # retries from the last checkpoint
+    checkpoint_every: 1                # epochs between checkpoints (paper-scale hand trials: ~4 GB each)
     search:                            # instead of grid: Optuna TPE over seed groups
       algorithm: optuna
       metric: test/success_rate
@@ -56,7 +57,8 @@ class SpecError(ValueError):
     """A spec problem that is not about one key (missing file, invalid YAML): one line."""
 
 
-SPEC_KEYS = ("name", "description", "scale", "base", "grid", "seeds", "resources", "stop", "max_failures", "search")
+SPEC_KEYS = ("name", "description", "scale", "base", "grid", "seeds", "resources", "stop", "max_failures",
+             "checkpoint_every", "search")
 SEARCH_KEYS = ("algorithm", "metric", "mode", "num_samples", "space", "seeds_per_trial", "pruner", "grace_period",
                "reduction_factor", "seed")
 SPACE_TYPES = ("uniform", "loguniform", "int", "choice")
@@ -93,6 +95,7 @@ class SweepSpec:
     stop: dict[str, float]
     max_failures: int
     search: SearchSpec | None
+    checkpoint_every: int = 1                # epochs between checkpoints (the last epoch always has one)
     overrides: dict[str, Any] = field(default_factory=dict)  # --set, nested
     spec_file: str = ""
     raw: dict[str, Any] = field(default_factory=dict)        # the parsed YAML
@@ -380,6 +383,7 @@ def _load(raw: Any, src: str, scale_arg: str | None, overrides: dict[str, Any]) 
             raise _err("stop", k, "allowed: result-key names")
         _number(f"stop.{k}", v)
     max_failures = _int("max_failures", d.get("max_failures", 3), 0)
+    checkpoint_every = _int("checkpoint_every", d.get("checkpoint_every", 1), 1)
 
     search = None
     if "search" in d:
@@ -417,7 +421,7 @@ def _load(raw: Any, src: str, scale_arg: str | None, overrides: dict[str, Any]) 
         raise _err("resources.gpu", 0, "allowed: > 0 when the training device is cuda")
     return SweepSpec(name=name, description=description, scale=scale, base=base, points=points, seeds=seeds,
                      resources=resources, stop=stop, max_failures=max_failures, search=search,
-                     overrides=overrides, spec_file=src, raw=dict(d))
+                     checkpoint_every=checkpoint_every, overrides=overrides, spec_file=src, raw=dict(d))
 
 
 # --------------------------------------------------------------------------------------
@@ -505,7 +509,8 @@ def _domain(dom: Mapping[str, Any]):
 def param_space(spec: SweepSpec, extra: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """Tune's param_space; see cher_sweep.trainable for the keys."""
     from ray import tune  # noqa: PLC0415
-    ps: dict[str, Any] = {"sweep": spec.name, "scale": spec.scale, "base": spec.base, "overrides": spec.overrides}
+    ps: dict[str, Any] = {"sweep": spec.name, "scale": spec.scale, "base": spec.base, "overrides": spec.overrides,
+                          "checkpoint_every": spec.checkpoint_every}
     if spec.search is None:
         ps["point"] = tune.grid_search(spec.points)
         ps["seed"] = tune.grid_search(spec.seeds)

@@ -17,7 +17,8 @@ every checkpoint, from any node, through ``SyncConfig(sync_artifacts=True)``):
   provenance.json   scale, workers, cher variant, seeds, every seed's full TrainConfig, versions
   seed_<s>/selection_snapshots/epoch_XXX.npz   (cfg.snapshot_epochs)
 
-A checkpoint per epoch holds every seed's whole learner state and the curve rows so far; on
+A checkpoint per epoch (or per ``checkpoint_every`` epochs, and always the last) holds every seed's
+whole learner state and the curve rows so far; on
 restore, curves.csv is rewritten from those rows, so no epoch is lost or duplicated.
 
 Also here: the driver-side loggers that keep progress.csv / result.json free of duplicated
@@ -241,6 +242,9 @@ def train_trial(config: dict) -> None:
         tags[M.SEED] = seeds[0]
 
     fail_at = config.get("_fail_at_epoch")
+    # A checkpoint holds the replay buffers, so at paper scale a spec may thin them out; a failure
+    # then retrains the epochs since the last one (their rows are dropped on restore).
+    every = int(config.get("checkpoint_every", 1))
     while learners[0].epoch < c0.epochs:
         results = [train_epoch(learner, out / f"seed_{s}") for learner, s in zip(learners, seeds)]
         rows += [{**p, **r} for p, r in zip(prov, results)]
@@ -250,6 +254,9 @@ def train_trial(config: dict) -> None:
             (out / ".failed_once").touch()
             raise InjectedFailure(f"injected failure at epoch {epoch}")
         report = {**aggregate(results), **tags}
+        if epoch % every and epoch < c0.epochs:
+            tune.report(report)
+            continue
         with tempfile.TemporaryDirectory() as tmp:
             torch.save({"format": CHECKPOINT_FORMAT, "seeds": seeds, "epoch": epoch, "curves": rows,
                         "learners": [learner.state_dict() for learner in learners]}, Path(tmp) / CHECKPOINT_FILE)
@@ -273,7 +280,17 @@ def _before(row_value: Any, cutoff: Any) -> bool:
         return True
 
 
-class ResumableCSVLogger(CSVLoggerCallback):
+class _RetryAware:
+    """A trial retried in this session restarts from its last checkpoint, which is older than its
+    last reported epoch when checkpoint_every > 1: treat its next result like a resumed trial's."""
+
+    _fresh: dict
+
+    def on_trial_recover(self, iteration: int, trials, trial, **info):
+        self._fresh[trial] = True
+
+
+class ResumableCSVLogger(_RetryAware, CSVLoggerCallback):
     """progress.csv, minus duplicated epochs after a resume.
 
     After a driver crash, Tune restores a trial from the checkpoint named in its last experiment
@@ -313,7 +330,7 @@ class ResumableCSVLogger(CSVLoggerCallback):
         super().log_trial_result(iteration, trial, result)
 
 
-class ResumableJsonLogger(JsonLoggerCallback):
+class ResumableJsonLogger(_RetryAware, JsonLoggerCallback):
     """result.json, minus duplicated epochs after a resume (see ResumableCSVLogger)."""
 
     def __init__(self):

@@ -85,24 +85,29 @@ def test_smoke_spec_end_to_end(ray_start_2_cpus, tmp_path, capsys):
     assert methods == {("ddpg", ""), ("her", ""), ("herebp", ""), ("cher", "authors"), ("cher", "paper")}
 
 
-def test_failing_trial_resumes_from_checkpoint(ray_start_2_cpus, tmp_path):
+@pytest.mark.parametrize("every, fail_at, epochs", [(1, 2, 4), (2, 4, 5)])
+def test_failing_trial_resumes_from_checkpoint(ray_start_2_cpus, tmp_path, every, fail_at, epochs):
+    """With checkpoint_every = 2 the failure at epoch 4 restores epoch 2's checkpoint, after epoch 3
+    was already reported: epoch 3 is trained again and must appear once."""
     spec_file = tmp_path / "fail.yaml"
-    spec_file.write_text(textwrap.dedent("""
+    spec_file.write_text(textwrap.dedent(f"""
         name: fail
         scale: smoke
-        base: {env: FetchReach-v4, method: her, epochs: 4, cycles: 1, batches: 2, test_rollouts: 1}
+        base: {{env: FetchReach-v4, method: her, epochs: {epochs}, cycles: 1, batches: 2, test_rollouts: 1}}
         max_failures: 2
+        checkpoint_every: {every}
     """))
     spec = load_spec(spec_file)
-    results = build_tuner(spec, str(tmp_path / "results"), extra_config={"_fail_at_epoch": 2}, verbose=0).fit()
+    results = build_tuner(spec, str(tmp_path / "results"), extra_config={"_fail_at_epoch": fail_at}, verbose=0).fit()
     assert len(results) == 1 and results[0].error is None
     (d,) = trial_dirs(tmp_path / "results/fail")
     assert (d / ".failed_once").exists(), "the failure was injected"
-    assert [int(r["epoch"]) for r in rows(d / "progress.csv")] == [1, 2, 3, 4]
+    expected = list(range(1, epochs + 1))
+    assert [int(r["epoch"]) for r in rows(d / "progress.csv")] == expected
     curve = rows(d / "curves.csv")
-    assert [int(r["epoch"]) for r in curve] == [1, 2, 3, 4]
+    assert [int(r["epoch"]) for r in curve] == expected
     steps = [int(r["env_steps"]) for r in curve]
-    assert steps == [steps[0] * (i + 1) for i in range(4)], "counters continue from the checkpoint"
+    assert steps == [steps[0] * e for e in expected], "counters continue from the checkpoint"
 
 
 def test_optuna_seed_groups_with_asha(ray_start_2_cpus, tmp_path):

@@ -144,6 +144,7 @@ search:
     "grid with search": (GOOD + "search: {space: {cher.eta: {type: choice, values: [0]}}}\n",
                          "grid: got {'method': ['her', 'cher']}; not allowed with search"),
     "seed in base": ("name: t\nbase: {seed: 3}\n", "base.seed: got 3; not a base key; use the spec's `seeds`"),
+    "checkpoint_every zero": ("name: t\ncheckpoint_every: 0\n", "checkpoint_every: got 0"),
 }
 
 
