@@ -106,6 +106,15 @@ def _legend(fig, axes, panel_cols: int = 1) -> None:
                    bbox_to_anchor=(0.5, 0.0), fontsize=9)
 
 
+def _finish_panels(fig, axes, title: str):
+    """Title, layout and one shared legend below the panels of a curves-style figure."""
+    if title:
+        fig.suptitle(title, fontsize=11)
+    fig.tight_layout()
+    _legend(fig, axes, min(len(axes), 3))
+    return fig
+
+
 def plot_curves(curves: Sequence[ConfigCurve], base: Path, metric: str = M.TEST_SUCCESS,
                 title: str = "") -> list[Path]:
     """Median and IQR band over seeds, one panel per env. Returns the PNG and PDF paths."""
@@ -122,11 +131,7 @@ def fig_curves(curves: Sequence[ConfigCurve], metric: str = M.TEST_SUCCESS, titl
             n = f" (n={len(c.runs)})" if len(c.runs) != 5 else ""
             _band(ax, c, colors[c.label], c.label + n if len(envs) == 1 else c.label)
         _style(ax, env, metric, i == 0)
-    if title:
-        fig.suptitle(title, fontsize=11)
-    fig.tight_layout()
-    _legend(fig, axes, min(len(axes), 3))
-    return fig
+    return _finish_panels(fig, axes, title)
 
 
 def plot_ablation(curves: Sequence[ConfigCurve], base: Path, metric: str = M.TEST_SUCCESS,
@@ -151,11 +156,7 @@ def fig_ablation(curves: Sequence[ConfigCurve], metric: str = M.TEST_SUCCESS, me
         for c in (c for c in curves if c.env == env and c.method == reference):
             _band(ax, c, "black", c.label, ls="--", alpha=0.06)
         _style(ax, env, metric, i == 0)
-    if title:
-        fig.suptitle(title, fontsize=11)
-    fig.tight_layout()
-    _legend(fig, axes, min(len(axes), 3))
-    return fig
+    return _finish_panels(fig, axes, title)
 
 
 def project_2d(points: Sequence[np.ndarray]) -> tuple[list[np.ndarray], tuple[str, str]]:
