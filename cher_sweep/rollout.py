@@ -22,9 +22,10 @@ class Rollouts:
         self.envs, self.T = envs, T
         self.dims = (obs_dim, goal_dim, act_dim)
 
-    def run(self, policy: Policy, q_fn: Callable | None = None) -> dict[str, np.ndarray]:
+    def run(self, policy: Policy, with_q: bool = False) -> dict[str, np.ndarray]:
         """Returns o (N, T+1, do), ag (N, T+1, dg), g (N, T, dg), u (N, T, du), success (N,)
-        = info['is_success'] at the last step, and with q_fn the mean Q over all steps."""
+        = info['is_success'] at the last step. With with_q, policy returns (actions, Q (N,)) and
+        the result also holds mean_q, the mean Q over all steps."""
         N, T = len(self.envs), self.T
         do, dg, du = self.dims
         o = np.empty((N, T + 1, do), np.float32)
@@ -38,8 +39,8 @@ class Rollouts:
             o[j, 0], ag[j, 0] = obs["observation"], obs["achieved_goal"]
             g[j, :] = obs["desired_goal"]
         for t in range(T):
-            if q_fn is not None:
-                a, q = q_fn(o[:, t], g[:, t])
+            if with_q:
+                a, q = policy(o[:, t], g[:, t])
                 q_sum += float(q.sum())
             else:
                 a = policy(o[:, t], g[:, t])
@@ -52,6 +53,6 @@ class Rollouts:
         if not (np.isfinite(o).all() and np.isfinite(ag).all()):
             raise NonFiniteError("observation")
         out = {"o": o, "ag": ag, "g": g, "u": u, "success": success}
-        if q_fn is not None:
+        if with_q:
             out["mean_q"] = np.float32(q_sum / (N * T))
         return out

@@ -124,7 +124,7 @@ class Learner:
         test_success, test_q = [], []
         act_test = (lambda o, g: agent.act(o, g, with_q=True, target=cfg.ddpg.test_with_polyak))
         for _ in range(cfg.test_rollouts):
-            te = self.test_rollouts.run(None, q_fn=act_test)
+            te = self.test_rollouts.run(act_test, with_q=True)
             test_success.append(te["success"])
             test_q.append(te["mean_q"])
             self.counters[M.TEST_ENV_STEPS] += cfg.n_envs * self.T
