@@ -34,10 +34,7 @@ import pandas as pd
 
 from cher_sweep import metrics as M
 
-PROVENANCE_COLUMNS = (
-    "sweep", "trial_id", "group_id", "env", "method", "cher_variant", "lambda0", "eta",
-    "fixed_lambda", "lambda_schedule", "seed", "scale", "workers", "epochs_planned",
-)
+PROVENANCE_COLUMNS = M.PROVENANCE_COLUMNS
 STRING_COLUMNS = ("sweep", "trial_id", "group_id", "env", "method", "cher_variant", "lambda_schedule", "scale")
 FLOAT_COLUMNS = ("lambda0", "eta", "fixed_lambda")
 INT_COLUMNS = ("seed", "workers", "epochs_planned", M.EPOCH)
@@ -211,10 +208,21 @@ def _flatten(d: dict[str, Any], prefix: str = "") -> dict[str, Any]:
     return out
 
 
+def _inf_back(obj: Any) -> Any:
+    """Our JSON files write ±inf (λ = ∞) as the strings "inf" / "-inf" so strict readers accept them."""
+    if isinstance(obj, str) and obj in ("inf", "-inf"):
+        return float(obj)
+    if isinstance(obj, dict):
+        return {k: _inf_back(v) for k, v in obj.items()}
+    if isinstance(obj, list):
+        return [_inf_back(v) for v in obj]
+    return obj
+
+
 def _read_json(path: Path) -> dict[str, Any]:
     try:
         with open(path) as f:
-            d = json.load(f)
+            d = _inf_back(json.load(f))
         return d if isinstance(d, dict) else {}
     except (OSError, ValueError):
         return {}
@@ -378,6 +386,11 @@ def _sweep_warnings(s: Sweep, df: pd.DataFrame) -> list[str]:
     if s.trials_without_curves:
         w.append(f"{s.name}: {len(s.trials_without_curves)} of {s.n_trial_dirs} trials have not reported an epoch "
                  f"yet (pending, running their first epoch, or failed)")
+    diverged = diverged_runs(s)
+    if diverged:
+        w.append(f"{s.name}: {len(diverged)} runs diverged (their trials stopped; not retried): " + "; ".join(
+            f"{Path(d['trial_dir']).name} seed {d['seed']} at epoch {d['epoch']}" for d in diverged[:5])
+                 + (" …" if len(diverged) > 5 else ""))
     if s.errored_trials:
         w.append(f"{s.name}: {len(s.errored_trials)} trials have an error.txt (failed at least once): "
                  f"{', '.join(s.errored_trials[:3])}{' …' if len(s.errored_trials) > 3 else ''}")
@@ -403,6 +416,17 @@ def _sweep_warnings(s: Sweep, df: pd.DataFrame) -> list[str]:
     if missing:
         w.append(f"{s.name}: {missing} seeds listed in provenance.json have no epoch in curves.csv yet")
     return w
+
+
+def diverged_runs(s: Sweep) -> list[dict[str, Any]]:
+    """The seeds whose training diverged (provenance.json's "diverged"): trial_dir, seed, epoch, reason."""
+    out = []
+    for tdir, p in sorted(s.provenance.items()):
+        for d in p.get("diverged") or []:
+            if isinstance(d, dict):
+                out.append({"trial_dir": tdir, "seed": d.get("seed"), "epoch": d.get("epoch"),
+                            "reason": d.get("reason", "")})
+    return out
 
 
 # --------------------------------------------------------------------------------------

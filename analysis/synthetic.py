@@ -24,8 +24,7 @@ METRIC_COLUMNS = (
     M.EPOCH, M.ENV_STEPS, M.GRAD_STEPS, M.TIME_S, M.TEST_SUCCESS, M.TRAIN_SUCCESS, M.TEST_MEAN_Q,
     M.LAMBDA, M.PROX_SELECTED, M.PROX_ALL, M.FL_SELECTED, M.FL_RANDOM,
 )
-PROVENANCE = ("sweep", "trial_id", "group_id", "env", "method", "cher_variant", "lambda0", "eta",
-              "fixed_lambda", "lambda_schedule", "seed", "scale", "workers", "epochs_planned")
+PROVENANCE = M.PROVENANCE_COLUMNS
 GOAL_DIM = {"FetchReach-v4": 3, "HandReach-v3": 15}
 VERSIONS = {"python": "3.12.0", "torch": "2.13.0", "ray": "2.40.0", "gymnasium_robotics": "1.4.2",
             "mujoco": "3.3.7", "numpy": "2.4.6", "cher_sweep": "0.1.0"}

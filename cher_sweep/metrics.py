@@ -42,3 +42,8 @@ SEED = "seed"
 CHER_VARIANT = "cher_variant"
 
 PRINT_COLUMNS = (EPOCH, TEST_SUCCESS, TRAIN_SUCCESS, ENV_STEPS, GRAD_STEPS, TIME_S, STEPS_PER_S)
+
+# The provenance columns that open every curves.csv row, in this order: the contract between
+# cher_sweep.trainable (which writes them) and analysis.load (which reads them).
+PROVENANCE_COLUMNS = ("sweep", "trial_id", "group_id", "env", "method", "cher_variant", "lambda0", "eta",
+                      "fixed_lambda", "lambda_schedule", "seed", "scale", "workers", "epochs_planned")

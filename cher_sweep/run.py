@@ -15,7 +15,7 @@ import sys
 import tempfile
 
 from .config import ConfigError
-from .sweep import SpecError, load_spec
+from .spec import SpecError, load_spec
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -41,6 +41,11 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--verbose", type=int, default=1, choices=(0, 1, 2, 3),
                    help="Tune's output: 0 silent, 1 the progress table (default), 2 + each result, 3 + details")
     p.add_argument("--num-cpus", type=int, default=None, help="CPUs of the local Ray (default: all)")
+    p.add_argument("--tracker", choices=("mlflow", "wandb"), default=None,
+                   help="also log every trial to MLflow or Weights & Biases, through Tune's logger callbacks")
+    p.add_argument("--tracker-uri", default=None, metavar="URI",
+                   help="MLflow: the tracking URI (default: $MLFLOW_TRACKING_URI, else ./mlruns); "
+                        "W&B: the project (default: the sweep's name; WANDB_MODE=offline works offline)")
     return p
 
 
@@ -97,6 +102,8 @@ def main(argv: list[str] | None = None) -> int:
     # a resume exact), and with one checkpoint per short epoch it warns about it every few seconds.
     # Here that is by design, so the warning only buries the progress table.
     os.environ.setdefault("TUNE_WARN_EXCESSIVE_EXPERIMENT_CHECKPOINT_SYNC_THRESHOLD_S", "0")
+    # Tune's CLIReporter, whose columns we can title (cher_sweep.tuner.progress_reporter).
+    os.environ.setdefault("RAY_AIR_NEW_OUTPUT", "0")
     try:
         spec = load_spec(a.spec, scale=a.scale, sets=a.set)
         if a.max_concurrent is not None and a.max_concurrent < 1:
@@ -104,36 +111,47 @@ def main(argv: list[str] | None = None) -> int:
     except (ConfigError, SpecError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
+    for w in spec.warnings:
+        print(w, file=sys.stderr)
+    if spec.merged:
+        print(f"note: {spec.merged} grid point(s) merged into an earlier one with the same training config "
+              f"(e.g. another method's cher.* keys): {len(spec.points)} configurations", file=sys.stderr)
 
-    from . import sweep as S  # noqa: PLC0415
     if a.dry_run:
-        budgets, notes = S.plan(spec)
-        print(S.format_plan(spec, budgets, notes))
+        from . import plan as P  # noqa: PLC0415
+        budgets, notes = P.plan(spec)
+        print(P.format_plan(spec, budgets, notes))
         return 0
+
+    from . import storage as S  # noqa: PLC0415
+    from . import tuner as TU  # noqa: PLC0415
 
     storage = S.resolve_storage(a.storage)
     exp = S.experiment_path(storage, spec.name)
     if a.resume and a.overwrite:
         print("error: --resume and --overwrite exclude each other", file=sys.stderr)
         return 2
+    if a.resume:
+        if not TU.can_restore(storage, spec.name):
+            print(f"error: {exp}: nothing to resume (no Tune experiment there)", file=sys.stderr)
+            return 2
+        if a.set or a.scale:
+            print("note: --resume continues the stored configuration; --set/--scale are ignored", file=sys.stderr)
+    else:
+        try:
+            S.prepare_new(exp, overwrite=a.overwrite)
+        except S.FolderInUse as e:
+            print(f"error: {e}", file=sys.stderr)
+            return 2
+    callbacks = [TU.tracker_callback(a.tracker, spec, a.tracker_uri)] if a.tracker else []
     started = _init_ray(a.address, a.num_cpus)
     try:
         if a.resume:
-            if not S.can_restore(storage, spec.name):
-                print(f"error: {exp}: nothing to resume (no Tune experiment there)", file=sys.stderr)
-                return 2
-            if a.set or a.scale:
-                print("note: --resume continues the stored configuration; --set/--scale are ignored", file=sys.stderr)
-            tuner = S.restore_tuner(spec, storage)
+            tuner = TU.restore_tuner(spec, storage)
         else:
-            if S.exists(exp) and S.can_restore(storage, spec.name):
-                if not a.overwrite:
-                    print(f"error: {exp} already holds this sweep; pass --resume to continue it or "
-                          "--overwrite to start again", file=sys.stderr)
-                    return 2
-                S.remove_tree(exp)
             S.write_sweep_json(spec, storage)
-            tuner = S.build_tuner(spec, storage, max_concurrent=a.max_concurrent, verbose=a.verbose)
+            tuner = TU.build_tuner(spec, storage, max_concurrent=a.max_concurrent, verbose=a.verbose,
+                                   callbacks=callbacks)
         results = tuner.fit()
     finally:
         if started:
@@ -142,21 +160,47 @@ def main(argv: list[str] | None = None) -> int:
 
     metric = spec.search.metric if spec.search else "test/success_rate"
     print()
-    print(comparison_table(exp, metric) or S.summary(results, metric))
+    print(comparison_table(exp, metric) or TU.summary(results, metric))
     print(f"\nresults: {exp}")
     errors = [r for r in results if r.error is not None]
+    diverged = [r for r in results if r.error is None and (r.metrics or {}).get("diverged")]
+    for r in diverged:
+        m = r.metrics
+        print(f"diverged: trial {r.path}: seed {m.get('diverged_seed')}, epoch {m.get('epoch')}: "
+              f"{m.get('diverged_reason')} (stopped; not retried)", file=sys.stderr)
     # Grid trials end at their planned epoch unless a stop criterion ends them (search: pruning does).
     unfinished = [] if (spec.search or spec.stop) else [
-        r for r in results if r.error is None
+        r for r in results if r.error is None and r not in diverged
         and (r.metrics or {}).get("epoch", 0) < (r.metrics or {}).get("epochs_planned", 1)]
     if unfinished:
         print(f"{len(unfinished)} trial(s) did not finish; continue with: python -m cher_sweep.run {a.spec} --resume"
               + (f" --storage {a.storage}" if a.storage else ""))
+    if spec.search is not None and not errors:
+        _write_heldout(spec, results, exp)
     if errors:
         for r in errors:
             print(f"error: trial {r.path}: {str(r.error).strip().splitlines()[-1]}", file=sys.stderr)
         return 1
     return 0
+
+
+def _write_heldout(spec, results, exp: str) -> None:
+    """After a search: its best suggestion vs the defaults on held-out seeds, as a spec to run next."""
+    import yaml  # noqa: PLC0415
+
+    from . import storage as S  # noqa: PLC0415
+    from .spec import heldout_spec  # noqa: PLC0415
+    s = spec.search
+    try:
+        best = results.get_best_result(s.metric, s.mode, scope="last", filter_nan_and_inf=True)
+    except RuntimeError:
+        return  # no trial reported a finite objective
+    follow = heldout_spec(spec, best.config["point"])
+    path = f"{exp}/heldout.yaml"
+    S.write_text(path, yaml.safe_dump(follow, sort_keys=False))
+    print(f"best: {', '.join(f'{k}={v}' for k, v in best.config['point'].items())} "
+          f"({s.metric} {best.metrics.get(s.metric)})\nheld-out check (best vs defaults, seeds {follow['seeds']}): "
+          f"python -m cher_sweep.run {path}")
 
 
 if __name__ == "__main__":

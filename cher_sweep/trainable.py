@@ -21,19 +21,23 @@ A checkpoint per epoch (or per ``checkpoint_every`` epochs, and always the last)
 whole learner state and the curve rows so far; on
 restore, curves.csv is rewritten from those rows, so no epoch is lost or duplicated.
 
-Also here: the driver-side loggers that keep progress.csv / result.json free of duplicated
-epochs after a resume (they must be importable at module level: Tune pickles its callbacks).
+curves.csv and provenance.json are the authoritative record of a trial. Tune's own progress.csv and
+result.json are left as Tune writes them: after a retry or a resume they may repeat the epochs
+since the restored checkpoint (read them with the last row per epoch winning, as analysis does).
+
+A TrainingError (non-finite values: the run diverged) ends the trial, once: its last result says
+``diverged: True`` with the reason, provenance.json lists the seed, and the trial ends as finished,
+so neither Tune's retries nor ``--resume`` trains it again (a resumed run is bit-exact and would
+diverge at the same epoch). Any other exception is a real failure: Tune retries it from the last
+checkpoint, up to the spec's max_failures.
 """
 
 from __future__ import annotations
 
 import csv
-import hashlib
-import json
 import logging
 import math
 import os
-import platform
 import tempfile
 from pathlib import Path
 from typing import Any, Mapping
@@ -41,28 +45,26 @@ from typing import Any, Mapping
 import numpy as np
 import torch
 from ray import tune
-from ray.tune.logger import CSVLoggerCallback, JsonLoggerCallback
 
-from . import __version__
 from . import metrics as M
 from .config import TrainConfig
-from .sweep import train_dict
-from .train import Learner, train_epoch
+from .seed_groups import aggregate
+from .spec import group_id, train_dict
+from .storage import strict, to_json, versions
+from .train import Learner, TrainingError, train_epoch
 
 CHECKPOINT_FILE = "state.pt"
 CHECKPOINT_FORMAT = 1
 CURVES_FILE = "curves.csv"
 PROVENANCE_FILE = "provenance.json"
 
-# Provenance columns of curves.csv, in this order (the analysis contract).
-PROVENANCE_COLUMNS = ("sweep", "trial_id", "group_id", "env", "method", "cher_variant", "lambda0", "eta",
-                      "fixed_lambda", "lambda_schedule", "seed", "scale", "workers", "epochs_planned")
+PROVENANCE_COLUMNS = M.PROVENANCE_COLUMNS
 # Metric names of cher_sweep.metrics, in definition order, less the provenance names.
 _PROVENANCE_NAMES = {M.SCALE, M.WORKERS, M.METHOD, M.ENV, M.SEED, M.CHER_VARIANT}
 METRIC_COLUMNS = tuple(v for k, v in vars(M).items()
                        if k.isupper() and isinstance(v, str) and v not in _PROVENANCE_NAMES)
-# Metrics whose seed spread is reported next to the median.
-SPREAD_METRICS = (M.TEST_SUCCESS, M.TRAIN_SUCCESS, M.TEST_MEAN_Q)
+# The last result of a diverged trial says so (DIVERGED), why, and which seed.
+DIVERGED, DIVERGED_REASON, DIVERGED_SEED = "diverged", "diverged_reason", "diverged_seed"
 
 
 # --------------------------------------------------------------------------------------
@@ -79,14 +81,6 @@ def trial_configs(config: Mapping) -> list[TrainConfig]:
             for s in trial_seeds(config)]
 
 
-def group_id(cfg: TrainConfig) -> str:
-    """Identifies a configuration: the same for every seed of it (a hash of the config without seed)."""
-    d = cfg.to_dict()
-    d.pop("seed")
-    blob = json.dumps(d, sort_keys=True, default=str)
-    return hashlib.sha1(blob.encode()).hexdigest()[:12]
-
-
 def provenance_columns(cfg: TrainConfig, sweep: str, trial_id: str) -> dict[str, Any]:
     cher = cfg.method == "cher"
     return {
@@ -98,15 +92,6 @@ def provenance_columns(cfg: TrainConfig, sweep: str, trial_id: str) -> dict[str,
         "lambda_schedule": cfg.cher.lambda_schedule if cher else "",
         "seed": cfg.seed, "scale": cfg.scale, "workers": cfg.workers, "epochs_planned": cfg.epochs,
     }
-
-
-def versions() -> dict[str, str]:
-    import gymnasium_robotics
-    import mujoco
-    import ray
-    return {"python": platform.python_version(), "torch": torch.__version__, "ray": ray.__version__,
-            "gymnasium_robotics": gymnasium_robotics.__version__, "mujoco": mujoco.__version__,
-            "numpy": np.__version__, "cher_sweep": __version__}
 
 
 def trial_dirname(trial) -> str:
@@ -159,44 +144,41 @@ def write_curves(path: Path, rows: list[dict[str, Any]]) -> None:
 
 def _write_json(path: Path, obj: Any) -> None:
     tmp = path.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(obj, indent=2, sort_keys=True, default=str))
+    tmp.write_text(to_json(obj, indent=2, sort_keys=True))
     os.replace(tmp, path)
 
 
 # --------------------------------------------------------------------------------------
-# seed-group aggregation
+# checkpoints: the trial's whole state in one directory (every seed's learner and the curve rows)
 
 
-def _is_number(v: Any) -> bool:
-    return isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, bool)
+def save_state(directory: Path, learners: list[Learner], seeds: list[int], rows: list[dict[str, Any]]) -> None:
+    """Write the trial's state into ``directory`` (Tune then persists it as a checkpoint)."""
+    torch.save({"format": CHECKPOINT_FORMAT, "seeds": seeds, "epoch": learners[0].epoch, "curves": rows,
+                "learners": [learner.state_dict() for learner in learners]}, Path(directory) / CHECKPOINT_FILE)
 
 
-def aggregate(results: list[dict[str, Any]]) -> dict[str, Any]:
-    """Per-seed epoch results → one flat dict: the seed median of every numeric metric
-    (values equal over seeds, like epoch, are kept as they are), plus seed_min/ and seed_max/
-    of SPREAD_METRICS."""
-    keys: list[str] = []
-    for r in results:
-        keys += [k for k in r if k not in keys]
-    out: dict[str, Any] = {}
-    for k in keys:
-        vals = [r[k] for r in results if k in r]
-        if all(_is_number(v) for v in vals):
-            out[k] = vals[0] if all(v == vals[0] for v in vals) else float(np.median(vals))
-            if k in SPREAD_METRICS:
-                out[f"seed_min/{k}"] = float(np.min(vals))
-                out[f"seed_max/{k}"] = float(np.max(vals))
-        else:
-            out[k] = vals[0]
-    return out
+def restore_state(directory: Path, learners: list[Learner], seeds: list[int], trial_id: str) -> list[dict[str, Any]]:
+    """Load ``save_state``'s directory into ``learners``; returns the curve rows up to the restored epoch."""
+    state = torch.load(Path(directory) / CHECKPOINT_FILE, map_location="cpu", weights_only=False)
+    if state.get("format") != CHECKPOINT_FORMAT or list(state["seeds"]) != seeds:
+        raise RuntimeError(f"checkpoint of trial {trial_id} does not match this trial "
+                           f"(format {state.get('format')}, seeds {state.get('seeds')} vs {seeds})")
+    for learner, s in zip(learners, state["learners"]):
+        learner.load_state_dict(s)
+    # Rows of epochs after the restored one (written before a failure) go away.
+    return [r for r in state["curves"] if r[M.EPOCH] <= learners[0].epoch]
 
 
 # --------------------------------------------------------------------------------------
 # the trainable
 
 
-class InjectedFailure(RuntimeError):
-    """Raised once by config['_fail_at_epoch'] (tests of the retry path)."""
+def _tune_values(report: dict[str, Any], objective: str | None) -> dict[str, Any]:
+    """What Tune writes to result.json / params.json: ±inf as "inf" strings, NaN as null (strict
+    JSON), except a NaN objective, which pruners and Optuna must see as a number."""
+    keep = {objective: report[objective]} if objective in report else {}
+    return {**strict(report), **keep}
 
 
 def train_trial(config: dict) -> None:
@@ -206,6 +188,7 @@ def train_trial(config: dict) -> None:
     ctx = tune.get_context()
     trial_id = ctx.get_trial_id()
     sweep = str(config.get("sweep", ""))
+    objective = config.get("objective")
     out = artifact_dir()
     out.mkdir(parents=True, exist_ok=True)
     seeds = trial_seeds(config)
@@ -216,147 +199,49 @@ def train_trial(config: dict) -> None:
     ckpt = tune.get_checkpoint()
     if ckpt is not None:
         with ckpt.as_directory() as d:
-            state = torch.load(Path(d) / CHECKPOINT_FILE, map_location="cpu", weights_only=False)
-        if state.get("format") != CHECKPOINT_FORMAT or list(state["seeds"]) != seeds:
-            raise RuntimeError(f"checkpoint of trial {trial_id} does not match this trial "
-                               f"(format {state.get('format')}, seeds {state.get('seeds')} vs {seeds})")
-        for learner, s in zip(learners, state["learners"]):
-            learner.load_state_dict(s)
-        # Rows of epochs after the restored one (written before the failure) go away.
-        restored = learners[0].epoch
-        rows = [r for r in state["curves"] if r[M.EPOCH] <= restored]
+            rows = restore_state(Path(d), learners, seeds, trial_id)
     write_curves(out / CURVES_FILE, rows)
 
     prov = [provenance_columns(c, sweep, trial_id) for c in cfgs]
     c0 = cfgs[0]
     cher_variant = c0.cher.variant if c0.method == "cher" else ""
-    _write_json(out / PROVENANCE_FILE, {
+    provenance = {
         "sweep": sweep, "trial_id": trial_id, "group_id": prov[0]["group_id"], "scale": c0.scale,
         "workers": c0.workers, "cher_variant": cher_variant, "env": c0.env, "method": c0.method,
         "seeds": seeds, "train_configs": {str(c.seed): c.to_dict() for c in cfgs}, "versions": versions(),
-    })
+        "diverged": [],
+    }
+    _write_json(out / PROVENANCE_FILE, provenance)
     tags = {"sweep": sweep, "group_id": prov[0]["group_id"], M.ENV: c0.env, M.METHOD: c0.method,
             M.CHER_VARIANT: cher_variant, M.SCALE: c0.scale, M.WORKERS: c0.workers,
             "seeds": ",".join(map(str, seeds)), "n_seeds": len(seeds), "epochs_planned": c0.epochs}
     if len(seeds) == 1:
         tags[M.SEED] = seeds[0]
 
-    fail_at = config.get("_fail_at_epoch")
     # A checkpoint holds the replay buffers, so at paper scale a spec may thin them out; a failure
     # then retrains the epochs since the last one (their rows are dropped on restore).
     every = int(config.get("checkpoint_every", 1))
     while learners[0].epoch < c0.epochs:
-        results = [train_epoch(learner, out / f"seed_{s}") for learner, s in zip(learners, seeds)]
+        results = []
+        for learner, s in zip(learners, seeds):
+            try:
+                results.append(train_epoch(learner, out / f"seed_{s}"))
+            except TrainingError as e:
+                epoch = learner.epoch  # run_epoch counts the epoch it starts
+                provenance["diverged"].append({"seed": s, "epoch": epoch, "reason": str(e)})
+                _write_json(out / PROVENANCE_FILE, provenance)
+                last = {M.EPOCH: epoch, DIVERGED: True, DIVERGED_REASON: str(e), DIVERGED_SEED: s}
+                if objective:
+                    last[objective] = math.nan  # no score: Optuna records the suggestion as failed
+                tune.report(_tune_values({**tags, **last}, objective))
+                return
         rows += [{**p, **r} for p, r in zip(prov, results)]
         write_curves(out / CURVES_FILE, rows)
         epoch = learners[0].epoch
-        if fail_at is not None and epoch == int(fail_at) and not (out / ".failed_once").exists():
-            (out / ".failed_once").touch()
-            raise InjectedFailure(f"injected failure at epoch {epoch}")
-        report = {**aggregate(results), **tags}
+        report = _tune_values({**aggregate(results), **tags, DIVERGED: False}, objective)
         if epoch % every and epoch < c0.epochs:
             tune.report(report)
             continue
         with tempfile.TemporaryDirectory() as tmp:
-            torch.save({"format": CHECKPOINT_FORMAT, "seeds": seeds, "epoch": epoch, "curves": rows,
-                        "learners": [learner.state_dict() for learner in learners]}, Path(tmp) / CHECKPOINT_FILE)
+            save_state(Path(tmp), learners, seeds, rows)
             tune.report(report, checkpoint=tune.Checkpoint.from_directory(tmp))
-
-
-# --------------------------------------------------------------------------------------
-# driver-side loggers that survive a resume
-
-
-def _cutoff(result: Mapping) -> tuple[str, Any]:
-    """The column that orders a trial's results, and the new result's value of it."""
-    key = M.EPOCH if M.EPOCH in result else "training_iteration"
-    return key, result.get(key)
-
-
-def _before(row_value: Any, cutoff: Any) -> bool:
-    try:
-        return float(row_value) < float(cutoff)
-    except (TypeError, ValueError):
-        return True
-
-
-class _RetryAware:
-    """A trial retried in this session restarts from its last checkpoint, which is older than its
-    last reported epoch when checkpoint_every > 1: treat its next result like a resumed trial's."""
-
-    _fresh: dict
-
-    def on_trial_recover(self, iteration: int, trials, trial, **info):
-        self._fresh[trial] = True
-
-
-class ResumableCSVLogger(_RetryAware, CSVLoggerCallback):
-    """progress.csv, minus duplicated epochs after a resume.
-
-    After a driver crash, Tune restores a trial from the checkpoint named in its last experiment
-    snapshot, which can be older than the rows already written. On a trial's first result in
-    this session, rows whose epoch is ≥ the new result's are dropped; later rows keep the file's
-    existing header so columns stay aligned.
-    """
-
-    def __init__(self):
-        super().__init__()
-        self._fresh: dict = {}
-
-    def _setup_trial(self, trial):
-        super()._setup_trial(trial)
-        self._fresh[trial] = True
-
-    def log_trial_result(self, iteration: int, trial, result: dict):
-        if trial not in self._trial_files:
-            self._setup_trial(trial)
-        if self._fresh.pop(trial, False):
-            path = Path(trial.local_path, "progress.csv")
-            if path.exists() and path.stat().st_size > 0:
-                self._trial_files[trial].close()
-                with open(path, newline="") as f:
-                    reader = csv.DictReader(f)
-                    header = reader.fieldnames or []
-                    key, cutoff = _cutoff(result)
-                    keep = [r for r in reader if key not in r or _before(r[key], cutoff)]
-                with open(path, "w", newline="") as f:
-                    w = csv.DictWriter(f, header, extrasaction="ignore")
-                    w.writeheader()
-                    w.writerows(keep)
-                fh = path.open("at")
-                self._trial_files[trial] = fh
-                self._trial_continue[trial] = True
-                self._trial_csv[trial] = csv.DictWriter(fh, header, extrasaction="ignore")
-        super().log_trial_result(iteration, trial, result)
-
-
-class ResumableJsonLogger(_RetryAware, JsonLoggerCallback):
-    """result.json, minus duplicated epochs after a resume (see ResumableCSVLogger)."""
-
-    def __init__(self):
-        super().__init__()
-        self._fresh: dict = {}
-
-    def log_trial_start(self, trial):
-        super().log_trial_start(trial)
-        self._fresh[trial] = True
-
-    def log_trial_result(self, iteration: int, trial, result: dict):
-        if trial not in self._trial_files:
-            self.log_trial_start(trial)
-        if self._fresh.pop(trial, False):
-            path = Path(trial.local_path, "result.json")
-            if path.exists() and path.stat().st_size > 0:
-                self._trial_files[trial].close()
-                key, cutoff = _cutoff(result)
-                keep = []
-                for line in path.read_text().splitlines():
-                    try:
-                        r = json.loads(line)
-                    except json.JSONDecodeError:
-                        continue  # a line cut short by a crash
-                    if _before(r.get(key), cutoff):
-                        keep.append(line)
-                path.write_text("".join(line + "\n" for line in keep))
-                self._trial_files[trial] = path.open("at")
-        super().log_trial_result(iteration, trial, result)

@@ -13,7 +13,8 @@ import pytest
 
 from cher_sweep import metrics as M
 from cher_sweep import run
-from cher_sweep.sweep import build_tuner, load_spec, search_components
+from cher_sweep.spec import load_spec
+from cher_sweep.tuner import build_tuner, search_components
 from cher_sweep.trainable import METRIC_COLUMNS, PROVENANCE_COLUMNS
 
 pytestmark = [pytest.mark.ray, pytest.mark.timeout(300)]

@@ -10,7 +10,8 @@ import pytest
 
 from cher_sweep import run
 from cher_sweep.config import ConfigError
-from cher_sweep.sweep import SpecError, load_spec, plan
+from cher_sweep.plan import plan
+from cher_sweep.spec import SpecError, load_spec
 
 ROOT = Path(__file__).resolve().parents[1]
 SPECS = sorted((ROOT / "search_spaces").glob("*.yaml"))

@@ -1,4 +1,4 @@
-"""Sweep specs: YAML → validated SweepSpec → ray.tune.Tuner.
+"""Sweep specs: YAML → a validated SweepSpec (no Ray, no torch).
 
 A spec (README "Sweeps"; one per experiment in search_spaces/):
 
@@ -31,18 +31,16 @@ Everything is validated before Ray starts: every grid point and both ends of eve
 range go through TrainConfig.from_dict. An error is one line naming the file, the dotted
 key, the bad value and what is allowed (ConfigError / SpecError).
 
-Only the Tuner-building functions import Ray (lazily), so validation and --dry-run stay fast.
+cher_sweep.tuner turns a SweepSpec into a Tuner; cher_sweep.plan prices it (--dry-run).
 """
-
 from __future__ import annotations
 
 import difflib
+import hashlib
 import itertools
 import json
 import math
-import os
 import re
-import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
@@ -60,13 +58,22 @@ class SpecError(ValueError):
 SPEC_KEYS = ("name", "description", "scale", "base", "grid", "seeds", "resources", "stop", "max_failures",
              "checkpoint_every", "search")
 SEARCH_KEYS = ("algorithm", "metric", "mode", "num_samples", "space", "seeds_per_trial", "pruner", "grace_period",
-               "reduction_factor", "seed")
+               "reduction_factor", "seed", "max_concurrent", "heldout_seeds")
 SPACE_TYPES = ("uniform", "loguniform", "int", "choice")
 PRUNERS = ("asha", "median", "none")
 SCALES = ("paper", "laptop", "smoke")
 # Keys that belong to the sweep, not to a training config (set them with the spec's own keys).
 RESERVED = {"seed": "seeds", "scale": "scale"}
 METRIC_NAMES = tuple(v for k, v in vars(M).items() if k.isupper() and isinstance(v, str))
+# What a trial reports besides the metrics: the seed spread (cher_sweep.seed_groups) and the counters
+# Tune adds to every result (ray.tune.result's AUTO_RESULT_KEYS; a `ray` test checks this list).
+SPREAD_METRICS = (M.TEST_SUCCESS, M.TRAIN_SUCCESS, M.TEST_MEAN_Q)
+SPREAD_NAMES = tuple(f"seed_{b}/{m}" for m in SPREAD_METRICS for b in ("min", "max"))
+TUNE_RESULT_KEYS = ("training_iteration", "time_total_s", "time_this_iter_s", "time_since_restore",
+                    "iterations_since_restore", "timesteps_total", "timesteps_since_restore", "episodes_total")
+STOP_KEYS = METRIC_NAMES + SPREAD_NAMES + TUNE_RESULT_KEYS
+# A train-config section that only its method reads: another method's copy changes nothing about a run.
+METHOD_SECTIONS = ("cher", "herebp")
 
 
 @dataclass(frozen=True)
@@ -81,6 +88,8 @@ class SearchSpec:
     grace_period: int
     reduction_factor: int
     seed: int
+    max_concurrent: int | None = None       # suggestions trained at once (None: as many as the CPUs allow)
+    heldout_seeds: tuple[int, ...] = ()     # the follow-up's seeds: best configuration vs the defaults
 
 
 @dataclass(frozen=True)
@@ -99,6 +108,8 @@ class SweepSpec:
     overrides: dict[str, Any] = field(default_factory=dict)  # --set, nested
     spec_file: str = ""
     raw: dict[str, Any] = field(default_factory=dict)        # the parsed YAML
+    merged: int = 0                          # grid points dropped as duplicates of an earlier training config
+    warnings: tuple[str, ...] = ()           # one line each, for the CLI to print
 
     @property
     def trial_seed_groups(self) -> list[list[int]]:
@@ -124,6 +135,23 @@ def train_dict(base: Mapping, point: Mapping, overrides: Mapping, scale: str, se
     d = _deep_merge(d, overrides)
     d["scale"], d["seed"] = scale, int(seed)
     return d
+
+
+def canonical_config(cfg: TrainConfig) -> dict[str, Any]:
+    """The training config as it acts, without its seed: another method's section is dropped, so
+    `method: [her, cher] × cher.lambda0: [...]` gives one HER configuration, not one per λ0."""
+    d = cfg.to_dict()
+    d.pop("seed")
+    for section in METHOD_SECTIONS:
+        if d.get("method") != section:
+            d.pop(section, None)
+    return d
+
+
+def group_id(cfg: TrainConfig) -> str:
+    """Identifies a configuration: the same for every seed of it (a hash of its canonical config)."""
+    blob = json.dumps(canonical_config(cfg), sort_keys=True, default=str)
+    return hashlib.sha1(blob.encode()).hexdigest()[:12]
 
 
 # --------------------------------------------------------------------------------------
@@ -272,6 +300,15 @@ def _search(raw: Any, seeds: list[int] | None) -> tuple[SearchSpec, list[int]]:
     grace = _int("search.grace_period", s.get("grace_period", 1), 1)
     rf = _int("search.reduction_factor", s.get("reduction_factor", 2), 2)
     seed = _int("search.seed", s.get("seed", 0), 0)
+    mc = s.get("max_concurrent")
+    max_concurrent = None if mc is None else _int("search.max_concurrent", mc, 1)
+    searched = seeds[:spt]
+    ho = s.get("heldout_seeds", [x for x in seeds if x not in searched])
+    if not (isinstance(ho, list) and all(isinstance(x, int) and not isinstance(x, bool) and x >= 0 for x in ho)
+            and len(set(ho)) == len(ho)):
+        raise _err("search.heldout_seeds", ho, "allowed: a list of distinct integers ≥ 0")
+    if set(ho) & set(searched):
+        raise _err("search.heldout_seeds", ho, f"allowed: seeds the search does not train (it trains {searched})")
     space_raw = s.get("space")
     if not isinstance(space_raw, Mapping) or not space_raw:
         raise _err("search.space", space_raw, "allowed: a non-empty mapping of dotted keys to "
@@ -308,7 +345,8 @@ def _search(raw: Any, seeds: list[int] | None) -> tuple[SearchSpec, list[int]]:
             if t == "loguniform" and lo <= 0:
                 raise _err(f"{key}.low", lo, "allowed: low > 0 for loguniform")
         space[k] = {"type": t, "low": lo, "high": hi}
-    return SearchSpec(algo, metric, mode, num_samples, space, spt, pruner, grace, rf, seed), seeds
+    return SearchSpec(algo, metric, mode, num_samples, space, spt, pruner, grace, rf, seed, max_concurrent,
+                      tuple(ho)), seeds
 
 
 def load_spec(path: str | Path, scale: str | None = None, sets: list[str] | None = None) -> SweepSpec:
@@ -377,10 +415,16 @@ def _load(raw: Any, src: str, scale_arg: str | None, overrides: dict[str, Any]) 
             raise _err(f"resources.{k}", res[k], "unknown key; allowed keys: cpu, gpu")
     resources = {"cpu": _number("resources.cpu", res.get("cpu", 1), 0, lo_open=True),
                  "gpu": _number("resources.gpu", res.get("gpu", 0), 0)}
+    if resources["cpu"] > 1:
+        # A learner runs on one torch thread and steps its envs in turn: a second CPU would sit idle.
+        raise _err("resources.cpu", res["cpu"], "allowed: a number in (0, 1]: a trial uses one CPU "
+                   "(parallelism comes from running trials at once)")
     stop = _check_mapping("stop", d.get("stop") or {}, "a mapping of result keys to thresholds")
     for k, v in stop.items():
-        if not isinstance(k, str):
-            raise _err("stop", k, "allowed: result-key names")
+        if k not in STOP_KEYS:
+            raise _err(f"stop.{k}", v, "unknown result key" + (_suggest(str(k), STOP_KEYS) or
+                       f"; allowed: a metric of cher_sweep.metrics (e.g. {M.TEST_SUCCESS}), seed_min/… or "
+                       "seed_max/… of " + ", ".join(SPREAD_METRICS) + ", or Tune's " + ", ".join(TUNE_RESULT_KEYS)))
         _number(f"stop.{k}", v)
     max_failures = _int("max_failures", d.get("max_failures", 3), 0)
     checkpoint_every = _int("checkpoint_every", d.get("checkpoint_every", 1), 1)
@@ -401,11 +445,22 @@ def _load(raw: Any, src: str, scale_arg: str | None, overrides: dict[str, Any]) 
     envs_checked: set[str] = set()
     base_flat = flatten(base)
     cfg = None
+    unique: dict[str, dict[str, Any]] = {}
     for p in points:
         try:
             cfg = _validate_train(train_dict(base, p, overrides, scale, 0), envs_checked)
         except ConfigError as e:
             raise _attribute(e, layers_common + [("grid.", None, p), ("base.", None, base_flat)], src) from None
+        unique.setdefault(group_id(cfg), p)  # the first point of a training config stands for it
+    merged = len(points) - len(unique)
+    points = list(unique.values())
+    warnings: list[str] = []
+    if search is not None and search.seeds_per_trial < len(seeds):
+        unused = seeds[search.seeds_per_trial:]
+        warnings.append(f"warning: {src}: search.seeds_per_trial = {search.seeds_per_trial} trains seeds "
+                        f"{seeds[:search.seeds_per_trial]}; seeds {unused} of `seeds` are not trained by the search"
+                        + (" (they are the held-out seeds of its follow-up)" if set(unused) <= set(search.heldout_seeds)
+                           else ""))
     if search is not None:
         for k, dom in search.space.items():
             ends = dom["values"] if dom["type"] == "choice" else [dom["low"], dom["high"]]
@@ -421,394 +476,30 @@ def _load(raw: Any, src: str, scale_arg: str | None, overrides: dict[str, Any]) 
         raise _err("resources.gpu", 0, "allowed: > 0 when the training device is cuda")
     return SweepSpec(name=name, description=description, scale=scale, base=base, points=points, seeds=seeds,
                      resources=resources, stop=stop, max_failures=max_failures, search=search,
-                     checkpoint_every=checkpoint_every, overrides=overrides, spec_file=src, raw=dict(d))
+                     checkpoint_every=checkpoint_every, overrides=overrides, spec_file=src, raw=dict(d),
+                     merged=merged, warnings=tuple(warnings))
 
 
-# --------------------------------------------------------------------------------------
-# storage
-
-
-def resolve_storage(storage: str | None) -> str:
-    """A local path (made absolute; Tune requires it) or a URI Tune accepts (s3://, gs://, file://)."""
-    storage = storage or "results"
-    if "://" in storage:
-        return storage.rstrip("/")
-    return str(Path(storage).expanduser().resolve())
-
-
-def experiment_path(storage: str, name: str) -> str:
-    return f"{storage}/{name}"
-
-
-def _fs(uri_or_path: str):
-    """(pyarrow filesystem, path) for a local path or a storage URI."""
-    import pyarrow.fs  # noqa: PLC0415  (a Ray Tune dependency)
-    if "://" not in uri_or_path:
-        return pyarrow.fs.LocalFileSystem(), uri_or_path
-    return pyarrow.fs.FileSystem.from_uri(uri_or_path)
-
-
-def write_text(uri_or_path: str, text: str) -> None:
-    fs, path = _fs(uri_or_path)
-    fs.create_dir(path.rsplit("/", 1)[0], recursive=True)
-    with fs.open_output_stream(path) as f:
-        f.write(text.encode())
-
-
-def exists(uri_or_path: str) -> bool:
-    import pyarrow.fs  # noqa: PLC0415
-    fs, path = _fs(uri_or_path)
-    return fs.get_file_info(path).type != pyarrow.fs.FileType.NotFound
-
-
-def remove_tree(uri_or_path: str) -> None:
-    fs, path = _fs(uri_or_path)
-    fs.delete_dir(path)
-
-
-def _git_commit() -> str:
-    import subprocess  # noqa: PLC0415
-    try:
-        out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=Path(__file__).parent, capture_output=True,
-                             text=True, timeout=5)
-        return out.stdout.strip() if out.returncode == 0 else ""
-    except (OSError, subprocess.SubprocessError):
-        return ""
-
-
-def sweep_record(spec: SweepSpec) -> dict[str, Any]:
-    """The content of <storage>/<name>/sweep.json (the analysis contract)."""
-    from .trainable import versions  # noqa: PLC0415
-    return {"name": spec.name, "description": spec.description, "scale": spec.scale, "spec_file": spec.spec_file,
-            "spec": spec.raw, "overrides": spec.overrides, "versions": versions(), "git_commit": _git_commit(),
-            "created": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
-
-
-def write_sweep_json(spec: SweepSpec, storage: str) -> str:
-    path = experiment_path(storage, spec.name) + "/sweep.json"
-    write_text(path, json.dumps(sweep_record(spec), indent=2, default=str) + "\n")
-    return path
-
-
-# --------------------------------------------------------------------------------------
-# the Tuner
-
-
-def _domain(dom: Mapping[str, Any]):
-    from ray import tune  # noqa: PLC0415
-    t = dom["type"]
-    if t == "uniform":
-        return tune.uniform(dom["low"], dom["high"])
-    if t == "loguniform":
-        return tune.loguniform(dom["low"], dom["high"])
-    if t == "int":
-        return tune.randint(dom["low"], dom["high"] + 1)  # high is inclusive in the spec
-    return tune.choice(dom["values"])
-
-
-def param_space(spec: SweepSpec, extra: Mapping[str, Any] | None = None) -> dict[str, Any]:
-    """Tune's param_space; see cher_sweep.trainable for the keys."""
-    from ray import tune  # noqa: PLC0415
-    ps: dict[str, Any] = {"sweep": spec.name, "scale": spec.scale, "base": spec.base, "overrides": spec.overrides,
-                          "checkpoint_every": spec.checkpoint_every}
-    if spec.search is None:
-        ps["point"] = tune.grid_search(spec.points)
-        ps["seed"] = tune.grid_search(spec.seeds)
-    else:
-        ps["point"] = {k: _domain(d) for k, d in spec.search.space.items()}
-        ps["seeds"] = spec.trial_seed_groups[0]
-    ps.update(extra or {})
-    return ps
-
-
-def _trainable(spec: SweepSpec):
-    from ray import tune  # noqa: PLC0415
-
-    from .trainable import train_trial  # noqa: PLC0415
-    return tune.with_resources(train_trial, {"cpu": spec.resources["cpu"], "gpu": spec.resources["gpu"]})
-
-
-def search_components(spec: SweepSpec) -> dict[str, Any]:
-    """metric, mode, num_samples, search_alg and scheduler of the sweep's TuneConfig.
-
-    Grid: every point × seed once, FIFO. Search: OptunaSearch (TPE, seeded) over seed groups;
-    ASHA or the median stopping rule prune on the reported metric, which is the seed median."""
-    out: dict[str, Any] = {"metric": M.TEST_SUCCESS, "mode": "max", "num_samples": 1, "search_alg": None,
-                           "scheduler": None}
+def heldout_spec(spec: SweepSpec, best: Mapping[str, Any]) -> dict[str, Any]:
+    """The follow-up of a search, as a spec mapping (YAML-ready): the best suggestion (``best``: its
+    searched keys) against the defaults (the base and --set values, else TrainConfig's), on the
+    held-out seeds (search.heldout_seeds; else the 5 seeds after the spec's), so the winner is judged
+    on seeds it was not chosen on."""
     s = spec.search
     if s is None:
-        return out
-    import optuna  # noqa: PLC0415
-    from ray.tune.search.optuna import OptunaSearch  # noqa: PLC0415
-    epochs = spec.train_config(spec.points[0], 0).epochs
-    out.update(metric=s.metric, mode=s.mode, num_samples=s.num_samples,
-               search_alg=OptunaSearch(sampler=optuna.samplers.TPESampler(seed=s.seed)))
-    if s.pruner == "asha":
-        from ray.tune.schedulers import ASHAScheduler  # noqa: PLC0415
-        out["scheduler"] = ASHAScheduler(time_attr="training_iteration", max_t=epochs,
-                                         grace_period=min(s.grace_period, epochs), reduction_factor=s.reduction_factor)
-    elif s.pruner == "median":
-        from ray.tune.schedulers import MedianStoppingRule  # noqa: PLC0415
-        out["scheduler"] = MedianStoppingRule(time_attr="training_iteration", grace_period=s.grace_period,
-                                              min_samples_required=3)
-    return out
-
-
-def build_tuner(spec: SweepSpec, storage: str, max_concurrent: int | None = None,
-                extra_config: Mapping[str, Any] | None = None, verbose: int | None = None):
-    """The Tuner of a sweep (see search_components); results under <storage>/<spec.name>/."""
-    from ray import tune  # noqa: PLC0415
-
-    from . import trainable as T  # noqa: PLC0415
-    tune_config = tune.TuneConfig(**search_components(spec), max_concurrent_trials=max_concurrent,
-                                  trial_dirname_creator=T.trial_dirname)
-    run_config = tune.RunConfig(
-        name=spec.name, storage_path=storage, stop=spec.stop or None,
-        failure_config=tune.FailureConfig(max_failures=spec.max_failures),
-        checkpoint_config=tune.CheckpointConfig(num_to_keep=2),
-        # Trial artifacts (curves.csv, provenance.json, snapshots) live in the trial's working
-        # directory and reach storage on every checkpoint, from any node.
-        sync_config=tune.SyncConfig(sync_artifacts=True),
-        callbacks=[T.ResumableCSVLogger(), T.ResumableJsonLogger()],
-        verbose=verbose,
-    )
-    return tune.Tuner(_trainable(spec), param_space=param_space(spec, extra_config), tune_config=tune_config,
-                      run_config=run_config)
-
-
-def restore_tuner(spec: SweepSpec, storage: str):
-    """Continue <storage>/<name>: finished trials stay, unfinished ones continue from their last
-    checkpoint, errored ones are retried from theirs."""
-    from ray import tune  # noqa: PLC0415
-    return tune.Tuner.restore(experiment_path(storage, spec.name), trainable=_trainable(spec),
-                              resume_unfinished=True, resume_errored=True, restart_errored=False)
-
-
-def can_restore(storage: str, name: str) -> bool:
-    from ray import tune  # noqa: PLC0415
-    return tune.Tuner.can_restore(experiment_path(storage, name))
-
-
-# --------------------------------------------------------------------------------------
-# the closing table
-
-
-def summary(results, metric: str = M.TEST_SUCCESS) -> str:
-    """Final-epoch `metric` per configuration: median and IQR over seeds (grid) or the seed-group
-    median and range (search), one row per configuration, best first."""
-    import numpy as np  # noqa: PLC0415
-    groups: dict[str, dict[str, Any]] = {}
-    errored = 0
-    for r in results:
-        m = r.metrics or {}
-        if r.error is not None:
-            errored += 1
-        if metric not in m:
-            continue
-        point = (r.config or {}).get("point", {})
-        label = ", ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}" for k, v in point.items()) or "base"
-        g = groups.setdefault(m.get("group_id", label), {"label": label, "vals": [], "lo": [], "hi": [],
-                                                         "epoch": m.get(M.EPOCH), "n_seeds": 0})
-        g["vals"].append(float(m[metric]))
-        g["lo"].append(float(m.get(f"seed_min/{metric}", m[metric])))
-        g["hi"].append(float(m.get(f"seed_max/{metric}", m[metric])))
-        g["n_seeds"] += int(m.get("n_seeds", 1))
-    if not groups:
-        return f"(no results with {metric})"
-    rows = []
-    for g in groups.values():
-        v = np.asarray(g["vals"])
-        if len(v) > 1:
-            spread = f"IQR {np.percentile(v, 25):.3f}–{np.percentile(v, 75):.3f}"
-        else:
-            spread = f"seeds {min(g['lo']):.3f}–{max(g['hi']):.3f}" if g["n_seeds"] > 1 else ""
-        rows.append((float(np.median(v)), g["label"], g["n_seeds"], g["epoch"], spread))
-    rows.sort(key=lambda r: -r[0])
-    w = max(len("configuration"), *(len(r[1]) for r in rows))
-    out = [f"{'configuration':{w}s}  seeds  epoch  median {metric}  spread",
-           *(f"{lab:{w}s}  {n:5d}  {str(ep):>5s}  {med:.3f}{'':{len(metric) + 2}s}{spread}"
-             for med, lab, n, ep, spread in rows)]
-    if errored:
-        out.append(f"({errored} trial(s) ended in an error; see their error.txt)")
-    return "\n".join(out)
-
-
-# --------------------------------------------------------------------------------------
-# --dry-run: budgets and a core-hours estimate from rates measured on this machine
-
-# An allowance for the loop's cost beyond env steps, policy calls, updates and CHER selection
-# (storing, sampling, normaliser, Python). Checked once here: a laptop-scale FetchReach HER
-# epoch measured 3.9 s; the estimate from rates measured at a load average of ~2 gave 4.7 s.
-LOOP_OVERHEAD = 1.15
-
-
-@dataclass(frozen=True)
-class TrialBudget:
-    point: dict[str, Any]
-    seeds: list[int]
-    env: str
-    method: str
-    workers: int
-    epochs: int
-    env_steps: int        # training env steps, all seeds of the trial
-    test_env_steps: int
-    grad_steps: int       # gradient steps, all seeds of the trial
-    seconds: float        # estimated wall seconds on one core
-
-
-class _Rates:
-    """Per-call times measured here, cached by shape: env step, policy call, update, selection."""
-
-    def __init__(self):
-        self.step: dict[str, float] = {}
-        self.act: dict[tuple, float] = {}
-        self.upd: dict[tuple, float] = {}
-        self.sel: dict[tuple, float | None] = {}
-        self.notes: list[str] = []
-
-    @staticmethod
-    def _time(fn, n: int, warm: int = 2) -> float:
-        for _ in range(warm):
-            fn()
-        t0 = time.perf_counter()
-        for _ in range(n):
-            fn()
-        return (time.perf_counter() - t0) / n
-
-    def measure(self, cfg: TrainConfig) -> tuple[float, float, float, float]:
-        import numpy as np  # noqa: PLC0415
-        import torch  # noqa: PLC0415
-
-        from .ddpg import DDPG  # noqa: PLC0415
-        from .envs import env_spec, make_env  # noqa: PLC0415
-        torch.set_num_threads(1)
-        env_id = cfg.env
-        if env_id not in self.step:
-            env = make_env(env_id)
-            sp = env_spec(env_id, env)
-            rng = np.random.default_rng(0)
-            env.reset(seed=0)
-            for _ in range(10):  # warm-up
-                env.step(rng.uniform(-1, 1, sp.act_dim).astype(np.float32))
-            n = 3 * sp.T
-            t0 = time.perf_counter()
-            for i in range(n):
-                if i % sp.T == 0:
-                    env.reset()
-                env.step(rng.uniform(-1, 1, sp.act_dim).astype(np.float32))
-            self.step[env_id] = (time.perf_counter() - t0) / n
-            self._spec = getattr(self, "_spec", {})
-            self._spec[env_id] = sp
-        sp = self._spec[env_id]
-        B = cfg.batch_size * cfg.workers
-        key = (sp.obs_dim, sp.goal_dim, sp.act_dim, cfg.ddpg.hidden, cfg.ddpg.layers)
-        if (key, cfg.n_envs) not in self.act or (key, B) not in self.upd:
-            agent = DDPG(sp.obs_dim, sp.goal_dim, sp.act_dim, cfg.ddpg, 0.98, torch.Generator().manual_seed(0))
-            rng = np.random.default_rng(0)
-            o = rng.standard_normal((cfg.n_envs, sp.obs_dim)).astype(np.float32)
-            g = rng.standard_normal((cfg.n_envs, sp.goal_dim)).astype(np.float32)
-            self.act[(key, cfg.n_envs)] = self._time(lambda: agent.act(o, g), 50, warm=5)
-            batch = {"o": rng.standard_normal((B, sp.obs_dim)).astype(np.float32),
-                     "o2": rng.standard_normal((B, sp.obs_dim)).astype(np.float32),
-                     "g": rng.standard_normal((B, sp.goal_dim)).astype(np.float32),
-                     "u": rng.uniform(-1, 1, (B, sp.act_dim)).astype(np.float32),
-                     "r": -rng.integers(0, 2, B).astype(np.float32)}
-            self.upd[(key, B)] = self._time(lambda: agent.update(batch), 15, warm=5)
-        skey = (cfg.method, env_id, cfg.workers, json.dumps(cfg.cher.__dict__, sort_keys=True, default=str))
-        if skey not in self.sel:
-            self.sel[skey] = self._selection(cfg, sp)
-        return self.step[env_id], self.act[(key, cfg.n_envs)], self.upd[(key, B)], self.sel[skey] or 0.0
-
-    def _selection(self, cfg: TrainConfig, sp) -> float | None:
-        """Seconds per CHER selection call (all workers) on random candidates; 0 for the others."""
-        if cfg.method != "cher":
-            return 0.0
-        import numpy as np  # noqa: PLC0415
-
-        from .selection import Candidates, make_selector  # noqa: PLC0415
-        try:
-            sel = make_selector(cfg, sp.T)
-        except (NotImplementedError, ImportError) as e:
-            self.notes.append(f"CHER selection time not included ({e})")
-            return None
-        rng = np.random.default_rng(0)
-        W, C, dg = cfg.workers, cfg.cher.candidates, sp.goal_dim
-        a = lambda: rng.standard_normal((W, C, dg))  # noqa: E731
-        cands = Candidates(g=a(), ag=a(), ag_next=a(), desired=a(), relabelled=rng.random((W, C)) < 0.8,
-                           episode=np.zeros((W, C), int), t=np.zeros((W, C), int))
-        return self._time(lambda: sel.select(cands, rng), 5, warm=1)
-
-
-def budget(cfg: TrainConfig, T: int) -> tuple[int, int, int]:
-    """(training env steps, test env steps, gradient steps) of one run."""
-    per_batch = cfg.n_envs * T
-    return cfg.epochs * cfg.cycles * per_batch, cfg.epochs * cfg.test_rollouts * per_batch, cfg.epochs * cfg.cycles * cfg.batches
-
-
-def plan(spec: SweepSpec, measure: bool = True) -> tuple[list[TrialBudget], list[str]]:
-    """Every trial's budget and estimated single-core seconds. Search mode: num_samples trials at
-    the base budget (an upper bound: pruning stops some early)."""
-    from .envs import env_spec  # noqa: PLC0415
-    rates = _Rates()
-    out: list[TrialBudget] = []
-    for point, seeds in spec.trials():
-        cfg = spec.train_config(point, seeds[0])
-        if measure:
-            t_step, t_act, t_upd, t_sel = rates.measure(cfg)
-            T = rates._spec[cfg.env].T
-        else:
-            T = env_spec(cfg.env).T
-        steps, test_steps, grads = budget(cfg, T)
-        seconds = 0.0
-        if measure:
-            vec_steps = cfg.epochs * (cfg.cycles + cfg.test_rollouts) * T
-            sel_calls = cfg.epochs * cfg.cycles * (cfg.batches + (1 if cfg.cher.select_normalizer else 0))
-            seconds = LOOP_OVERHEAD * (vec_steps * (cfg.n_envs * t_step + t_act) + grads * t_upd
-                                       + (sel_calls * t_sel if cfg.method == "cher" else 0.0))
-        n = len(seeds)
-        out.append(TrialBudget(point, seeds, cfg.env, cfg.method, cfg.workers, cfg.epochs, n * steps,
-                               n * test_steps, n * grads, n * seconds))
-    notes = sorted(set(rates.notes))
-    if measure:
-        for env_id, t in rates.step.items():
-            notes.append(f"measured here: {env_id} {1e3 * t:.3f} ms per env step")
-        for (key, b), t in rates.upd.items():
-            notes.append(f"measured here: update of batch {b} (obs {key[0]}, goal {key[1]}) {1e3 * t:.2f} ms")
-        sel: dict[tuple, list[float]] = {}
-        for skey, t in rates.sel.items():
-            if skey[0] == "cher" and t:
-                sel.setdefault((skey[1], skey[2]), []).append(1e3 * t)
-        for (env_id, w), ts in sel.items():
-            span = f"{min(ts):.2f}" if len(ts) == 1 else f"{min(ts):.2f}–{max(ts):.2f}"
-            notes.append(f"measured here: CHER selection, {env_id}, {w} worker(s) {span} ms per call")
-        notes.append(f"load average {os.getloadavg()[0]:.2f} while measuring (other load slows these rates)")
-    return out, notes
-
-
-def format_plan(spec: SweepSpec, budgets: list[TrialBudget], notes: list[str], cpus: int | None = None) -> str:
-    keys: list[str] = []
-    for b in budgets:
-        keys += [k for k in b.point if k not in keys and k not in ("env", "method")]
-    head = ["#", "env", "method", *keys, "seeds", "epochs", "env_steps", "grad_steps", "core_min"]
-    lines = []
-    for i, b in enumerate(budgets):
-        lines.append([str(i), b.env, b.method, *(str(b.point.get(k, "")) for k in keys),
-                      ",".join(map(str, b.seeds)), str(b.epochs), f"{b.env_steps:,}", f"{b.grad_steps:,}",
-                      f"{b.seconds / 60:.1f}"])
-    widths = [max(len(h), *(len(r[j]) for r in lines)) for j, h in enumerate(head)]
-    fmt = lambda r: "  ".join(c.rjust(w) if j >= len(head) - 4 else c.ljust(w)  # noqa: E731
-                              for j, (c, w) in enumerate(zip(r, widths)))
-    steps = sum(b.env_steps for b in budgets)
-    test = sum(b.test_env_steps for b in budgets)
-    grads = sum(b.grad_steps for b in budgets)
-    core_h = sum(b.seconds for b in budgets) * spec.resources["cpu"] / 3600
-    cpus = cpus or os.cpu_count() or 1
-    conc = max(1, int(cpus // spec.resources["cpu"]))
-    kind = "trials" if spec.search is None else f"trials (Optuna samples × {spec.search.seeds_per_trial} seeds; " \
-                                                "an upper bound, pruning stops some early)"
-    out = [f"sweep {spec.name} ({spec.scale} scale): {len(budgets)} {kind}", fmt(head), *map(fmt, lines),
-           f"total: {steps:,} training env steps (+ {test:,} test), {grads:,} gradient steps, "
-           f"≈ {core_h:.2f} core-hours (≈ {core_h / conc:.2f} h wall at {conc} trial(s) at once on {cpus} CPUs)",
-           f"estimate = {LOOP_OVERHEAD} × (env steps × step time + policy calls + updates + CHER selections)"]
-    out += [f"  {n}" for n in notes]
-    return "\n".join(out)
+        raise ValueError("heldout_spec: not a search spec")
+    seeds = list(s.heldout_seeds) or [max(spec.seeds) + 1 + i for i in range(5)]
+    default = flatten(spec.train_config({}, spec.seeds[0]).to_dict())
+    plain = lambda v: v.item() if hasattr(v, "item") else v  # noqa: E731  (numpy scalars → YAML-safe)
+    return {
+        "name": f"{spec.name}_heldout",
+        "description": f"Follow-up of {spec.spec_file or spec.name}: the search's best configuration against "
+                       f"the defaults, on held-out seeds {seeds}.",
+        "scale": spec.scale,
+        "base": _deep_merge(dict(spec.base), spec.overrides),
+        "grid": [{k: [plain(best[k])] for k in s.space}, {k: [default[k]] for k in s.space}],
+        "seeds": seeds,
+        "resources": dict(spec.resources),
+        "max_failures": spec.max_failures,
+        "checkpoint_every": spec.checkpoint_every,
+    }
