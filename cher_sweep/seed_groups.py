@@ -7,7 +7,10 @@ from typing import Any
 
 import numpy as np
 
-from .spec import SPREAD_METRICS
+from . import metrics as M
+
+# Metrics whose seed spread (seed_min/…, seed_max/…) is reported next to the median.
+SPREAD_METRICS = (M.TEST_SUCCESS, M.TRAIN_SUCCESS, M.TEST_MEAN_Q)
 
 
 def _is_number(v: Any) -> bool:

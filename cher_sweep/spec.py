@@ -11,8 +11,8 @@ A spec (README "Sweeps"; one per experiment in search_spaces/):
       cher.lambda0: [0, 0.1, 1]
     # or a list of such mappings: the union of their cross products (one switch at a time)
     seeds: [0, 1, 2, 3, 4]             # or a count: 5 → 0..4
-    resources: {cpu: 1, gpu: 0}        # per trial
-    stop: {time_total_s: 3600}         # Tune stop criteria (result key → threshold)
+    resources: {cpu: 1, gpu: 0}        # per trial (cpu ≤ 1: a learner runs on one thread)
+    stop: {time_total_s: 3600}         # Tune stop criteria (result key → threshold; keys checked)
     max_failures: 3                    # retries from the last checkpoint
     checkpoint_every: 1                # epochs between checkpoints (paper-scale hand trials: ~4 GB each)
     search:                            # instead of grid: Optuna TPE over seed groups
@@ -23,16 +23,20 @@ A spec (README "Sweeps"; one per experiment in search_spaces/):
       seeds_per_trial: 3
       pruner: asha                     # asha | median | none
       grace_period: 2                  # epochs before pruning may act
+      max_concurrent: 2                # suggestions at once (default: what the CPUs allow)
+      heldout_seeds: [3, 4]            # the follow-up's seeds (default: the seeds the search leaves out)
       space:
         cher.lambda0: {type: loguniform, low: 0.01, high: 10}
         cher.eta: {type: choice, values: [0, 1e-4, 1e-3]}
 
 Everything is validated before Ray starts: every grid point and both ends of every search
 range go through TrainConfig.from_dict. An error is one line naming the file, the dotted
-key, the bad value and what is allowed (ConfigError / SpecError).
+key, the bad value and what is allowed (ConfigError / SpecError). Grid points that give the same
+training config (canonical_config: another method's section dropped) are merged, the first kept.
 
 cher_sweep.tuner turns a SweepSpec into a Tuner; cher_sweep.plan prices it (--dry-run).
 """
+
 from __future__ import annotations
 
 import difflib
@@ -49,6 +53,7 @@ import yaml
 
 from . import metrics as M
 from .config import ConfigError, TrainConfig, _deep_merge, flatten, unflatten
+from .seed_groups import SPREAD_METRICS
 
 
 class SpecError(ValueError):
@@ -66,8 +71,7 @@ SCALES = ("paper", "laptop", "smoke")
 RESERVED = {"seed": "seeds", "scale": "scale"}
 METRIC_NAMES = tuple(v for k, v in vars(M).items() if k.isupper() and isinstance(v, str))
 # What a trial reports besides the metrics: the seed spread (cher_sweep.seed_groups) and the counters
-# Tune adds to every result (ray.tune.result's AUTO_RESULT_KEYS; a `ray` test checks this list).
-SPREAD_METRICS = (M.TEST_SUCCESS, M.TRAIN_SUCCESS, M.TEST_MEAN_Q)
+# Tune adds to every result (ray.tune.result's AUTO_RESULT_KEYS; tests/test_sweep_tuner.py checks this list).
 SPREAD_NAMES = tuple(f"seed_{b}/{m}" for m in SPREAD_METRICS for b in ("min", "max"))
 TUNE_RESULT_KEYS = ("training_iteration", "time_total_s", "time_this_iter_s", "time_since_restore",
                     "iterations_since_restore", "timesteps_total", "timesteps_since_restore", "episodes_total")

@@ -12,7 +12,8 @@ from ray import tune
 
 from . import metrics as M
 from . import trainable as T
-from .spec import SPREAD_METRICS, SweepSpec
+from .seed_groups import SPREAD_METRICS
+from .spec import SweepSpec
 from .storage import experiment_path
 
 
@@ -100,10 +101,15 @@ TRACKERS = ("mlflow", "wandb")
 
 
 def tracker_callback(tracker: str, spec: SweepSpec, uri: str | None = None):
-    """Tune's own logger callback for an experiment tracker; ``uri``: MLflow's tracking URI (a local
-    ``file:`` store works offline), or W&B's project (offline with WANDB_MODE=offline)."""
+    """Tune's own logger callback for an experiment tracker; ``uri``: MLflow's tracking URI (default
+    $MLFLOW_TRACKING_URI, else the file store ./mlruns: offline), or W&B's project (default: the
+    sweep's name; offline with WANDB_MODE=offline)."""
     if tracker == "mlflow":
         from ray.air.integrations.mlflow import MLflowLoggerCallback  # noqa: PLC0415
+        uri = uri or os.environ.get("MLFLOW_TRACKING_URI") or f"file:{os.path.abspath('mlruns')}"
+        if uri.startswith("file:"):
+            # MLflow 3 keeps its file store (offline, nothing to install) behind this switch.
+            os.environ.setdefault("MLFLOW_ALLOW_FILE_STORE", "true")
         return MLflowLoggerCallback(tracking_uri=uri, experiment_name=spec.name, save_artifact=False,
                                     tags={"scale": spec.scale, "spec_file": spec.spec_file})
     if tracker == "wandb":
@@ -121,7 +127,7 @@ def progress_reporter(spec: SweepSpec):
     if spec.search is None:
         cols[metric] = "test success"
     else:
-        cols[metric] = f"median {metric.split('/')[-1]}"
+        cols[metric] = f"median {metric}"
         if metric in SPREAD_METRICS:
             cols[f"seed_min/{metric}"] = "seed min"
             cols[f"seed_max/{metric}"] = "seed max"

@@ -16,6 +16,7 @@ from pathlib import Path
 
 import pytest
 
+from cher_sweep import metrics as M
 from conftest import end_processes, process_tree
 
 pytestmark = [pytest.mark.ray, pytest.mark.timeout(400)]
@@ -129,10 +130,31 @@ def test_sigkill_then_resume(tmp_path):
     assert len(dirs) == 2
     for d in dirs:
         planned = json.loads((d / "params.json").read_text())["point"]["epochs"]
-        assert _epochs(d / "progress.csv") == list(range(1, planned + 1)), d.name
+        # curves.csv is authoritative and exact; Tune's own logs may repeat the epochs since the
+        # restored checkpoint (read with the last row per epoch winning), but miss none.
         assert _epochs(d / "curves.csv") == list(range(1, planned + 1)), d.name
+        assert sorted(set(_epochs(d / "progress.csv"))) == list(range(1, planned + 1)), d.name
         lines = [json.loads(x) for x in (d / "result.json").read_text().splitlines()]
-        assert [r["epoch"] for r in lines] == list(range(1, planned + 1)), d.name
+        assert sorted({r["epoch"] for r in lines}) == list(range(1, planned + 1)), d.name
+    # The same values as an uninterrupted run: each trial's curve equals its learner run alone, in
+    # this process without Ray (wall-clock columns aside), not only its epoch numbers.
+    from cher_sweep.spec import load_spec
+    from cher_sweep.train import Learner, train_epoch
+    from cher_sweep.trainable import METRIC_COLUMNS
+
+    clock = {M.TIME_S, M.EPOCH_TIME_S, M.STEPS_PER_S, M.SELECT_TIME_S}
+    sweep = load_spec(spec)
+    for d in dirs:
+        params = json.loads((d / "params.json").read_text())
+        learner = Learner(sweep.train_config(params["point"], params["seed"]))
+        with open(d / "curves.csv", newline="") as f:
+            got = list(csv.DictReader(f))
+        for row in got:
+            want = train_epoch(learner)
+            for k in METRIC_COLUMNS:
+                if k in clock or k not in want or row[k] == "":
+                    continue
+                assert float(row[k]) == float(want[k]), (d.name, row["epoch"], k, row[k], want[k])
     # Finished trials are not rerun: the trainable rewrites provenance.json whenever it starts.
     for f, content in short_files.items():
         assert (short_dir / f).read_bytes() == content, f

@@ -1,21 +1,33 @@
 """Sweeps on a local 2-CPU Ray: the smoke spec end to end, a failing trial retried from its
-checkpoint, and Optuna seed groups with ASHA. Marked `ray` (run by CI, not by `make test`)."""
+checkpoint, a diverging trial stopped once, the CLI's exit status after a trial error, Optuna seed
+groups with ASHA, and MLflow tracking. Marked `ray` (run by CI, not by `make test`).
+
+Failures are injected by wrapping the trainable (train_trial with train_epoch wrapped), never
+through a hook in the production code."""
 
 from __future__ import annotations
 
 import csv
 import json
+import os
+import sys
 import textwrap
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from ray import cloudpickle
+
 from cher_sweep import metrics as M
 from cher_sweep import run
+from cher_sweep import trainable as T
 from cher_sweep.spec import load_spec
-from cher_sweep.tuner import build_tuner, search_components
 from cher_sweep.trainable import METRIC_COLUMNS, PROVENANCE_COLUMNS
+from cher_sweep.tuner import build_tuner, restore_tuner, search_components, tracker_callback
+
+# The wrapped trainables below travel to Ray's workers by value (this module is not importable there).
+cloudpickle.register_pickle_by_value(sys.modules[__name__])
 
 pytestmark = [pytest.mark.ray, pytest.mark.timeout(300)]
 
@@ -31,6 +43,61 @@ def rows(path: Path) -> list[dict[str, str]]:
 
 def trial_dirs(exp: Path) -> list[Path]:
     return sorted(p for p in exp.iterdir() if p.is_dir() and (p / "params.json").exists())
+
+
+def last_per_epoch(path: Path) -> list[dict[str, str]]:
+    """progress.csv read as the README says: Tune's log may repeat epochs after a retry; the last row wins."""
+    by: dict[int, dict[str, str]] = {}
+    for r in rows(path):
+        if r.get("epoch"):
+            by[int(r["epoch"])] = r
+    return [by[e] for e in sorted(by)]
+
+
+def _with_epoch_hook(config: dict, after_epoch) -> None:
+    """train_trial with every train_epoch followed by after_epoch(learner, config)."""
+    from cher_sweep import trainable
+
+    original = trainable.train_epoch
+
+    def epoch(learner, artifact_dir=None):
+        res = original(learner, artifact_dir)
+        after_epoch(learner, config)
+        return res
+
+    trainable.train_epoch = epoch
+    try:
+        trainable.train_trial(config)
+    finally:
+        trainable.train_epoch = original
+
+
+def _fail_once(learner, config) -> None:
+    marker = Path(".failed_once")  # in the trial's working directory, synced with its artifacts
+    if learner.epoch == config["_fail_at"] and not marker.exists():
+        marker.touch()
+        raise RuntimeError(f"injected failure at epoch {learner.epoch}")
+
+
+def failing_once_trial(config: dict) -> None:
+    _with_epoch_hook(config, _fail_once)
+
+
+def _diverge(learner, config) -> None:
+    from cher_sweep.train import TrainingError
+
+    if learner.epoch == config["_diverge_at"] and learner.cfg.seed == config["_diverge_seed"]:
+        with open(config["_attempts"], "a") as f:
+            f.write(f"{learner.epoch}\n")
+        raise TrainingError(f"epoch {learner.epoch}: non-finite critic loss (injected, seed {learner.cfg.seed})")
+
+
+def diverging_trial(config: dict) -> None:
+    _with_epoch_hook(config, _diverge)
+
+
+def always_failing_trial(config: dict) -> None:
+    raise RuntimeError("boom: a trial that cannot start")
 
 
 def test_smoke_spec_end_to_end(ray_start_2_cpus, tmp_path, capsys):
@@ -89,7 +156,7 @@ def test_smoke_spec_end_to_end(ray_start_2_cpus, tmp_path, capsys):
 @pytest.mark.parametrize("every, fail_at, epochs", [(1, 2, 4), (2, 4, 5)])
 def test_failing_trial_resumes_from_checkpoint(ray_start_2_cpus, tmp_path, every, fail_at, epochs):
     """With checkpoint_every = 2 the failure at epoch 4 restores epoch 2's checkpoint, after epoch 3
-    was already reported: epoch 3 is trained again and must appear once."""
+    was already reported: epoch 3 is trained again and must appear once in curves.csv."""
     spec_file = tmp_path / "fail.yaml"
     spec_file.write_text(textwrap.dedent(f"""
         name: fail
@@ -99,16 +166,64 @@ def test_failing_trial_resumes_from_checkpoint(ray_start_2_cpus, tmp_path, every
         checkpoint_every: {every}
     """))
     spec = load_spec(spec_file)
-    results = build_tuner(spec, str(tmp_path / "results"), extra_config={"_fail_at_epoch": fail_at}, verbose=0).fit()
+    results = build_tuner(spec, str(tmp_path / "results"), extra_config={"_fail_at": fail_at}, verbose=0,
+                          trainable=failing_once_trial).fit()
     assert len(results) == 1 and results[0].error is None
     (d,) = trial_dirs(tmp_path / "results/fail")
     assert (d / ".failed_once").exists(), "the failure was injected"
     expected = list(range(1, epochs + 1))
-    assert [int(r["epoch"]) for r in rows(d / "progress.csv")] == expected
     curve = rows(d / "curves.csv")
     assert [int(r["epoch"]) for r in curve] == expected
     steps = [int(r["env_steps"]) for r in curve]
     assert steps == [steps[0] * e for e in expected], "counters continue from the checkpoint"
+    # Tune's own log, read with the last row per epoch winning, agrees with curves.csv.
+    progress = last_per_epoch(d / "progress.csv")
+    assert [int(r["epoch"]) for r in progress] == expected
+    assert [r[M.TEST_MEAN_Q] for r in progress] == [r[M.TEST_MEAN_Q] for r in curve]
+
+
+def test_diverged_trial_stops_once_even_on_resume(ray_start_2_cpus, tmp_path):
+    spec_file = tmp_path / "div.yaml"
+    spec_file.write_text(textwrap.dedent("""
+        name: div
+        scale: smoke
+        base: {env: FetchReach-v4, method: her, epochs: 4, cycles: 1, batches: 2, test_rollouts: 1}
+        seeds: [0, 1]
+        max_failures: 3
+    """))
+    spec = load_spec(spec_file)
+    attempts = tmp_path / "attempts.txt"
+    storage = str(tmp_path / "results")
+    extra = {"_diverge_at": 2, "_diverge_seed": 1, "_attempts": str(attempts)}
+    results = build_tuner(spec, storage, extra_config=extra, verbose=0, trainable=diverging_trial).fit()
+    assert all(r.error is None for r in results)
+    by_seed = {r.metrics["seed"]: r.metrics for r in results}
+    assert by_seed[0]["diverged"] is False and by_seed[0]["epoch"] == 4
+    m = by_seed[1]
+    assert m["diverged"] is True and m["epoch"] == 2 and m["diverged_seed"] == 1
+    assert "non-finite critic loss" in m["diverged_reason"]
+    assert attempts.read_text().split() == ["2"], "no retry of a diverged trial"
+    d1 = next(d for d in trial_dirs(tmp_path / "results/div") if "_s1_" in d.name)
+    assert [int(r["epoch"]) for r in rows(d1 / "curves.csv")] == [1]
+    prov = json.loads((d1 / "provenance.json").read_text())
+    assert [(x["seed"], x["epoch"]) for x in prov["diverged"]] == [(1, 2)]
+    from analysis.load import load_sweeps
+    warnings = load_sweeps([tmp_path / "results/div"]).warnings
+    assert any("1 runs diverged" in w and "seed 1 at epoch 2" in w for w in warnings), warnings
+    # --resume: the diverged trial is finished, so it is not trained again.
+    again = restore_tuner(spec, storage, trainable=diverging_trial).fit()
+    assert attempts.read_text().split() == ["2"]
+    assert sorted(r.metrics["diverged"] for r in again) == [False, True]
+
+
+def test_run_exits_1_after_a_trial_error(ray_start_2_cpus, tmp_path, capsys, monkeypatch):
+    spec_file = tmp_path / "err.yaml"
+    spec_file.write_text("name: err\nscale: smoke\nbase: {env: FetchReach-v4, epochs: 1}\nmax_failures: 0\n")
+    monkeypatch.setattr(T, "train_trial", always_failing_trial)
+    rc = run.main([str(spec_file), "--storage", str(tmp_path / "results"), "--verbose", "0"])
+    err = capsys.readouterr().err
+    assert rc == 1, err
+    assert "error: trial " in err and "boom: a trial that cannot start" in err
 
 
 def test_optuna_seed_groups_with_asha(ray_start_2_cpus, tmp_path):
@@ -131,7 +246,7 @@ def test_optuna_seed_groups_with_asha(ray_start_2_cpus, tmp_path):
     from ray.tune.schedulers import ASHAScheduler
     from ray.tune.search.optuna import OptunaSearch
     parts = search_components(spec)
-    assert isinstance(parts["scheduler"], ASHAScheduler) and isinstance(parts["search_alg"], OptunaSearch)
+    assert isinstance(parts["scheduler"], ASHAScheduler) and isinstance(parts["search_alg"].searcher, OptunaSearch)
     assert parts["metric"] == M.TEST_SUCCESS and parts["num_samples"] == 3
     results = build_tuner(spec, str(tmp_path / "results"), verbose=0).fit()
     assert len(results) == 3 and all(r.error is None for r in results)
@@ -155,33 +270,22 @@ def test_optuna_seed_groups_with_asha(ray_start_2_cpus, tmp_path):
     assert len(suggested) == 3
 
 
-class _FakeTrial:
-    """What the loggers touch of a Tune Trial (no Ray needed)."""
-
-    checkpoint = None
-    config: dict = {}
-
-    def __init__(self, path: Path):
-        self.local_path = str(path)
-
-    def init_local_path(self):
-        Path(self.local_path).mkdir(parents=True, exist_ok=True)
-
-
-def test_loggers_drop_rows_past_the_restored_epoch(tmp_path):
-    from cher_sweep.trainable import ResumableCSVLogger, ResumableJsonLogger
-
-    trial = _FakeTrial(tmp_path)
-    first = ResumableCSVLogger(), ResumableJsonLogger()
-    for e in range(1, 6):  # a driver that logged epochs 1..5, then died
-        for cb in first:
-            cb.log_trial_result(e, trial, {"epoch": e, "training_iteration": e, "x": e * 10})
-    # The resumed driver restores from the checkpoint of epoch 2; its first result is epoch 3.
-    second = ResumableCSVLogger(), ResumableJsonLogger()
-    for e in (3, 4):
-        for cb in second:
-            cb.log_trial_result(e, trial, {"training_iteration": e, "epoch": e, "x": e * 10, "new_key": 1})
-    assert [int(r["epoch"]) for r in rows(tmp_path / "progress.csv")] == [1, 2, 3, 4]
-    assert [r["x"] for r in rows(tmp_path / "progress.csv")] == ["10", "20", "30", "40"]  # header kept aligned
-    lines = [json.loads(x) for x in (tmp_path / "result.json").read_text().splitlines()]
-    assert [r["epoch"] for r in lines] == [1, 2, 3, 4]
+def test_mlflow_tracker_offline(ray_start_2_cpus, tmp_path, monkeypatch):
+    mlflow = pytest.importorskip("mlflow")
+    monkeypatch.delenv("MLFLOW_ALLOW_FILE_STORE", raising=False)  # tracker_callback allows a named file: store
+    spec_file = tmp_path / "tracked.yaml"
+    spec_file.write_text("name: tracked\nscale: smoke\n"
+                         "base: {env: FetchReach-v4, method: her, epochs: 2, cycles: 1, batches: 2, test_rollouts: 1}\n")
+    spec = load_spec(spec_file)
+    uri = f"file://{tmp_path}/mlruns"
+    results = build_tuner(spec, str(tmp_path / "results"), verbose=0,
+                          callbacks=[tracker_callback("mlflow", spec, uri)]).fit()
+    assert results[0].error is None
+    client = mlflow.tracking.MlflowClient(uri)
+    exp = client.get_experiment_by_name("tracked")
+    (r,) = client.search_runs([exp.experiment_id])
+    history = client.get_metric_history(r.info.run_id, M.TEST_SUCCESS)
+    assert [h.step for h in history] == [1, 2]
+    (d,) = trial_dirs(tmp_path / "results/tracked")
+    assert [h.value for h in history] == [float(x[M.TEST_SUCCESS]) for x in rows(d / "curves.csv")]
+    assert r.data.params.get("sweep") == "tracked"
