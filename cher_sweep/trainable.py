@@ -1,25 +1,28 @@
 """The Ray Tune adapter: one Tune trial = one configuration trained on one seed or a seed group.
 
-    config (from sweep.build_tuner's param_space)
+    config (from cher_sweep.tuner.param_space)
       sweep, scale      the sweep's name and budget preset
       base, overrides   nested training-config dicts: the spec's ``base`` and the ``--set`` values
       point             flat dotted keys → values: one grid point, or Optuna's suggestion
       seed | seeds      one seed (grid trials) or the seed group (Optuna trials)
+      objective         the search's metric (Optuna trials): NaN in a diverged trial's last result
+      checkpoint_every  epochs between checkpoints
 
 Seed groups (Optuna): one Learner per seed, stepped in lockstep, one epoch each in turn. Each
-epoch reports the seed *median* of every metric to Tune (plus ``seed_min/…``, ``seed_max/…``
+epoch reports the seed *median* of every metric to Tune (cher_sweep.seed_groups.aggregate) (plus ``seed_min/…``, ``seed_max/…``
 for the success rates), so ASHA / median pruning and Optuna's objective act on the median,
 never on one lucky seed. A grid trial is the same code with a group of one.
 
 Per trial, in the trial's working directory (synced to ``<storage>/<sweep>/<trial>/`` on
-every checkpoint, from any node, through ``SyncConfig(sync_artifacts=True)``):
+every checkpoint and at the trial's end, from any node, through ``SyncConfig(sync_artifacts=True)``):
   curves.csv        one row per (seed, epoch): provenance columns, then every metric
-  provenance.json   scale, workers, cher variant, seeds, every seed's full TrainConfig, versions
+  provenance.json   scale, workers, cher variant, seeds, every seed's full TrainConfig, versions,
+                    diverged seeds (strict JSON: λ = ∞ as "inf")
   seed_<s>/selection_snapshots/epoch_XXX.npz   (cfg.snapshot_epochs)
 
 A checkpoint per epoch (or per ``checkpoint_every`` epochs, and always the last) holds every seed's
-whole learner state and the curve rows so far; on
-restore, curves.csv is rewritten from those rows, so no epoch is lost or duplicated.
+whole learner state and the curve rows so far (save_state / restore_state); on restore,
+curves.csv is rewritten from those rows, so no epoch is lost or duplicated.
 
 curves.csv and provenance.json are the authoritative record of a trial. Tune's own progress.csv and
 result.json are left as Tune writes them: after a retry or a resume they may repeat the epochs
@@ -42,7 +45,6 @@ import tempfile
 from pathlib import Path
 from typing import Any, Mapping
 
-import numpy as np
 import torch
 from ray import tune
 
