@@ -2,7 +2,9 @@
 
 Starts a local Ray on loopback (all CPUs, one per trial) unless --address / RAY_ADDRESS
 names a cluster, validates the spec, runs every trial with Tune's progress table, stores
-results under <storage>/<name>/ and ends with where they are and a comparison table.
+results under <storage>/<name>/ and ends with where they are and a comparison table (and, after
+a search, a follow-up spec for its best configuration on held-out seeds). --tracker mlflow|wandb
+also logs to an experiment tracker through Tune's logger callbacks.
 """
 
 from __future__ import annotations
@@ -143,6 +145,11 @@ def main(argv: list[str] | None = None) -> int:
         except S.FolderInUse as e:
             print(f"error: {e}", file=sys.stderr)
             return 2
+    if a.tracker and importlib.util.find_spec(a.tracker) is None:
+        hint = "pip install -e '.[tracking]'" if a.tracker == "mlflow" else "pip install wandb"
+        print(f"error: command line: --tracker: got {a.tracker!r}; allowed: an installed tracker ({hint})",
+              file=sys.stderr)
+        return 2
     callbacks = [TU.tracker_callback(a.tracker, spec, a.tracker_uri)] if a.tracker else []
     started = _init_ray(a.address, a.num_cpus)
     try:
