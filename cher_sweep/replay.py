@@ -27,6 +27,10 @@ class ReplayBuffers:
         self.dims = dims  # o, ag, g, u → feature size
         self.n_stored = 0
         self.data = {k: np.zeros((workers, 0, self._len(k), dims[k]), np.float32) for k in _FIELDS}
+        # Which store() call last wrote each slot: incremental checkpoints save only what changed.
+        # Not learner state (training never reads it), so state_dict leaves it out.
+        self._stamp = np.zeros((workers, 0), np.int64)
+        self._writes = 0
 
     def _len(self, k: str) -> int:
         return self.T + 1 if k in ("o", "ag") else self.T
@@ -40,6 +44,9 @@ class ReplayBuffers:
             b = np.zeros((self.W, new) + a.shape[2:], np.float32)
             b[:, :have] = a
             self.data[k] = b
+        stamp = np.zeros((self.W, new), np.int64)
+        stamp[:, :have] = self._stamp[:, :have]
+        self._stamp = stamp
 
     def store(self, ep: dict[str, np.ndarray], rng: np.random.Generator) -> np.ndarray:
         """Store R episodes per worker: ep[k] shaped (W, R, T(+1), d). Returns their slots (W, R)."""
@@ -56,6 +63,8 @@ class ReplayBuffers:
         w = np.arange(self.W)[:, None]
         for k in _FIELDS:
             self.data[k][w, slots] = ep[k]
+        self._writes += 1
+        self._stamp[w, slots] = self._writes
         self.n_stored = min(cap, n + R)
         return slots
 
@@ -105,7 +114,25 @@ class ReplayBuffers:
     def load_state_dict(self, s: dict) -> None:
         n = int(s["n_stored"])
         self.data = {k: np.zeros((self.W, 0, self._len(k), self.dims[k]), np.float32) for k in _FIELDS}
+        self._stamp = np.zeros((self.W, 0), np.int64)
+        self._writes = 0
         self._grow(n)
         for k in _FIELDS:
             self.data[k][:, :n] = s[k]
         self.n_stored = n
+
+    # ---- incremental state (cher_sweep.checkpoints) ----------------------------------
+    @property
+    def write_mark(self) -> int:
+        """The number of store() calls so far (0 again after load_state_dict)."""
+        return self._writes
+
+    def written_since(self, mark: int) -> tuple[np.ndarray, np.ndarray]:
+        """(worker, slot) index pairs, both (N,), of the slots some store() call after ``mark``
+        wrote, worker-major; a slot overwritten twice appears once."""
+        w, slot = np.nonzero(self._stamp[:, :self.n_stored] > mark)
+        return w, slot
+
+    def rows(self, w: np.ndarray, slot: np.ndarray) -> dict[str, np.ndarray]:
+        """The stored episodes at (w, slot): o, ag (N, T+1, d); g, u (N, T, d)."""
+        return {k: self.data[k][w, slot] for k in _FIELDS}

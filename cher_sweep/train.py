@@ -149,14 +149,16 @@ class Learner:
         return res
 
     # ---- state -------------------------------------------------------------------
-    def state_dict(self) -> dict:
+    def state_dict(self, buffers: bool = True) -> dict:
+        """buffers=False leaves the replay out ("buffers": None): cher_sweep.checkpoints saves it
+        incrementally instead of copying the whole buffer every epoch."""
         return {
             "version": STATE_VERSION,
             "config": self.cfg.to_dict(),
             "epoch": self.epoch,
             "counters": dict(self.counters),
             "agent": self.agent.state_dict(),
-            "buffers": self.buffers.state_dict(),
+            "buffers": self.buffers.state_dict() if buffers else None,
             "selector": self.selector.state_dict(),
             "rng": {k: g.bit_generator.state for k, g in self.rng.items()},
             "envs": [rng_state(e) for e in self.envs],
