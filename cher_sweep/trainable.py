@@ -44,13 +44,13 @@ from ray import tune
 from ray.tune.logger import CSVLoggerCallback, JsonLoggerCallback
 
 from . import __version__
+from . import checkpoints as CK
 from . import metrics as M
 from .config import TrainConfig
 from .sweep import train_dict
 from .train import Learner, train_epoch
 
-CHECKPOINT_FILE = "state.pt"
-CHECKPOINT_FORMAT = 1
+CHECKPOINT_FORMAT = 2  # 2: replay in incremental chunks (cher_sweep.checkpoints)
 CURVES_FILE = "curves.csv"
 PROVENANCE_FILE = "provenance.json"
 
@@ -195,6 +195,16 @@ def aggregate(results: list[dict[str, Any]]) -> dict[str, Any]:
 # the trainable
 
 
+def replay_storage():
+    """(storage filesystem, the trial's folder in it): where the replay chunks of every checkpoint
+    live (<trial>/replay/). Written through the storage filesystem itself, from whichever node runs
+    the trial (only a Checkpoint's folder and this reach s3:// from a worker node), and outside the
+    checkpoint folders, which Tune deletes (num_to_keep) while newer checkpoints still need their chunks.
+    get_storage() is Ray's DeveloperAPI for exactly this."""
+    st = tune.get_context().get_storage()
+    return st.storage_filesystem, st.trial_fs_path
+
+
 class InjectedFailure(RuntimeError):
     """Raised once by config['_fail_at_epoch'] (tests of the retry path)."""
 
@@ -214,9 +224,10 @@ def train_trial(config: dict) -> None:
     rows: list[dict[str, Any]] = []
 
     ckpt = tune.get_checkpoint()
+    state = None
     if ckpt is not None:
         with ckpt.as_directory() as d:
-            state = torch.load(Path(d) / CHECKPOINT_FILE, map_location="cpu", weights_only=False)
+            state = CK.load_checkpoint(d, *replay_storage())
         if state.get("format") != CHECKPOINT_FORMAT or list(state["seeds"]) != seeds:
             raise RuntimeError(f"checkpoint of trial {trial_id} does not match this trial "
                                f"(format {state.get('format')}, seeds {state.get('seeds')} vs {seeds})")
@@ -226,6 +237,7 @@ def train_trial(config: dict) -> None:
         restored = learners[0].epoch
         rows = [r for r in state["curves"] if r[M.EPOCH] <= restored]
     write_curves(out / CURVES_FILE, rows)
+    replay = CK.ReplayCheckpointer(*replay_storage(), restored=state)
 
     prov = [provenance_columns(c, sweep, trial_id) for c in cfgs]
     c0 = cfgs[0]
@@ -258,8 +270,7 @@ def train_trial(config: dict) -> None:
             tune.report(report)
             continue
         with tempfile.TemporaryDirectory() as tmp:
-            torch.save({"format": CHECKPOINT_FORMAT, "seeds": seeds, "epoch": epoch, "curves": rows,
-                        "learners": [learner.state_dict() for learner in learners]}, Path(tmp) / CHECKPOINT_FILE)
+            replay.save(tmp, learners, {"format": CHECKPOINT_FORMAT, "seeds": seeds, "epoch": epoch, "curves": rows})
             tune.report(report, checkpoint=tune.Checkpoint.from_directory(tmp))
 
 
