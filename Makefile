@@ -6,9 +6,12 @@ STAMP := $(VENV)/.installed
 SPEC ?= search_spaces/fetchreach.yaml
 SCALE ?= laptop
 RESULTS ?= results
+# Where `make ablation` writes: a local folder, or a URI every node reaches (s3://bucket/prefix).
+STORAGE ?= $(RESULTS)
 # Extra cher_sweep.run options, e.g. ARGS=--resume or ARGS=--overwrite.
 ARGS ?=
-export RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER := 0
+# No RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER here: cher_sweep.run keeps a local or loopback Ray on
+# 127.0.0.1 itself, and must not for a remote cluster (its driver advertises its real address).
 
 .PHONY: install test test-all test-heavy bench-sb3 smoke sweep ablation tables figures report bench clean
 
@@ -23,14 +26,14 @@ $(STAMP): pyproject.toml
 install: $(STAMP)
 
 test: $(STAMP)
-	$(PY) -m pytest -q -m "not slow and not ray"
+	$(PY) -m pytest -q -m "not slow and not ray and not cluster"
 
 test-all: $(STAMP)
 	$(PY) -m pytest -q
 
-# What CI adds to `make test`: the learning (slow) and sweep (ray) tests.
+# What CI adds to `make test`: the learning (slow), sweep (ray) and two-node S3 (cluster) tests.
 test-heavy: $(STAMP)
-	$(PY) -m pytest -q -m "slow or ray"
+	$(PY) -m pytest -q -m "slow or ray or cluster"
 
 smoke: $(STAMP)
 	$(PY) -m cher_sweep.run search_spaces/smoke.yaml --scale smoke $(ARGS)
@@ -41,8 +44,8 @@ sweep: $(STAMP)
 # The paper's ablations (Fig. 4, 5 and the learning pace η), then their tables.
 ablation: $(STAMP)
 	for s in lambda0 fixed_lambda eta; do \
-	  $(PY) -m cher_sweep.run search_spaces/$$s.yaml --scale $(SCALE) --storage $(RESULTS) $(ARGS) || exit $$?; \
-	  $(PY) -m analysis $(RESULTS)/$$s --out reports/$$s --format md,csv,tex || exit $$?; \
+	  $(PY) -m cher_sweep.run search_spaces/$$s.yaml --scale $(SCALE) --storage $(STORAGE) $(ARGS) || exit $$?; \
+	  $(PY) -m analysis $(STORAGE)/$$s --out reports/$$s --format md,csv,tex || exit $$?; \
 	done
 
 SWEEPS ?= $(wildcard $(RESULTS)/*)

@@ -20,11 +20,14 @@ keep the last row, and unfinished runs are reported as warnings, not errors.
 
 from __future__ import annotations
 
+import atexit
 import glob
 import io
 import json
 import math
 import os
+import shutil
+import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterable, Sequence
@@ -154,6 +157,48 @@ def resolve_sweep_dirs(paths: Sequence[str | os.PathLike]) -> list[Path]:
             seen.add(r)
             uniq.append(p)
     return uniq
+
+
+# --------------------------------------------------------------------------------------
+# storage URIs
+
+# What analysis reads, by file name; checkpoint folders and replay chunks (the bulk) stay behind.
+_FETCHED = ("curves.csv", "provenance.json", "params.json", "progress.csv", "result.json", "sweep.json")
+
+
+def _wanted(rel: str) -> bool:
+    parts = rel.split("/")
+    if any(p.startswith("checkpoint_") or p == "replay" for p in parts[:-1]):
+        return False
+    name = parts[-1]
+    return (name in _FETCHED or name.startswith("experiment_state-")
+            or (name.endswith(".npz") and len(parts) > 1 and parts[-2] == "selection_snapshots"))
+
+
+def fetch_storage(uri: str, dest: str | os.PathLike) -> Path:
+    """Copy what analysis reads of a sweep (or of a folder of sweeps) at a storage URI that
+    pyarrow.fs opens (s3://bucket/prefix, gs://…; S3 endpoint and credentials from the usual AWS_*
+    variables, e.g. AWS_ENDPOINT_URL, or ?endpoint_override=host:port&scheme=http) to
+    ``dest/<last path component>``, keeping the layout. Returns that local folder."""
+    import pyarrow.fs as pafs  # noqa: PLC0415  (pandas' and Ray's dependency; only needed here)
+    try:
+        fs, root = pafs.FileSystem.from_uri(uri)
+        root = root.rstrip("/")
+        if fs.get_file_info(root).type != pafs.FileType.Directory:
+            raise AnalysisError(f"{uri}: no such folder")
+        base = Path(dest) / (root.rsplit("/", 1)[-1] or "storage")
+        base.mkdir(parents=True, exist_ok=True)
+        for info in fs.get_file_info(pafs.FileSelector(root, recursive=True)):
+            rel = info.path[len(root):].lstrip("/")
+            if info.type != pafs.FileType.File or not _wanted(rel):
+                continue
+            target = base / rel
+            target.parent.mkdir(parents=True, exist_ok=True)
+            with fs.open_input_stream(info.path) as src:
+                target.write_bytes(src.read())
+    except (OSError, ValueError) as e:  # pyarrow's errors: unreachable endpoint, credentials, bad URI
+        raise AnalysisError(f"{uri}: {str(e).strip().splitlines()[0]}") from None
+    return base
 
 
 # --------------------------------------------------------------------------------------
@@ -325,13 +370,20 @@ def _display_value(v: Any) -> str:
     return "" if v is None else str(v)
 
 
-def load_sweeps(paths: Sequence[str | os.PathLike] | str | os.PathLike) -> Results:
+def load_sweeps(paths: Sequence[str | os.PathLike] | str | os.PathLike, cache: str | os.PathLike | None = None) -> Results:
     """Load one or more Tune experiment folders (finished or still running) into a ``Results``.
 
+    A storage URI (s3://bucket/prefix/<sweep>, gs://…, file://…) is first copied to ``cache``
+    (default: a temporary folder removed at exit) by ``fetch_storage``.
     Raises AnalysisError for a missing/empty/non-Tune folder, or when no trial has reported an epoch.
     """
     if isinstance(paths, (str, os.PathLike)):
         paths = [paths]
+    if any("://" in str(p) for p in paths):
+        if cache is None:
+            cache = tempfile.mkdtemp(prefix="cher_sweep_storage_")
+            atexit.register(shutil.rmtree, cache, True)
+        paths = [fetch_storage(str(p), Path(cache) / f"{i}") if "://" in str(p) else p for i, p in enumerate(paths)]
     dirs = resolve_sweep_dirs(paths)
     sweeps, frames = [], []
     for d in dirs:

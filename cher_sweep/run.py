@@ -61,19 +61,35 @@ def _init_ray(address: str | None, num_cpus: int | None) -> bool:
     return True
 
 
-def _loopback_if_local(address: str | None) -> None:
-    """Keep the embedded local Ray on 127.0.0.1 (by default it listens on all interfaces).
+LOOPBACK_VAR = "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER"
+_LOOPBACK_HOSTS = ("127.0.0.1", "localhost", "::1", "[::1]")
 
-    Ray reads this variable once, at import, so it is set before anything imports ray; never
-    for a cluster, where the driver must advertise a reachable address."""
-    if not (address or os.environ.get("RAY_ADDRESS")):
-        os.environ.setdefault("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "0")
+
+def is_loopback_address(address: str) -> bool:
+    """Whether a Ray address (host:port, ray://host:port, gcs://…) names this machine's loopback.
+    "auto" does not: it is whatever cluster `ray start` left here, normally a real one."""
+    rest = address.split("://", 1)[-1]
+    host = rest.rsplit(":", 1)[0] if rest.count(":") == 1 or rest.startswith("[") else rest
+    return host in _LOOPBACK_HOSTS
+
+
+def _loopback_if_local(address: str | None) -> None:
+    """Keep Ray on 127.0.0.1 for a local Ray and a loopback cluster (by default Ray listens on, and
+    advertises, the machine's interface address). Ray reads the variable once, at import, so this
+    runs before anything imports ray. Never for a remote cluster, where the driver must advertise
+    an address the cluster can reach: there a value set by hand gets a warning."""
+    address = address or os.environ.get("RAY_ADDRESS") or None
+    if address is None or is_loopback_address(address):
+        os.environ.setdefault(LOOPBACK_VAR, "0")
+    elif os.environ.get(LOOPBACK_VAR) == "0":
+        print(f"warning: {LOOPBACK_VAR}=0 is set, so this driver advertises 127.0.0.1 to the cluster at "
+              f"{address}, which its nodes cannot reach; unset it for a remote cluster", file=sys.stderr)
 
 
 def comparison_table(exp: str, metric: str) -> str | None:
     """The sweep's tables from `python -m analysis` (a subprocess: nothing imports analysis), or
     None when it is unavailable or fails; its files go to a temporary folder (`make tables` keeps them)."""
-    if "://" in exp or importlib.util.find_spec("analysis") is None:
+    if importlib.util.find_spec("analysis") is None:
         return None
     with tempfile.TemporaryDirectory() as out:
         try:

@@ -1,0 +1,114 @@
+"""`python -m analysis` on storage URIs (file:// and a real S3 server, moto's, on loopback), and the
+loopback rule of cher_sweep.run (RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER for a local or loopback Ray only)."""
+
+from __future__ import annotations
+
+import logging
+import os
+import shutil
+import socket
+import subprocess
+import sys
+from pathlib import Path
+
+import pandas as pd
+import pyarrow.fs as pafs
+import pytest
+
+from analysis import load_sweeps
+from analysis.synthetic import make_sweep, paper_like
+from cher_sweep import run
+
+ROOT = Path(__file__).resolve().parents[1]
+BUCKET = "cher-test"
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture
+def s3(monkeypatch):
+    """A moto S3 server on 127.0.0.1 with one bucket; AWS_* variables point pyarrow (and child
+    processes) at it. Yields the pyarrow filesystem."""
+    moto_server = pytest.importorskip("moto.server")
+    logging.getLogger("werkzeug").setLevel(logging.WARNING)  # one line per request otherwise
+    port = free_port()
+    server = moto_server.ThreadedMotoServer(ip_address="127.0.0.1", port=port, verbose=False)
+    server.start()
+    for k, v in {"AWS_ENDPOINT_URL": f"http://127.0.0.1:{port}", "AWS_ACCESS_KEY_ID": "testing",
+                 "AWS_SECRET_ACCESS_KEY": "testing", "AWS_DEFAULT_REGION": "us-east-1",
+                 "AWS_EC2_METADATA_DISABLED": "true"}.items():
+        monkeypatch.setenv(k, v)
+    fs = pafs.S3FileSystem(endpoint_override=f"127.0.0.1:{port}", scheme="http", access_key="testing",
+                           secret_key="testing", region="us-east-1", allow_bucket_creation=True)
+    fs.create_dir(BUCKET)
+    yield fs
+    server.stop()
+
+
+def _sweep_with_bulk(tmp_path: Path) -> Path:
+    sw = Path(make_sweep(tmp_path / "local", "fr", paper_like(methods=("her", "cher")), epochs=4))
+    trial = next(d for d in sw.iterdir() if (d / "curves.csv").exists())
+    (trial / "checkpoint_000003").mkdir()
+    (trial / "checkpoint_000003" / "state.pt").write_bytes(b"x" * 1000)
+    (trial / "replay").mkdir()
+    (trial / "replay" / "s0-e0001-abc.chunk").write_bytes(b"x" * 1000)
+    return sw
+
+
+def _same_frames(a: pd.DataFrame, b: pd.DataFrame) -> None:
+    pd.testing.assert_frame_equal(a.drop(columns="trial_dir"), b.drop(columns="trial_dir"))
+
+
+def test_analysis_reads_a_file_uri_like_the_folder(tmp_path):
+    sw = _sweep_with_bulk(tmp_path)
+    cache = tmp_path / "cache"
+    res = load_sweeps([sw.as_uri()], cache=cache)
+    _same_frames(res.frame, load_sweeps([sw]).frame)
+    copied = {p.name for p in cache.rglob("*")}
+    assert "curves.csv" in copied and "sweep.json" in copied
+    assert not copied & {"state.pt", "s0-e0001-abc.chunk"}  # the bulk stays in storage
+
+
+def test_python_m_analysis_reads_s3(tmp_path, s3):
+    sw = _sweep_with_bulk(tmp_path)
+    pafs.copy_files(str(sw), f"{BUCKET}/sweeps/fr", source_filesystem=pafs.LocalFileSystem(), destination_filesystem=s3)
+    res = load_sweeps(f"s3://{BUCKET}/sweeps/fr")
+    _same_frames(res.frame, load_sweeps([sw]).frame)
+    r = subprocess.run([sys.executable, "-m", "analysis", f"s3://{BUCKET}/sweeps", "--tables-only", "--format", "md",
+                        "--out", str(tmp_path / "out")], cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert "## fr" in r.stdout and "CHER" in r.stdout and (tmp_path / "out" / "fr" / "main.md").exists()
+    r = subprocess.run([sys.executable, "-m", "analysis", f"s3://{BUCKET}/nothing-here"], cwd=ROOT,
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2 and r.stderr.startswith(f"error: s3://{BUCKET}/nothing-here: "), r.stderr
+
+
+@pytest.mark.parametrize("address, loopback", [
+    (None, True), ("127.0.0.1:6379", True), ("ray://127.0.0.1:10001", True), ("localhost:6379", True),
+    ("[::1]:6379", True), ("10.1.2.3:6379", False), ("ray://head.example:10001", False), ("auto", False)])
+@pytest.mark.parametrize("via", ["--address", "RAY_ADDRESS"])
+def test_loopback_variable_only_for_a_local_or_loopback_ray(monkeypatch, capsys, address, loopback, via):
+    monkeypatch.delenv("RAY_ADDRESS", raising=False)
+    monkeypatch.delenv(run.LOOPBACK_VAR, raising=False)
+    if via == "RAY_ADDRESS" and address is not None:
+        monkeypatch.setenv("RAY_ADDRESS", address)
+        address = None
+    run._loopback_if_local(address)
+    assert os.environ.get(run.LOOPBACK_VAR) == ("0" if loopback else None)
+    if not loopback:  # set by hand for a remote cluster: kept, with a warning
+        monkeypatch.setenv(run.LOOPBACK_VAR, "0")
+        run._loopback_if_local(address)
+        assert "advertises 127.0.0.1" in capsys.readouterr().err
+
+
+@pytest.mark.skipif(shutil.which("make") is None, reason="no make")
+def test_make_ablation_passes_storage_through():
+    r = subprocess.run(["make", "-n", "ablation", "STORAGE=s3://b/p", "SCALE=smoke"], cwd=ROOT,
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0, r.stderr
+    assert "--storage s3://b/p" in r.stdout and "-m analysis s3://b/p/$s" in r.stdout
+    assert "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER" not in r.stdout
