@@ -168,7 +168,8 @@ class ReplayCheckpointer:
         self.chunk_dir = f"{self.trial}/{CHUNK_DIR}"
         self.compact_ratio = compact_ratio
         self._chains: list[_Chain] | None = None
-        if restored is not None:
+        # Restored from a whole-buffer checkpoint (no manifest), the first save starts a chain.
+        if restored is not None and MANIFEST_FILE in restored:
             self._chains = [_Chain(list(e["chain"]), int(e["chain_bytes"]), 0)
                             for e in restored[MANIFEST_FILE]["learners"]]
 
@@ -247,6 +248,8 @@ def load_checkpoint(directory: str | Path, fs: pafs.FileSystem, trial_path: str)
     state ``Learner.load_state_dict`` and ``run_training(restore=...)`` take) and "replay.json"."""
     d = Path(directory)
     state = torch.load(d / STATE_FILE, map_location="cpu", weights_only=False)
+    if not (d / MANIFEST_FILE).exists():
+        return state  # a whole-buffer checkpoint (cher_sweep ≤ format 1): its buffers are inside
     manifest = json.loads((d / MANIFEST_FILE).read_text())
     if manifest.get("format") != MANIFEST_FORMAT:
         raise CheckpointError(f"{d / MANIFEST_FILE}: format {manifest.get('format')!r}, this code reads {MANIFEST_FORMAT}")

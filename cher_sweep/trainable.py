@@ -228,7 +228,8 @@ def train_trial(config: dict) -> None:
     if ckpt is not None:
         with ckpt.as_directory() as d:
             state = CK.load_checkpoint(d, *replay_storage())
-        if state.get("format") != CHECKPOINT_FORMAT or list(state["seeds"]) != seeds:
+        # Format 1 (whole buffers in state.pt) still restores; the next save starts a chunk chain.
+        if state.get("format") not in (1, CHECKPOINT_FORMAT) or list(state["seeds"]) != seeds:
             raise RuntimeError(f"checkpoint of trial {trial_id} does not match this trial "
                                f"(format {state.get('format')}, seeds {state.get('seeds')} vs {seeds})")
         for learner, s in zip(learners, state["learners"]):

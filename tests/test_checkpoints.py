@@ -22,7 +22,7 @@ DIMS = {"o": 2, "ag": 3, "g": 3, "u": 1}
 
 
 def tiny(**kw) -> TrainConfig:
-    d = {"env": "FetchReach-v4", "scale": "smoke", "epochs": 6, "cycles": 2, "batches": 2, "test_rollouts": 1,
+    d = {"env": "FetchReach-v4", "scale": "smoke", "epochs": 4, "cycles": 2, "batches": 1, "test_rollouts": 1,
          "workers": 2, "method": "her"}
     d.update(kw)
     return TrainConfig.from_dict(d)
@@ -119,32 +119,32 @@ def _train_with_checkpoints(cfg, trial, epochs, keep=2, compact_ratio=4.0, resto
     return learner, stats
 
 
-@pytest.mark.parametrize("buffer_eps, ratio", [(10_000, 4.0), (6, 1.5)], ids=["filling", "overwrite+compaction"])
+@pytest.mark.parametrize("buffer_eps, ratio", [(10_000, 4.0), (6, 1.1)], ids=["filling", "overwrite+compaction"])
 def test_restore_from_a_chain_equals_the_uninterrupted_run(tmp_path, buffer_eps, ratio):
     cfg = tiny(buffer_size=buffer_eps * 50)  # FetchReach: T = 50; 4 new episodes per worker and epoch
     full_state = {}
     full = run_training(cfg, report=lambda r, s: full_state.update(s=s()) if r[M.EPOCH] == cfg.epochs else None)
 
     trial = tmp_path / "trial"
-    _, stats = _train_with_checkpoints(cfg, trial, 4, compact_ratio=ratio)
-    if buffer_eps < 16:  # the buffer wrapped in epoch 2, and some chain outgrew 1.5 × the buffer
-        assert sum(s.snapshots for s in stats) >= 2
+    _, stats = _train_with_checkpoints(cfg, trial, 3, compact_ratio=ratio)
+    if buffer_eps < 8:  # the buffer wrapped in epoch 2; the chain then held ≥ 4 + 3 > 1.1 × 6 episodes
+        assert [s.snapshots for s in stats] == [1, 0, 1]
     kept = sorted(trial.glob("checkpoint_*"))
-    assert [d.name for d in kept] == ["checkpoint_000003", "checkpoint_000004"]
+    assert [d.name for d in kept] == ["checkpoint_000002", "checkpoint_000003"]
 
     fs = pafs.LocalFileSystem()
-    for epoch, d in zip((3, 4), kept):  # each kept checkpoint is whole, though older folders and chunks are gone
+    for epoch, d in zip((2, 3), kept):  # each kept checkpoint is whole, though older folders and chunks are gone
         assert C.load_checkpoint(d, fs, str(trial))["epoch"] == epoch
     st = C.load_checkpoint(kept[0], fs, str(trial))
     rest = run_training(cfg, restore=st["learners"][0])
-    assert untimed(rest) == untimed(full[3:])
+    assert untimed(rest) == untimed(full[2:])
 
     # ... and so does a chain that continues after a restore (the trainable's retry path). Loaded
     # afresh: a restored learner trains on in the state's own tensors (torch's optimiser load keeps them).
     st = C.load_checkpoint(kept[0], fs, str(trial))
     learner = Learner(cfg)
     learner.load_state_dict(st["learners"][0])
-    learner, _ = _train_with_checkpoints(cfg, trial, cfg.epochs, restored=st, learner=learner)
+    learner, _ = _train_with_checkpoints(cfg, trial, cfg.epochs, compact_ratio=ratio, restored=st, learner=learner)
     final = C.load_checkpoint(sorted(trial.glob("checkpoint_*"))[-1], fs, str(trial))
     assert_same(final["learners"][0], full_state["s"])
     assert_same(learner.state_dict(), full_state["s"])
@@ -163,3 +163,22 @@ def test_each_save_writes_what_is_new(tmp_path):
         # the chunk: those episodes plus 8 bytes of (worker, slot) each and a header
         assert new <= s.chunk_bytes <= new + 8 * 8 + 1024
     assert all(s.state_bytes < 6_000_000 for s in stats)  # networks, optimisers (≈ 4.4 MB at W = 2): no replay
+
+
+def test_a_whole_buffer_checkpoint_restores_and_starts_a_chain(tmp_path):
+    """Checkpoints written before chunks (format 1: whole buffers in state.pt) still restore."""
+    learner = Learner(tiny(epochs=1))
+    train_epoch(learner)
+    old = tmp_path / "trial" / "checkpoint_000000"
+    old.mkdir(parents=True)
+    torch.save({"format": 1, "epoch": 1, "learners": [learner.state_dict()]}, old / C.STATE_FILE)
+    fs = pafs.LocalFileSystem()
+    st = C.load_checkpoint(old, fs, str(tmp_path / "trial"))
+    again = Learner(tiny(epochs=1))
+    again.load_state_dict(st["learners"][0])
+    new = tmp_path / "trial" / "checkpoint_000001"
+    new.mkdir()
+    stats = C.ReplayCheckpointer(fs, str(tmp_path / "trial"), restored=st).save(new, [again], {"epoch": 1})
+    assert stats.snapshots == 1  # the restored buffers, written whole once
+    back = C.load_checkpoint(new, fs, str(tmp_path / "trial"))
+    assert_same(back["learners"][0]["buffers"], learner.state_dict()["buffers"])
