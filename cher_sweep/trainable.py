@@ -48,6 +48,7 @@ from typing import Any, Mapping
 import torch
 from ray import tune
 
+from . import checkpoints as CK
 from . import metrics as M
 from .config import TrainConfig
 from .seed_groups import aggregate
@@ -55,8 +56,7 @@ from .spec import group_id, train_dict
 from .storage import strict, to_json, versions
 from .train import Learner, TrainingError, train_epoch
 
-CHECKPOINT_FILE = "state.pt"
-CHECKPOINT_FORMAT = 1
+CHECKPOINT_FORMAT = 2  # 2: replay in incremental chunks (cher_sweep.checkpoints)
 CURVES_FILE = "curves.csv"
 PROVENANCE_FILE = "provenance.json"
 
@@ -154,22 +154,37 @@ def _write_json(path: Path, obj: Any) -> None:
 # checkpoints: the trial's whole state in one directory (every seed's learner and the curve rows)
 
 
-def save_state(directory: Path, learners: list[Learner], seeds: list[int], rows: list[dict[str, Any]]) -> None:
-    """Write the trial's state into ``directory`` (Tune then persists it as a checkpoint)."""
-    torch.save({"format": CHECKPOINT_FORMAT, "seeds": seeds, "epoch": learners[0].epoch, "curves": rows,
-                "learners": [learner.state_dict() for learner in learners]}, Path(directory) / CHECKPOINT_FILE)
+def save_state(directory: Path, learners: list[Learner], seeds: list[int], rows: list[dict[str, Any]],
+               replay: CK.ReplayCheckpointer) -> None:
+    """Write the trial's state into ``directory`` (Tune then persists it as a checkpoint); the replay
+    episodes new since the last checkpoint go to ``replay``'s chunks (cher_sweep.checkpoints)."""
+    replay.save(str(directory), learners, {"format": CHECKPOINT_FORMAT, "seeds": seeds,
+                                           "epoch": learners[0].epoch, "curves": rows})
 
 
-def restore_state(directory: Path, learners: list[Learner], seeds: list[int], trial_id: str) -> list[dict[str, Any]]:
-    """Load ``save_state``'s directory into ``learners``; returns the curve rows up to the restored epoch."""
-    state = torch.load(Path(directory) / CHECKPOINT_FILE, map_location="cpu", weights_only=False)
-    if state.get("format") != CHECKPOINT_FORMAT or list(state["seeds"]) != seeds:
+def restore_state(directory: Path, learners: list[Learner], seeds: list[int],
+                  trial_id: str) -> tuple[list[dict[str, Any]], dict]:
+    """Load ``save_state``'s directory into ``learners``; returns the curve rows up to the restored
+    epoch and the loaded state (the next ReplayCheckpointer continues its chunk chain)."""
+    state = CK.load_checkpoint(str(directory), *replay_storage())
+    # Format 1 (whole buffers in state.pt) still restores; the next save starts a chunk chain.
+    if state.get("format") not in (1, CHECKPOINT_FORMAT) or list(state["seeds"]) != seeds:
         raise RuntimeError(f"checkpoint of trial {trial_id} does not match this trial "
                            f"(format {state.get('format')}, seeds {state.get('seeds')} vs {seeds})")
     for learner, s in zip(learners, state["learners"]):
         learner.load_state_dict(s)
     # Rows of epochs after the restored one (written before a failure) go away.
-    return [r for r in state["curves"] if r[M.EPOCH] <= learners[0].epoch]
+    return [r for r in state["curves"] if r[M.EPOCH] <= learners[0].epoch], state
+
+
+def replay_storage():
+    """(storage filesystem, the trial's folder in it): where the replay chunks of every checkpoint
+    live (<trial>/replay/). Written through the storage filesystem itself, from whichever node runs
+    the trial (only a Checkpoint's folder and this reach s3:// from a worker node), and outside the
+    checkpoint folders, which Tune deletes (num_to_keep) while newer checkpoints still need their chunks.
+    get_storage() is Ray's DeveloperAPI for exactly this."""
+    st = tune.get_context().get_storage()
+    return st.storage_filesystem, st.trial_fs_path
 
 
 # --------------------------------------------------------------------------------------
@@ -199,10 +214,12 @@ def train_trial(config: dict) -> None:
     rows: list[dict[str, Any]] = []
 
     ckpt = tune.get_checkpoint()
+    state = None
     if ckpt is not None:
         with ckpt.as_directory() as d:
-            rows = restore_state(Path(d), learners, seeds, trial_id)
+            rows, state = restore_state(Path(d), learners, seeds, trial_id)
     write_curves(out / CURVES_FILE, rows)
+    replay = CK.ReplayCheckpointer(*replay_storage(), restored=state)
 
     prov = [provenance_columns(c, sweep, trial_id) for c in cfgs]
     c0 = cfgs[0]
@@ -245,5 +262,5 @@ def train_trial(config: dict) -> None:
             tune.report(report)
             continue
         with tempfile.TemporaryDirectory() as tmp:
-            save_state(Path(tmp), learners, seeds, rows)
+            save_state(Path(tmp), learners, seeds, rows, replay)
             tune.report(report, checkpoint=tune.Checkpoint.from_directory(tmp))
