@@ -30,6 +30,9 @@ LambdaSchedule = Literal["per_call_epoch_reset", "per_episode", "per_call", "fix
 GoalSlice = Literal["auto", "full", "rotation"]
 RankMethod = Literal["none", "min", "dense", "average"]
 ReplayStrategy = Literal["future", "none"]
+# How envs are stepped: gymnasium-robotics' own step(), or cher_sweep.stepping driving its
+# MuJoCo model/data directly (bit-identical, faster); both use gymnasium's reset().
+EnvBackend = Literal["mujoco", "gymnasium"]
 
 PAPER_ENVS = (
     "FetchReach-v4",
@@ -160,6 +163,7 @@ class TrainConfig:
     seed: int = 0
     scale: Scale = "paper"
     device: Device = "cpu"
+    env_backend: EnvBackend = "mujoco"
     # budgets (the scale preset sets these)
     epochs: int = 50
     cycles: int = 50

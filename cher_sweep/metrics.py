@@ -25,6 +25,9 @@ STATS_O_STD = "stats_o/std"
 STATS_G_MEAN = "stats_g/mean"
 STATS_G_STD = "stats_g/std"
 SELECT_TIME_S = "select/time_s"  # wall seconds spent in the selector this epoch
+# Rollout batches (training and test) discarded this epoch because MuJoCo flagged a bad state
+# or an observation was not finite; each was regenerated, as baselines did (A6).
+REGENERATED = "rollout/regenerated"
 
 # Selection statistics (CHER): reported by the selector, per epoch.
 LAMBDA = "select/lambda"

@@ -26,6 +26,7 @@ from .ddpg import DDPG, NonFiniteError, exploration_actions
 from .envs import RewardFn, env_spec, make_env, rng_state, set_rng_state
 from .replay import ReplayBuffers
 from .rollout import Rollouts
+from .stepping import make_stepper
 from .seeding import generator, int_seeds
 from .selection import make_selector
 
@@ -65,8 +66,10 @@ class Learner:
         self.buffers = ReplayBuffers(cfg.workers, cfg.buffer_size // T, T,
                                      {"o": spec.obs_dim, "ag": spec.goal_dim, "g": spec.goal_dim, "u": spec.act_dim})
         self.selector = make_selector(cfg, T)
-        self.rollouts = Rollouts(envs, T, spec.obs_dim, spec.goal_dim, spec.act_dim)
-        self.test_rollouts = Rollouts(test_envs, T, spec.obs_dim, spec.goal_dim, spec.act_dim)
+        self.rollouts = Rollouts(make_stepper(envs, cfg.env_backend, cfg.env), T, spec.obs_dim, spec.goal_dim,
+                                 spec.act_dim)
+        self.test_rollouts = Rollouts(make_stepper(test_envs, cfg.env_backend, cfg.env), T, spec.obs_dim,
+                                      spec.goal_dim, spec.act_dim)
         self.rng = {k: generator(cfg.seed, k) for k in ("exploration", "sampling", "selection")}
         self.epoch = 0
         self.counters = {M.ENV_STEPS: 0, M.TEST_ENV_STEPS: 0, M.GRAD_STEPS: 0, M.EPISODES: 0, M.TIME_S: 0.0}
@@ -87,6 +90,7 @@ class Learner:
         t0 = time.perf_counter()
         select_s = 0.0
         sel.on_epoch_start(self.epoch)
+        self.rollouts.regenerated = self.test_rollouts.regenerated = 0
         train_success, losses_q, losses_pi, q_vals = [], [], [], []
         for _cycle in range(cfg.cycles):
             ep = self.rollouts.run(self._explore)
@@ -140,6 +144,7 @@ class Learner:
             M.EPOCH_TIME_S: epoch_s,
             M.STEPS_PER_S: cfg.cycles * cfg.n_envs * self.T / epoch_s,
             M.SELECT_TIME_S: select_s,
+            M.REGENERATED: self.rollouts.regenerated + self.test_rollouts.regenerated,
             M.LOSS_Q: float(lq.mean()), M.LOSS_PI: float(lpi.mean()),
             M.Q_MEAN: float(q_all.mean()), M.Q_MIN: float(q_all.min()), M.Q_MAX: float(q_all.max()),
             M.STATS_O_MEAN: float(agent.o_norm.mean.mean()), M.STATS_O_STD: float(agent.o_norm.std.mean()),
@@ -167,8 +172,10 @@ class Learner:
         if s.get("version") != STATE_VERSION:
             raise TrainingError(f"restore: state version {s.get('version')!r}, this code reads {STATE_VERSION}")
         mine, theirs = self.cfg.to_dict(), dict(s["config"])
-        # A run may be extended (more epochs); anything else must match exactly.
-        mine.pop("epochs"), theirs.pop("epochs")
+        # A run may be extended (more epochs), and either env backend continues it (they step
+        # bit-identically; older checkpoints predate the key); anything else must match exactly.
+        for k in ("epochs", "env_backend"):
+            mine.pop(k, None), theirs.pop(k, None)
         if mine != theirs:
             diff = sorted(k for k in set(mine) | set(theirs) if mine.get(k) != theirs.get(k))
             raise TrainingError(f"restore: the checkpoint was made with a different config (keys: {', '.join(diff)})")
