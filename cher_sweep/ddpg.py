@@ -44,12 +44,13 @@ def exploration_actions(u: np.ndarray, rng: np.random.Generator, noise_eps: floa
 
 class DDPG:
     def __init__(self, obs_dim: int, goal_dim: int, act_dim: int, cfg: DDPGConfig, gamma: float,
-                 gen: torch.Generator, device: str = "cpu"):
+                 gen: torch.Generator, device: str = "cpu", workers: int = 1):
         self.cfg, self.gamma, self.device = cfg, gamma, torch.device(device)
         self.max_u = cfg.max_u
         self.clip_return = 1.0 / (1.0 - gamma) if cfg.clip_return else float("inf")
-        self.o_norm = Normalizer(obs_dim, cfg.norm_eps, cfg.norm_clip)
-        self.g_norm = Normalizer(goal_dim, cfg.norm_eps, cfg.norm_clip)
+        # workers: the virtual MPI workers whose pooled statistics the normalisers hold (A5).
+        self.o_norm = Normalizer(obs_dim, cfg.norm_eps, cfg.norm_clip, workers)
+        self.g_norm = Normalizer(goal_dim, cfg.norm_eps, cfg.norm_clip, workers)
         n_in = obs_dim + goal_dim
         self.actor = Actor(n_in, act_dim, cfg.hidden, cfg.layers, cfg.max_u, gen).to(self.device)
         self.critic = Critic(n_in, act_dim, cfg.hidden, cfg.layers, cfg.max_u, gen).to(self.device)

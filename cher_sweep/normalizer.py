@@ -6,16 +6,20 @@ import numpy as np
 
 
 class Normalizer:
-    """float32 running totals; count starts at 1 and sums at 0 (A5).
+    """float32 running totals; count starts at ``workers`` and sums at 0 (A5).
+
+    baselines' MPI normaliser starts every worker's totals at count 1 and averages the
+    per-worker increments, i.e. it works in per-worker units; pooled over N workers that
+    is N zero-valued pseudo-samples, so the exact single-process equivalent starts at N.
 
     μ = sum/count, σ = sqrt(max(eps², sumsq/count − μ²)), normalise(x) = clip((x − μ)/σ, ±clip).
     """
 
-    def __init__(self, size: int, eps: float = 0.01, clip: float = 5.0):
+    def __init__(self, size: int, eps: float = 0.01, clip: float = 5.0, workers: int = 1):
         self.size, self.eps, self.clip = size, eps, clip
         self.sum = np.zeros(size, np.float32)
         self.sumsq = np.zeros(size, np.float32)
-        self.count = np.ones(1, np.float32)
+        self.count = np.full(1, workers, np.float32)
         self.mean = np.zeros(size, np.float32)
         self.std = np.ones(size, np.float32)
         self._recompute()

@@ -60,7 +60,8 @@ class Learner:
         if cfg.device == "cuda" and not torch.cuda.is_available():
             raise ConfigError("device", "cuda", "allowed: cpu (no CUDA device is visible)")
         tgen = torch.Generator().manual_seed(int_seeds(cfg.seed, "torch", 1)[0])
-        self.agent = DDPG(spec.obs_dim, spec.goal_dim, spec.act_dim, cfg.ddpg, gamma, tgen, cfg.device)
+        self.agent = DDPG(spec.obs_dim, spec.goal_dim, spec.act_dim, cfg.ddpg, gamma, tgen, cfg.device,
+                          cfg.workers)
         self.reward = RewardFn(envs[0], cfg.env, cfg.legacy_pen_reward)
         # Never allocate beyond what the run stores: the paper's runs never fill the buffer (A7).
         self.buffers = ReplayBuffers(cfg.workers, cfg.buffer_size // T, T,
