@@ -1,41 +1,108 @@
-"""Loop overhead: one training epoch vs. the same env steps alone + the same updates alone.
+"""Env stepping and loop overhead, measured side by side in one run (medians over repeats).
 
     .venv/bin/python bench/throughput.py [--cycles 5] [--repeats 3]
 
-For FetchReach-v4 and HandReach-v3 at workers = 1 and 20, measured side by side in
-one run (medians over repeats):
+1. Per paper env, µs per env step (zero actions, one env, resets outside the timer) of
+   gymnasium-robotics' step() (`gym_us`), of the direct MuJoCo backend (`mujoco_us`) and of
+   `mj_step(nstep=n_substeps)` alone on the same model (`physics_us`).
+   → `env_overhead <r>`: mujoco_us / physics_us, worst env. Target ≤ 1.2.
+2. A laptop-scale HandReach HER epoch with env_backend gymnasium and mujoco, alternating.
+   → `backend_speedup <r>x`: gymnasium epoch / mujoco epoch. Target ≥ 1.5.
+3. For FetchReach-v4 and HandReach-v3 at workers = 1 and 20 (default backend, mujoco):
   epoch    the loop's epoch wall time (rollouts, storing, normaliser, sampling, updates, tests)
   env      the same number of env steps with the env alone (random actions, same resets)
   updates  the same number of gradient updates alone (same batch size, pre-sampled batch)
   ratio    epoch / (env + updates)
-The last line is `overhead <ratio>` for the worst case. Target ≤ 1.3.
+   → `overhead <ratio>` for the worst case. Target ≤ 1.3.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import time
 
+import gymnasium as gym
+import mujoco
 import numpy as np
 
-from cher_sweep.config import TrainConfig
+from cher_sweep.config import PAPER_ENVS, TrainConfig
+from cher_sweep.envs import make_env
+from cher_sweep.stepping import GymnasiumStepper, MujocoStepper
 from cher_sweep.train import Learner
 
 
+def per_step_us(env_id: str, n_steps: int, repeats: int) -> tuple[float, float, float]:
+    """Median µs per step: gymnasium step(), the MuJoCo backend, mj_step alone (zero actions)."""
+    T = gym.spec(env_id).max_episode_steps
+    envs = [make_env(env_id) for _ in range(3)]
+    for e in envs:
+        e.reset(seed=0)
+    du = envs[0].action_space.shape[0]
+    a = np.zeros((1, du), np.float32)
+    sp = envs[0].observation_space
+    o, ag, g = (np.zeros((1, sp[k].shape[0])) for k in ("observation", "achieved_goal", "desired_goal"))
+    steppers = [GymnasiumStepper([envs[0]]), MujocoStepper([envs[1]])]
+    phys = envs[2]
+
+    def run_stepper(st) -> float:
+        dt = 0.0
+        for start in range(0, n_steps, T):
+            st.reset(o, ag, g)
+            t0 = time.perf_counter()
+            for _ in range(min(T, n_steps - start)):
+                st.step(a, o, ag)
+            dt += time.perf_counter() - t0
+        return dt / n_steps * 1e6
+
+    def run_physics() -> float:
+        dt = 0.0
+        m, d, n = phys.model, phys.data, phys.n_substeps
+        for start in range(0, n_steps, T):
+            phys.reset()
+            phys.step(a[0])  # sets the controls (and Fetch's mocap) of a zero action once
+            t0 = time.perf_counter()
+            for _ in range(min(T, n_steps - start)):
+                mujoco.mj_step(m, d, nstep=n)
+            dt += time.perf_counter() - t0
+        return dt / n_steps * 1e6
+
+    g_us, m_us, p_us = [], [], []
+    for _ in range(repeats):  # interleaved, so load drift hits all three
+        g_us.append(run_stepper(steppers[0]))
+        m_us.append(run_stepper(steppers[1]))
+        p_us.append(run_physics())
+    return statistics.median(g_us), statistics.median(m_us), statistics.median(p_us)
+
+
+def backend_epochs(repeats: int) -> tuple[float, float]:
+    """Median epoch seconds of a laptop HandReach HER run, gymnasium vs mujoco backend, alternating."""
+    learners = {b: Learner(TrainConfig.from_dict({"env": "HandReach-v3", "scale": "laptop", "env_backend": b,
+                                                  "epochs": 1 + repeats}))
+                for b in ("gymnasium", "mujoco")}
+    times: dict[str, list[float]] = {b: [] for b in learners}
+    for L in learners.values():
+        L.run_epoch()  # warm-up
+    for _ in range(repeats):
+        for b, L in learners.items():
+            times[b].append(L.run_epoch()["epoch_time_s"])
+    return statistics.median(times["gymnasium"]), statistics.median(times["mujoco"])
+
+
 def env_alone(learner: Learner, n_batches: int) -> float:
-    """Step every env of the learner T steps per batch with random actions, resets included."""
-    envs = learner.envs
-    du = learner.spec.act_dim
+    """Step every env of the learner T steps per batch with random actions, resets included,
+    through the learner's own stepping backend."""
+    st = learner.rollouts.stepper
+    N, du = len(st.envs), learner.spec.act_dim
+    sp = learner.spec
+    o, ag, g = np.zeros((N, sp.obs_dim)), np.zeros((N, sp.goal_dim)), np.zeros((N, sp.goal_dim))
     rng = np.random.default_rng(0)
     t0 = time.perf_counter()
     for _ in range(n_batches):
-        for env in envs:
-            env.reset()
+        st.reset(o, ag, g)
         for _t in range(learner.T):
-            a = rng.uniform(-1, 1, size=(len(envs), du)).astype(np.float32)
-            for j, env in enumerate(envs):
-                env.step(a[j])
+            st.step(rng.uniform(-1, 1, size=(N, du)).astype(np.float32), o, ag)
     return time.perf_counter() - t0
 
 
@@ -56,7 +123,19 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--envs", nargs="+", default=["FetchReach-v4", "HandReach-v3"])
     ap.add_argument("--workers", nargs="+", type=int, default=[1, 20])
+    ap.add_argument("--steps", type=int, default=500, help="env steps per repeat in part 1")
     a = ap.parse_args()
+    print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs")
+    print(f"{'env':34s} {'gym_us':>7s} {'mujoco_us':>9s} {'physics_us':>10s} {'mujoco/phys':>11s} {'gym/mujoco':>10s}")
+    env_over = 0.0
+    for env in PAPER_ENVS:
+        g_us, m_us, p_us = per_step_us(env, a.steps, max(a.repeats, 3))
+        env_over = max(env_over, m_us / p_us)
+        print(f"{env:34s} {g_us:7.0f} {m_us:9.0f} {p_us:10.0f} {m_us / p_us:11.3f} {g_us / m_us:10.2f}", flush=True)
+    print(f"env_overhead {env_over:.3f}")
+    eg, em = backend_epochs(a.repeats)
+    print(f"laptop HandReach HER epoch: gymnasium {eg:.2f}s  mujoco {em:.2f}s")
+    print(f"backend_speedup {eg / em:.2f}x", flush=True)
     print(f"{'env':16s} {'W':>3s} {'epoch_s':>8s} {'env_s':>8s} {'upd_s':>8s} {'ratio':>6s}  env_steps grad_steps")
     worst = 0.0
     for env in a.envs:

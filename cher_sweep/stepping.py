@@ -180,7 +180,13 @@ class _FetchDriver(_Driver):
         if self.block:
             self.qpos[self.finger_adr[0]] = 0.0
             self.qpos[self.finger_adr[1]] = 0.0
-            mujoco.mj_forward(self.m, self.d)
+            # The callback's mj_forward matters only for what is read before the next mj_step,
+            # which recomputes everything from qpos/qvel/ctrl/mocap (and the warm start that
+            # mj_step itself saved): the observation reads site_xpos (kinematics) and
+            # mj_jacSite, which needs cdof and subtree_com (comPos). Those two stages are the
+            # same arithmetic on the same inputs, hence the same bits (tested), at ~1/8 the cost.
+            mujoco.mj_kinematics(self.m, self.d)
+            mujoco.mj_comPos(self.m, self.d)
 
     def observe(self, o: np.ndarray, ag: np.ndarray) -> None:
         m, d, dt = self.m, self.d, self.dt
@@ -291,26 +297,30 @@ class MujocoStepper:
         space = envs[0].action_space
         self.low, self.high = space.low, space.high
         self._ag = np.zeros((len(envs), self.drivers[0].ag_dim))  # float64, as _get_obs returns it
+        self._warned = [int(d.warn.sum()) for d in self.drivers]
 
     def reset(self, o, ag, g) -> None:
         for j, env in enumerate(self.envs):
             obs, _ = env.reset()
             o[j], ag[j], g[j] = obs["observation"], obs["achieved_goal"], obs["desired_goal"]
             self._ag[j] = obs["achieved_goal"]
+        # reset() may clear (mj_resetData) or raise (a manipulate env's settling steps) warnings
+        self._warned = [int(d.warn.sum()) for d in self.drivers]
 
     def step(self, a, o, ag) -> bool:
         a = np.clip(a, self.low, self.high)  # as step() does, before _set_action
         prep = self._prepare(a)
         bad = False
-        ag64 = self._ag
+        ag64, warned = self._ag, self._warned
         for j, drv in enumerate(self.drivers):
-            before = int(drv.warn.sum())
             drv.apply(a[j], prep[j])
             mujoco.mj_step(drv.m, drv.d, nstep=drv.nstep)
             drv.callback()
             drv.observe(o[j], ag64[j])
             ag[j] = ag64[j]
-            bad |= int(drv.warn.sum()) != before
+            w = int(drv.warn.sum())
+            if w != warned[j]:
+                warned[j], bad = w, True
         return bad
 
     def success(self) -> np.ndarray:

@@ -62,7 +62,8 @@ def test_workers_batch_and_counters():
 
 
 def test_nan_stops_the_run_naming_epoch_and_quantity():
-    with pytest.raises(TrainingError, match=r"epoch 1: non-finite (critic loss|actor loss|observation)"):
+    # NaN weights give NaN actions: every rollout batch is then unstable, regenerated until the cap, and stops the run.
+    with pytest.raises(TrainingError, match=r"epoch 1: non-finite (critic loss|actor loss|observation|simulation state)"):
         run_training(tiny(ddpg={"q_lr": 1e30, "pi_lr": 1e30}))
 
 
