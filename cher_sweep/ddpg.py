@@ -42,6 +42,30 @@ def exploration_actions(u: np.ndarray, rng: np.random.Generator, noise_eps: floa
     return np.where((coin < random_eps)[:, None], rand_u, u).astype(np.float32)
 
 
+def adam_step(opt: torch.optim.Adam) -> None:
+    """``opt.step()`` for a fused Adam with one param group, minus torch.optim's per-call Python.
+
+    The same two kernels torch.optim's fused path launches (step += 1, then _fused_adam_) on
+    the same state tensors, so the same bits and the same state_dict; torch.optim's wrapper
+    (grad-mode switch, profiler range, regrouping by device) costs ~0.2 ms per call here.
+    The first call goes through opt.step(), which creates the state.
+    """
+    (group,) = opt.param_groups
+    params = [p for p in group["params"] if p.grad is not None]
+    state = opt.state
+    if len(state) < len(params) or not group["fused"] or group["amsgrad"] or group["maximize"]:
+        opt.step()
+        return
+    st = [state[p] for p in params]
+    steps = [s["step"] for s in st]
+    beta1, beta2 = group["betas"]
+    torch._foreach_add_(steps, 1)
+    torch._fused_adam_(params, [p.grad for p in params], [s["exp_avg"] for s in st], [s["exp_avg_sq"] for s in st],
+                       [], steps, amsgrad=False, lr=group["lr"], beta1=beta1, beta2=beta2,
+                       weight_decay=group["weight_decay"], eps=group["eps"], maximize=False,
+                       grad_scale=None, found_inf=None)
+
+
 class DDPG:
     def __init__(self, obs_dim: int, goal_dim: int, act_dim: int, cfg: DDPGConfig, gamma: float,
                  gen: torch.Generator, device: str = "cpu", workers: int = 1):
@@ -115,8 +139,8 @@ class DDPG:
             p.grad = gr
         for p, gr in zip(self.actor.parameters(), g_pi):
             p.grad = gr
-        self.q_opt.step()
-        self.pi_opt.step()
+        adam_step(self.q_opt)
+        adam_step(self.pi_opt)
         return {"loss_q": loss_q.detach(), "loss_pi": loss_pi.detach(), "q": q.detach()}
 
     @torch.no_grad()

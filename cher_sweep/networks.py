@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import torch
+import torch.nn.functional as F
 from torch import nn
 
 
@@ -22,6 +23,17 @@ def mlp(n_in: int, hidden: int, layers: int, n_out: int, gen: torch.Generator) -
     return net
 
 
+def mlp_forward(net: nn.Sequential, x: torch.Tensor) -> torch.Tensor:
+    """``net(x)`` by the layers' own functions, skipping nn.Module.__call__ per layer.
+
+    The same ops on the same tensors (Linear.forward is F.linear, ReLU's is relu), so the same
+    bits; at the batch sizes we act with, the per-module dispatch costs as much as the maths.
+    """
+    for m in net:
+        x = F.linear(x, m.weight, m.bias) if isinstance(m, nn.Linear) else torch.relu(x)
+    return x
+
+
 class Actor(nn.Module):
     """π: [ô‖ĝ] (B, do+dg) → max_u·tanh(·) (B, du)."""
 
@@ -31,7 +43,7 @@ class Actor(nn.Module):
         self.net = mlp(n_in, hidden, layers, n_act, gen)
 
     def forward(self, og: torch.Tensor) -> torch.Tensor:
-        return self.max_u * torch.tanh(self.net(og))
+        return self.max_u * torch.tanh(mlp_forward(self.net, og))
 
 
 class Critic(nn.Module):
@@ -43,4 +55,4 @@ class Critic(nn.Module):
         self.net = mlp(n_in + n_act, hidden, layers, 1, gen)
 
     def forward(self, og: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
-        return self.net(torch.cat([og, u / self.max_u], dim=-1))
+        return mlp_forward(self.net, torch.cat([og, u / self.max_u], dim=-1))
