@@ -331,11 +331,13 @@ def supports_mujoco(env) -> bool:
     return _driver_class(env) is not None
 
 
-def make_stepper(envs: list, backend: EnvBackend, env_id: str = "") -> Stepper:
-    """The stepper for ``backend``; an env whose step() we do not reproduce falls back to gymnasium."""
+def make_stepper(envs: list, backend: EnvBackend, env_id: str = "", note: bool = True) -> Stepper:
+    """The stepper for ``backend``; an env whose step() we do not reproduce falls back to gymnasium
+    (with a one-line note on stderr unless ``note`` is False)."""
     if backend == "mujoco":
         if supports_mujoco(envs[0]):
             return MujocoStepper(envs)
-        print(f"note: env_backend mujoco does not cover {env_id or type(envs[0]).__name__}; "
-              "stepping it with gymnasium", file=sys.stderr)
+        if note:
+            print(f"note: env_backend mujoco does not cover {env_id or type(envs[0]).__name__}; "
+                  "stepping it with gymnasium", file=sys.stderr)
     return GymnasiumStepper(envs)

@@ -67,10 +67,9 @@ class Learner:
         self.buffers = ReplayBuffers(cfg.workers, cfg.buffer_size // T, T,
                                      {"o": spec.obs_dim, "ag": spec.goal_dim, "g": spec.goal_dim, "u": spec.act_dim})
         self.selector = make_selector(cfg, T)
-        self.rollouts = Rollouts(make_stepper(envs, cfg.env_backend, cfg.env), T, spec.obs_dim, spec.goal_dim,
-                                 spec.act_dim)
-        self.test_rollouts = Rollouts(make_stepper(test_envs, cfg.env_backend, cfg.env), T, spec.obs_dim,
-                                      spec.goal_dim, spec.act_dim)
+        dims = (spec.obs_dim, spec.goal_dim, spec.act_dim)
+        self.rollouts = Rollouts(make_stepper(envs, cfg.env_backend, cfg.env), T, *dims)
+        self.test_rollouts = Rollouts(make_stepper(test_envs, cfg.env_backend, cfg.env, note=False), T, *dims)
         self.rng = {k: generator(cfg.seed, k) for k in ("exploration", "sampling", "selection")}
         self.epoch = 0
         self.counters = {M.ENV_STEPS: 0, M.TEST_ENV_STEPS: 0, M.GRAD_STEPS: 0, M.EPISODES: 0, M.TIME_S: 0.0}
