@@ -4,7 +4,7 @@
 
 1. Per paper env, µs per env step (zero actions, one env, resets outside the timer) of
    gymnasium-robotics' step() (`gym_us`), of the direct MuJoCo backend (`mujoco_us`) and of
-   `mj_step(nstep=n_substeps)` alone on the same model (`physics_us`).
+   `mj_step(nstep=n_substeps)` alone on the same model (`physics_us`), alternating episode by episode.
    → `env_overhead <r>`: mujoco_us / physics_us, worst env. Target ≤ 1.2.
 2. A laptop-scale HandReach HER epoch with env_backend gymnasium and mujoco, alternating.
    → `backend_speedup <r>x`: gymnasium epoch / mujoco epoch. Target ≥ 1.5.
@@ -34,7 +34,11 @@ from cher_sweep.train import Learner
 
 
 def per_step_us(env_id: str, n_steps: int, repeats: int) -> tuple[float, float, float]:
-    """Median µs per step: gymnasium step(), the MuJoCo backend, mj_step alone (zero actions)."""
+    """Median µs per step: gymnasium step(), the MuJoCo backend, mj_step alone (zero actions).
+
+    The three alternate episode by episode (T steps each, resets outside the timer), so load
+    drift on a shared machine hits them alike; the median is over all those episodes.
+    """
     T = gym.spec(env_id).max_episode_steps
     envs = [make_env(env_id) for _ in range(3)]
     for e in envs:
@@ -46,33 +50,27 @@ def per_step_us(env_id: str, n_steps: int, repeats: int) -> tuple[float, float, 
     steppers = [GymnasiumStepper([envs[0]]), MujocoStepper([envs[1]])]
     phys = envs[2]
 
-    def run_stepper(st) -> float:
-        dt = 0.0
-        for start in range(0, n_steps, T):
-            st.reset(o, ag, g)
-            t0 = time.perf_counter()
-            for _ in range(min(T, n_steps - start)):
-                st.step(a, o, ag)
-            dt += time.perf_counter() - t0
-        return dt / n_steps * 1e6
+    def stepper_episode(st) -> float:
+        st.reset(o, ag, g)
+        t0 = time.perf_counter()
+        for _ in range(T):
+            st.step(a, o, ag)
+        return (time.perf_counter() - t0) / T * 1e6
 
-    def run_physics() -> float:
-        dt = 0.0
+    def physics_episode() -> float:
         m, d, n = phys.model, phys.data, phys.n_substeps
-        for start in range(0, n_steps, T):
-            phys.reset()
-            phys.step(a[0])  # sets the controls (and Fetch's mocap) of a zero action once
-            t0 = time.perf_counter()
-            for _ in range(min(T, n_steps - start)):
-                mujoco.mj_step(m, d, nstep=n)
-            dt += time.perf_counter() - t0
-        return dt / n_steps * 1e6
+        phys.reset()
+        phys.step(a[0])  # sets the controls (and Fetch's mocap) of a zero action once
+        t0 = time.perf_counter()
+        for _ in range(T):
+            mujoco.mj_step(m, d, nstep=n)
+        return (time.perf_counter() - t0) / T * 1e6
 
     g_us, m_us, p_us = [], [], []
-    for _ in range(repeats):  # interleaved, so load drift hits all three
-        g_us.append(run_stepper(steppers[0]))
-        m_us.append(run_stepper(steppers[1]))
-        p_us.append(run_physics())
+    for _ in range(max(1, repeats * n_steps // T)):
+        g_us.append(stepper_episode(steppers[0]))
+        m_us.append(stepper_episode(steppers[1]))
+        p_us.append(physics_episode())
     return statistics.median(g_us), statistics.median(m_us), statistics.median(p_us)
 
 
