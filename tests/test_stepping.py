@@ -199,3 +199,15 @@ def test_env_backend_is_recorded_and_validated():
     assert TrainConfig.from_dict({"env_backend": "gymnasium"}).to_dict()["env_backend"] == "gymnasium"
     with pytest.raises(ConfigError, match="env_backend: got 'mjc'; allowed: mujoco | gymnasium"):
         TrainConfig.from_dict({"env_backend": "mjc"})
+
+
+def test_checkpoint_of_one_backend_continues_on_the_other():
+    from cher_sweep.train import run_training
+    base = {"env": "FetchReach-v4", "scale": "smoke", "epochs": 2}
+    whole = run_training(TrainConfig.from_dict({**base, "env_backend": "gymnasium"}))
+    states = []
+    run_training(TrainConfig.from_dict({**base, "epochs": 1, "env_backend": "gymnasium"}),
+                 report=lambda res, state: states.append(state()))
+    rest = run_training(TrainConfig.from_dict({**base, "env_backend": "mujoco"}), restore=states[-1])
+    drop = lambda d: {k: v for k, v in d.items() if k not in TIMING}  # noqa: E731
+    assert drop(rest[-1]) == drop(whole[-1])
