@@ -121,7 +121,7 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--envs", nargs="+", default=["FetchReach-v4", "HandReach-v3"])
     ap.add_argument("--workers", nargs="+", type=int, default=[1, 20])
-    ap.add_argument("--steps", type=int, default=500, help="env steps per repeat in part 1")
+    ap.add_argument("--steps", type=int, default=1500, help="env steps per repeat in part 1")
     a = ap.parse_args()
     print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs")
     print(f"{'env':34s} {'gym_us':>7s} {'mujoco_us':>9s} {'physics_us':>10s} {'mujoco/phys':>11s} {'gym/mujoco':>10s}")
