@@ -684,21 +684,18 @@ class _Rates:
         torch.set_num_threads(1)
         env_id = cfg.env
         if env_id not in self.step:
-            from .stepping import make_stepper  # noqa: PLC0415
             env = make_env(env_id)
             sp = env_spec(env_id, env)
             rng = np.random.default_rng(0)
             env.reset(seed=0)
-            st = make_stepper([env], cfg.env_backend, env_id)  # the backend the trials step with
-            o, ag = np.zeros((1, sp.obs_dim)), np.zeros((1, sp.goal_dim))
             for _ in range(10):  # warm-up
-                st.step(rng.uniform(-1, 1, (1, sp.act_dim)).astype(np.float32), o, ag)
+                env.step(rng.uniform(-1, 1, sp.act_dim).astype(np.float32))
             n = 3 * sp.T
             t0 = time.perf_counter()
             for i in range(n):
                 if i % sp.T == 0:
                     env.reset()
-                st.step(rng.uniform(-1, 1, (1, sp.act_dim)).astype(np.float32), o, ag)
+                env.step(rng.uniform(-1, 1, sp.act_dim).astype(np.float32))
             self.step[env_id] = (time.perf_counter() - t0) / n
             self._spec = getattr(self, "_spec", {})
             self._spec[env_id] = sp
