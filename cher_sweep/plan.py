@@ -36,7 +36,7 @@ class _Rates:
     """Per-call times measured here, cached by shape: env step, policy call, update, selection."""
 
     def __init__(self):
-        self.step: dict[str, float] = {}
+        self.step: dict[tuple[str, str], float] = {}  # (env id, env_backend)
         self.act: dict[tuple, float] = {}
         self.upd: dict[tuple, float] = {}
         self.sel: dict[tuple, float | None] = {}
@@ -59,20 +59,24 @@ class _Rates:
         from .envs import env_spec, make_env  # noqa: PLC0415
         torch.set_num_threads(1)
         env_id = cfg.env
-        if env_id not in self.step:
+        skey_env = (env_id, cfg.env_backend)
+        if skey_env not in self.step:
+            from .stepping import make_stepper  # noqa: PLC0415
             env = make_env(env_id)
             sp = env_spec(env_id, env)
             rng = np.random.default_rng(0)
             env.reset(seed=0)
+            st = make_stepper([env], cfg.env_backend, env_id)  # the backend the trials step with
+            o, ag = np.zeros((1, sp.obs_dim)), np.zeros((1, sp.goal_dim))
             for _ in range(10):  # warm-up
-                env.step(rng.uniform(-1, 1, sp.act_dim).astype(np.float32))
+                st.step(rng.uniform(-1, 1, (1, sp.act_dim)).astype(np.float32), o, ag)
             n = 3 * sp.T
             t0 = time.perf_counter()
             for i in range(n):
                 if i % sp.T == 0:
                     env.reset()
-                env.step(rng.uniform(-1, 1, sp.act_dim).astype(np.float32))
-            self.step[env_id] = (time.perf_counter() - t0) / n
+                st.step(rng.uniform(-1, 1, (1, sp.act_dim)).astype(np.float32), o, ag)
+            self.step[skey_env] = (time.perf_counter() - t0) / n
             self._spec = getattr(self, "_spec", {})
             self._spec[env_id] = sp
         sp = self._spec[env_id]
@@ -93,7 +97,7 @@ class _Rates:
         skey = (cfg.method, env_id, cfg.workers, json.dumps(cfg.cher.__dict__, sort_keys=True, default=str))
         if skey not in self.sel:
             self.sel[skey] = self._selection(cfg, sp)
-        return self.step[env_id], self.act[(key, cfg.n_envs)], self.upd[(key, B)], self.sel[skey] or 0.0
+        return self.step[skey_env], self.act[(key, cfg.n_envs)], self.upd[(key, B)], self.sel[skey] or 0.0
 
     def _selection(self, cfg: TrainConfig, sp) -> float | None:
         """Seconds per CHER selection call (all workers) on random candidates; 0 for the others."""
@@ -155,8 +159,8 @@ def plan(spec: SweepSpec, measure: bool = True, rates: _Rates | None = None) -> 
                                n * test_steps, n * grads, n * seconds))
     notes = sorted(set(rates.notes))
     if measure:
-        for env_id, t in rates.step.items():
-            notes.append(f"measured here: {env_id} {1e3 * t:.3f} ms per env step")
+        for (env_id, backend), t in rates.step.items():
+            notes.append(f"measured here: {env_id} {1e3 * t:.3f} ms per env step ({backend} backend)")
         for (key, b), t in rates.upd.items():
             notes.append(f"measured here: update of batch {b} (obs {key[0]}, goal {key[1]}) {1e3 * t:.2f} ms")
         sel: dict[tuple, list[float]] = {}
