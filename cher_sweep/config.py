@@ -27,6 +27,8 @@ Device = Literal["cpu", "cuda"]
 CherVariant = Literal["authors", "paper"]
 Proximity = Literal["distance_penalty", "rbf_to_desired"]
 LambdaSchedule = Literal["per_call_epoch_reset", "per_episode", "per_call", "fixed"]
+EtaForm = Literal["per_epoch", "per_call"]
+KernelBandwidth = Literal["nn_mean", "desired_mean"]
 GoalSlice = Literal["auto", "full", "rotation"]
 RankMethod = Literal["none", "min", "dense", "average"]
 ReplayStrategy = Literal["future", "none"]
@@ -85,6 +87,13 @@ class DDPGConfig:
             _in_range(p, self, "gamma", 0.0, 1.0, high_open=True)
 
 
+# The authors' η (B1) and the budget it was tuned at: 50 cycles × (1 normaliser + 40 batch) sampler
+# calls per epoch (B4), so λ at an epoch's last call is λ0·(1 + η)^2049 ≈ 1.227·λ0.
+AUTHORS_ETA = 1e-4
+PAPER_SAMPLER_CALLS_PER_EPOCH = 50 * (1 + 40)
+AUTHORS_LAMBDA_GROWTH_PER_EPOCH = math.exp((PAPER_SAMPLER_CALLS_PER_EPOCH - 1) * math.log1p(AUTHORS_ETA))
+
+
 @dataclass(frozen=True)
 class CherConfig:
     """ALGORITHM.md B. ``variant`` only sets the defaults of the other keys."""
@@ -94,7 +103,16 @@ class CherConfig:
     selected: int = 64
     m: int = 3
     lambda0: float = 1.0
-    eta: float = 1e-4
+    # How λ's pace is given (B4). per_epoch: λ at epoch 1's last λ update over λ0 (its first) is
+    # lambda_growth_per_epoch, and the per-update factor η follows from the budget
+    # (``lambda_steps_per_epoch``), so every scale preset keeps the paper scale's λ trajectory within
+    # an epoch; the default growth is the authors' η = 1e-4 at the paper's 2 050 calls per epoch (at
+    # paper scale η resolves to 1e-4). per_call: η is given as is (the authors' form; the trajectory
+    # then shrinks with the budget: ×1.04 per epoch at 10 cycles). After resolution both fields hold
+    # the run's values, the given one and the derived one, and both are recorded with every result.
+    eta_form: EtaForm = "per_epoch"
+    eta: float = AUTHORS_ETA
+    lambda_growth_per_epoch: float = AUTHORS_LAMBDA_GROWTH_PER_EPOCH
     lambda_schedule: LambdaSchedule = "per_call_epoch_reset"
     # Used when lambda_schedule == "fixed"; math.inf means proximity-only ranking (B5.11).
     fixed_lambda: float = 1.0
@@ -114,6 +132,8 @@ class CherConfig:
             raise ConfigError(f"{p}m", self.m, f"must be ≤ {p}candidates = {self.candidates}")
         _in_range(p, self, "lambda0", 0.0, math.inf)
         _in_range(p, self, "eta", 0.0, math.inf)
+        if self.eta_form == "per_epoch":
+            _in_range(p, self, "lambda_growth_per_epoch", 1.0, math.inf, high_open=True)
         if not (self.fixed_lambda >= 0.0):
             raise ConfigError(f"{p}fixed_lambda", self.fixed_lambda, "allowed: a float ≥ 0, or inf (proximity only)")
         if self.graph_k < 1 or self.graph_k >= self.candidates:
@@ -311,7 +331,56 @@ def _resolve(user: dict[str, Any]) -> TrainConfig:
     layered = _deep_merge(layered, user)
     cfg = _build(TrainConfig, layered, "")
     cfg._check()
+    cfg = _resolve_eta(cfg, cher_user if isinstance(cher_user, Mapping) else {})
     return cfg
+
+
+def lambda_steps_per_epoch(cfg: TrainConfig) -> int:
+    """s of λ0·(1 + η)^s at epoch 1's last λ update, i.e. the η-steps from its first to its last λ (B4).
+
+    per_call schedules: one step per sampler call that goes through the selection, cycles·(batches + 1)
+    with the normaliser's (B2), cycles·batches without; the last call has s = that − 1. per_episode:
+    λ moves by (1 + η)^R at each store, so the last cycle of the epoch trains at s = (cycles − 1)·R.
+    fixed: as per_call (η is unused).
+    """
+    c = cfg.cher
+    if c.lambda_schedule == "per_episode":
+        return (cfg.cycles - 1) * cfg.rollouts_per_worker
+    return cfg.cycles * (cfg.batches + int(c.select_normalizer)) - 1
+
+
+def _resolve_eta(cfg: TrainConfig, cher_user: Mapping[str, Any]) -> TrainConfig:
+    """Fill in the derived one of cher.eta and cher.lambda_growth_per_epoch (see CherConfig.eta_form).
+
+    A derived key the user also gave must agree with what it derives to (a round trip of a resolved
+    config does); anything else is a mistake that would otherwise be ignored silently.
+    """
+    c = cfg.cher
+    steps = lambda_steps_per_epoch(cfg)
+    if c.eta_form == "per_epoch":
+        if steps > 0:
+            eta = math.expm1(math.log(c.lambda_growth_per_epoch) / steps)
+        elif c.lambda_growth_per_epoch == 1.0 or cfg.method != "cher" or c.lambda_schedule == "fixed":
+            eta = 0.0
+        else:
+            raise ConfigError("cher.lambda_growth_per_epoch", c.lambda_growth_per_epoch,
+                              f"allowed: 1.0 with this budget: λ takes one value per epoch ({c.lambda_schedule}, "
+                              f"cycles = {cfg.cycles}); set cher.eta_form: per_call to give η per update")
+        if "eta" in cher_user and not math.isclose(float(c.eta), eta, rel_tol=1e-9, abs_tol=1e-300):
+            raise ConfigError("cher.eta", cher_user["eta"],
+                              f"allowed: only with cher.eta_form: per_call (with per_epoch, η = {eta:.6g} follows "
+                              f"from cher.lambda_growth_per_epoch = {c.lambda_growth_per_epoch:.6g} over {steps} "
+                              f"λ steps per epoch)")
+        return dataclasses.replace(cfg, cher=dataclasses.replace(c, eta=eta))
+    try:
+        growth = math.exp(steps * math.log1p(c.eta))
+    except OverflowError:
+        growth = math.inf
+    if "lambda_growth_per_epoch" in cher_user and not math.isclose(c.lambda_growth_per_epoch, growth, rel_tol=1e-9):
+        raise ConfigError("cher.lambda_growth_per_epoch", cher_user["lambda_growth_per_epoch"],
+                          f"allowed: only with cher.eta_form: per_epoch (with per_call, the growth = {growth:.6g} "
+                          f"follows from cher.eta = {c.eta:.6g} over {steps} λ steps per epoch)")
+    return dataclasses.replace(cfg, cher=dataclasses.replace(c, lambda_growth_per_epoch=growth))
 
 
 def _build(cls, d: Any, prefix: str):

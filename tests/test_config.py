@@ -25,6 +25,12 @@ def test_scale_presets_change_budgets_only(scale):
     other = TrainConfig.from_dict({"env": "HandReach-v3", "scale": scale}).to_dict()
     budget_keys = {k for fam in SCALE_PRESETS[scale].values() for k in fam} | {"scale"}
     changed = {k for k in base if base[k] != other[k]}
+    # The per-call η is derived from the budget (cher.eta_form: per_epoch) so that λ's growth per
+    # epoch, the algorithm's setting, stays the same; nothing else in the cher section may move.
+    cher_changed = {k for k in base["cher"] if base["cher"][k] != other["cher"][k]}
+    assert cher_changed <= {"eta"}
+    assert other["cher"]["lambda_growth_per_epoch"] == base["cher"]["lambda_growth_per_epoch"]
+    changed.discard("cher")
     assert changed <= budget_keys
 
 

@@ -253,7 +253,7 @@ def test_selection_uses_only_the_passed_generator():
 
 
 def test_lambda_per_call_with_epoch_reset_counts_normaliser_calls():
-    sel = make_selector(_cfg(lambda0=2.0, eta=0.5), 50)
+    sel = make_selector(_cfg(lambda0=2.0, eta_form="per_call", eta=0.5), 50)
     rng = np.random.default_rng(0)
     c = _cands(rng)
     sel.on_epoch_start(1)
@@ -267,14 +267,14 @@ def test_lambda_per_call_with_epoch_reset_counts_normaliser_calls():
     sel.on_store(np.zeros((2, 2), int), None)
     sel.on_epoch_start(2)
     assert sel.lam == 2.0
-    per_call = make_selector(_cfg(lambda0=2.0, eta=0.5, lambda_schedule="per_call"), 50)
+    per_call = make_selector(_cfg(lambda0=2.0, eta_form="per_call", eta=0.5, lambda_schedule="per_call"), 50)
     per_call.select(c, rng)
     per_call.on_epoch_start(2)
     assert per_call.lam == 3.0
 
 
 def test_lambda_per_episode_over_the_whole_run():
-    sel = make_selector(_cfg(variant="paper", lambda0=2.0, eta=0.5), 50)
+    sel = make_selector(_cfg(variant="paper", lambda0=2.0, eta_form="per_call", eta=0.5), 50)
     assert sel.cfg.lambda_schedule == "per_episode"
     rng = np.random.default_rng(0)
     c = _cands(rng)

@@ -85,7 +85,7 @@ def test_grid_union_and_overrides(tmp_path):
           - {cher.lambda0: [1]}          # a repeat of a point above, dropped
         seeds: 3
     """)
-    spec = load_spec(p, sets=["epochs=1", "cher.eta=0.001"])
+    spec = load_spec(p, sets=["epochs=1", "cher.eta_form=per_call", "cher.eta=0.001"])
     assert spec.points == [{"cher.lambda0": 0}, {"cher.lambda0": 1}, {"cher.coverage_quirk": False}]
     assert spec.seeds == [0, 1, 2]
     cfg = spec.train_config(spec.points[2], 2)

@@ -1,0 +1,114 @@
+"""λ's pace as a per-epoch growth (config.CherConfig.eta_form): the same curriculum at every scale (B4)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from cher_sweep.config import (AUTHORS_ETA, AUTHORS_LAMBDA_GROWTH_PER_EPOCH, ConfigError, TrainConfig,
+                               lambda_steps_per_epoch)
+from cher_sweep.selection import Candidates, make_selector
+from cher_sweep.train import Learner, train_epoch
+
+
+def _cands(rng, W, C=128, dg=3):
+    g = rng.normal(size=(W, C, dg)).astype(np.float32)
+    return Candidates(g=g, ag=g + 0.1, ag_next=g, desired=rng.normal(size=(W, C, dg)).astype(np.float32),
+                      relabelled=rng.random((W, C)) < 0.8, episode=np.zeros((W, C), int), t=np.zeros((W, C), int))
+
+
+def _lambda_at_last_call_of_epoch1(cfg: TrainConfig) -> float:
+    """Drive a real selector through the sampler calls of one epoch in the loop's order (B2, B4)."""
+    sel = make_selector(cfg, 50)
+    rng = np.random.default_rng(0)
+    c = _cands(rng, cfg.workers)
+    sel.on_epoch_start(1)
+    lam = math.nan
+    for _cycle in range(cfg.cycles):
+        sel.on_store(np.zeros((cfg.workers, cfg.rollouts_per_worker), int), None)
+        for call in range(1 + cfg.batches):
+            lam = sel.lam
+            # the cost of thousands of real greedy selections is not the point here: advance the counter
+            # the way select() does (its own test below checks select() moves it the same way)
+            if call > 0 or sel.selects_normalizer:
+                sel._s += 1
+    return lam
+
+
+@pytest.mark.parametrize("schedule", ["per_call_epoch_reset", "per_call", "per_episode"])
+def test_lambda_at_the_last_sampler_call_of_epoch_1_is_the_same_at_paper_and_laptop_scale(schedule):
+    got = {}
+    for scale in ("paper", "laptop", "smoke"):
+        cfg = TrainConfig.from_dict({"method": "cher", "env": "HandReach-v3", "scale": scale,
+                                     "cher": {"lambda0": 2.0, "lambda_schedule": schedule}})
+        got[scale] = _lambda_at_last_call_of_epoch1(cfg)
+        assert cfg.cher.lambda_growth_per_epoch == AUTHORS_LAMBDA_GROWTH_PER_EPOCH
+    assert got["paper"] == pytest.approx(2.0 * AUTHORS_LAMBDA_GROWTH_PER_EPOCH, rel=1e-12)
+    assert got["laptop"] == pytest.approx(got["paper"], rel=1e-12)
+    assert got["smoke"] == pytest.approx(got["paper"], rel=1e-12)
+    # the per-call form does not survive scaling: that is what the per-epoch form is for
+    per_call = TrainConfig.from_dict({"method": "cher", "env": "HandReach-v3", "scale": "laptop",
+                                      "cher": {"lambda0": 2.0, "lambda_schedule": schedule, "eta_form": "per_call"}})
+    assert _lambda_at_last_call_of_epoch1(per_call) < 0.9 * got["paper"]
+
+
+def test_paper_scale_resolves_to_the_authors_eta_and_both_forms_are_recorded():
+    paper = TrainConfig.from_dict({"method": "cher", "scale": "paper"})
+    assert lambda_steps_per_epoch(paper) == 50 * 41 - 1
+    assert paper.cher.eta == pytest.approx(AUTHORS_ETA, rel=1e-12)
+    assert AUTHORS_LAMBDA_GROWTH_PER_EPOCH == pytest.approx(1.0001 ** 2049, rel=1e-12)
+    laptop = TrainConfig.from_dict({"method": "cher", "scale": "laptop"})
+    d = laptop.to_dict()["cher"]
+    assert d["eta_form"] == "per_epoch" and d["eta"] == pytest.approx(AUTHORS_LAMBDA_GROWTH_PER_EPOCH ** (1 / 409) - 1)
+    assert d["lambda_growth_per_epoch"] == AUTHORS_LAMBDA_GROWTH_PER_EPOCH
+    per_call = TrainConfig.from_dict({"method": "cher", "scale": "laptop", "cher": {"eta_form": "per_call"}})
+    assert per_call.cher.eta == AUTHORS_ETA
+    assert per_call.cher.lambda_growth_per_epoch == pytest.approx(1.0001 ** 409)
+    for cfg in (paper, laptop, per_call):  # a resolved config round-trips
+        assert TrainConfig.from_dict(cfg.to_dict()) == cfg
+
+
+def test_steps_per_epoch_follow_the_budget():
+    base = {"method": "cher", "cycles": 7, "batches": 3, "rollouts_per_worker": 2}
+    assert lambda_steps_per_epoch(TrainConfig.from_dict(base)) == 7 * 4 - 1
+    assert lambda_steps_per_epoch(TrainConfig.from_dict({**base, "cher": {"select_normalizer": False}})) == 7 * 3 - 1
+    assert lambda_steps_per_epoch(TrainConfig.from_dict({**base, "cher": {"variant": "paper"}})) == 6 * 2
+
+
+def test_the_real_loop_makes_as_many_sampler_calls_as_counted():
+    cfg = TrainConfig.from_dict({"method": "cher", "scale": "smoke", "epochs": 1, "cycles": 2, "batches": 3})
+    learner = Learner(cfg)
+    calls = []
+    select = learner.selector.select
+
+    def counting(*a, **k):
+        calls.append(learner.selector.lam)
+        return select(*a, **k)
+
+    learner.selector.select = counting
+    train_epoch(learner)
+    assert len(calls) == lambda_steps_per_epoch(cfg) + 1
+    assert calls[-1] == pytest.approx(cfg.cher.lambda0 * cfg.cher.lambda_growth_per_epoch, rel=1e-12)
+
+
+@pytest.mark.parametrize("cher, key, says", [
+    ({"eta": 1e-3}, "cher.eta", "only with cher.eta_form: per_call"),
+    ({"eta_form": "per_call", "lambda_growth_per_epoch": 2.0}, "cher.lambda_growth_per_epoch",
+     "only with cher.eta_form: per_epoch"),
+    ({"lambda_growth_per_epoch": 0.5}, "cher.lambda_growth_per_epoch", "[1.0, inf)"),
+    ({"eta_form": "per_epochs"}, "cher.eta_form", "did you mean 'per_epoch'"),
+])
+def test_mistakes_name_the_dotted_key(cher, key, says):
+    with pytest.raises(ConfigError) as e:
+        TrainConfig.from_dict({"method": "cher", "cher": cher}, source="x.yaml")
+    assert str(e.value).startswith(f"x.yaml: {key}: got ") and says in str(e.value)
+    assert "\n" not in str(e.value)
+
+
+def test_one_lambda_per_epoch_cannot_grow_within_it():
+    with pytest.raises(ConfigError, match="cher.lambda_growth_per_epoch"):
+        TrainConfig.from_dict({"method": "cher", "cycles": 1, "cher": {"variant": "paper"}})
+    # not CHER, or no growth asked for: nothing to resolve
+    assert TrainConfig.from_dict({"method": "her", "cycles": 1, "cher": {"variant": "paper"}}).cher.eta == 0.0
