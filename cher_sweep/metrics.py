@@ -6,6 +6,9 @@ and result.json verbatim, so analysis can rely on the same spelling.
 
 EPOCH = "epoch"
 TEST_SUCCESS = "test/success_rate"  # the paper's metric: final-step success of the test episodes
+# Running AUC: the mean of test/success_rate over the epochs so far (1.0 = success 1.0 from epoch 1).
+# Rewards learning faster where final scores saturate (FetchReach), e.g. as an Optuna objective.
+TEST_SUCCESS_AUC = "test/success_auc"
 TEST_MEAN_Q = "test/mean_Q"
 TRAIN_SUCCESS = "train/success_rate"
 ENV_STEPS = "env_steps"  # training env steps so far (test steps excluded)

@@ -33,7 +33,7 @@ from .selection import make_selector
 # reporter that does not checkpoint this epoch pays nothing for it.
 Report = Callable[[dict[str, Any], Callable[[], dict]], None]
 
-STATE_VERSION = 1
+STATE_VERSION = 2  # 2: the running test-success sum (test/success_auc)
 
 
 class TrainingError(RuntimeError):
@@ -70,6 +70,7 @@ class Learner:
         self.rng = {k: generator(cfg.seed, k) for k in ("exploration", "sampling", "selection")}
         self.epoch = 0
         self.counters = {M.ENV_STEPS: 0, M.TEST_ENV_STEPS: 0, M.GRAD_STEPS: 0, M.EPISODES: 0, M.TIME_S: 0.0}
+        self.test_success_sum = 0.0  # Σ of test/success_rate over the epochs so far (for the running AUC)
 
     # ---- one epoch ---------------------------------------------------------------
     def _explore(self, o: np.ndarray, g: np.ndarray) -> np.ndarray:
@@ -131,9 +132,12 @@ class Learner:
         epoch_s = time.perf_counter() - t0
         self.counters[M.TIME_S] += epoch_s
 
+        success = float(np.mean(test_success))
+        self.test_success_sum += success
         res: dict[str, Any] = {
             M.EPOCH: self.epoch,
-            M.TEST_SUCCESS: float(np.mean(test_success)),
+            M.TEST_SUCCESS: success,
+            M.TEST_SUCCESS_AUC: self.test_success_sum / self.epoch,
             M.TRAIN_SUCCESS: float(np.mean(train_success)),
             M.TEST_MEAN_Q: float(np.mean(test_q)),
             **self.counters,
@@ -155,6 +159,7 @@ class Learner:
             "config": self.cfg.to_dict(),
             "epoch": self.epoch,
             "counters": dict(self.counters),
+            "test_success_sum": self.test_success_sum,
             "agent": self.agent.state_dict(),
             "buffers": self.buffers.state_dict(),
             "selector": self.selector.state_dict(),
@@ -174,6 +179,7 @@ class Learner:
             raise TrainingError(f"restore: the checkpoint was made with a different config (keys: {', '.join(diff)})")
         self.epoch = int(s["epoch"])
         self.counters = dict(s["counters"])
+        self.test_success_sum = float(s["test_success_sum"])
         self.agent.load_state_dict(s["agent"])
         self.buffers.load_state_dict(s["buffers"])
         self.selector.load_state_dict(s["selector"])

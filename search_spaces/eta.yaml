@@ -1,14 +1,17 @@
 name: eta
 description: >
-  The learning pace eta of lambda = lambda0 (1 + eta)^s (not in the paper's figures; the code
-  uses 1e-4), eta in {0, 1e-5, 1e-4, 1e-3, 1e-2} with the authors' per-call, per-epoch-reset
-  schedule on HandReach, Egg and Pen (lambda0 = 1), 5 seeds (75 trials). Block is left out: its
-  Fig. 3 lambda0 = 0 keeps lambda at 0 whatever eta is. Laptop scale: about 1-2 min per trial,
-  about 1.5 h on this 2-core machine.
+  The pace of lambda's curriculum (not in the paper's figures), given as lambda's growth over an
+  epoch (cher.lambda_growth_per_epoch, so every scale keeps the same within-epoch trajectory):
+  1, 1.0207, 1.2274 (the authors' eta = 1e-4 at 2 050 sampler calls per epoch), 7.752 and 7.153e8,
+  i.e. eta = 0, 1e-5, 1e-4, 1e-3, 1e-2 per call at paper scale; per-epoch reset schedule, on
+  HandReach, Egg and Pen (lambda0 = 1), against HER once per env and seed, 5 seeds
+  (3 x (5 + 1) x 5 = 90 trials). Block is left out: its Fig. 3 lambda0 = 0 keeps lambda at 0.
+  No budget that fits this machine is known to make the hand envs learn (README "Budgets that
+  learn"). Laptop scale: about 1-2 min per trial, about 2 h on this 2-core machine; paper scale
+  about 520 core-hours (--dry-run).
 scale: laptop
-base:
-  method: cher
 grid:
-  env: [HandReach-v3, HandManipulateEggFull-v1, HandManipulatePenRotate-v1]
-  cher.eta: [0, 1.0e-5, 1.0e-4, 1.0e-3, 1.0e-2]
+  - {env: &envs [HandReach-v3, HandManipulateEggFull-v1, HandManipulatePenRotate-v1],
+     method: [cher], cher.lambda_growth_per_epoch: [1.0, 1.0207, 1.2274, 7.752, 7.153e8]}
+  - {env: *envs, method: [her]}       # the reference, once per env and seed
 seeds: 5

@@ -71,7 +71,8 @@ def test_fixed_lambda_includes_inf():
     fl = load_spec(ROOT / "search_spaces/fixed_lambda.yaml")
     vals = {fl.train_config(p, 0).cher.fixed_lambda for p in fl.points}
     assert math.inf in vals
-    assert all(fl.train_config(p, 0).cher.lambda_schedule == "fixed" for p in fl.points)
+    # every fixed-λ value runs the fixed schedule; the references (HER, curriculum CHER) do not
+    assert all(fl.train_config(p, 0).cher.lambda_schedule == "fixed" for p in fl.points if "cher.fixed_lambda" in p)
 
 
 def test_grid_union_and_overrides(tmp_path):
