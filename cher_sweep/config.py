@@ -28,7 +28,7 @@ CherVariant = Literal["authors", "paper"]
 Proximity = Literal["distance_penalty", "rbf_to_desired"]
 LambdaSchedule = Literal["per_call_epoch_reset", "per_episode", "per_call", "fixed"]
 EtaForm = Literal["per_epoch", "per_call"]
-KernelBandwidth = Literal["nn_mean", "desired_mean"]
+ProximityBandwidth = Literal["graph", "to_desired"]
 GoalSlice = Literal["auto", "full", "rotation"]
 RankMethod = Literal["none", "min", "dense", "average"]
 ReplayStrategy = Literal["future", "none"]
@@ -119,6 +119,13 @@ class CherConfig:
     graph_k: int = 1
     self_similarity: bool = False
     proximity: Proximity = "distance_penalty"
+    # σ of rbf_to_desired's sim(X, D) (Eq. 4; the paper leaves it open). graph: the kNN graph's σ, the
+    # mean 1-NN distance between candidates (B5.4), small next to goal-to-desired distances, so sim ≈ 0
+    # unless X = D. to_desired: the mean ‖X − D‖ over the call's candidates, a scale that fits them.
+    proximity_bandwidth: ProximityBandwidth = "graph"
+    # Relabel every candidate of the pool with a future achieved goal (Alg. 2 draws hindsight goals for
+    # the whole minibatch; B5.7). False: HER's future_p, so ~20 % keep their desired goal (code, B2).
+    relabel_all: bool = False
     coverage_quirk: bool = True
     goal_slice: GoalSlice = "auto"
     # Normaliser samples go through the selector too (B2); False gives them plain HER samples.
@@ -146,6 +153,8 @@ CHER_VARIANT_DEFAULTS: dict[str, dict[str, Any]] = {
     "paper": {
         "self_similarity": True,
         "proximity": "rbf_to_desired",
+        "proximity_bandwidth": "to_desired",
+        "relabel_all": True,
         "lambda_schedule": "per_episode",
         "coverage_quirk": False,
         "select_normalizer": False,

@@ -76,6 +76,8 @@ class ReplayBuffers:
             ep = selector.sample_episodes(rng, self.n_stored, W, C)
         t = rng.integers(0, T, size=(W, C))
         her = rng.random((W, C)) < future_p
+        if selector.relabel_all and (not normalizer or selector.selects_normalizer):
+            her[:] = True  # the same draws either way, so the rest of the stream does not shift
         # t_f uniform on {t+1, …, T}; t_f = t+1 makes g = ag' and so r = 0 (A8 step 3).
         t_f = t + 1 + (rng.random((W, C)) * (T - t)).astype(np.int64)
         w = np.arange(W)[:, None]

@@ -50,6 +50,8 @@ class Selector:
     name = "her"
     # Whether the per-cycle normaliser update draws its samples through ``select`` (CHER, B2).
     selects_normalizer = False
+    # Whether every training candidate is relabelled (CHER's paper variant, B5.7) instead of future_p of them.
+    relabel_all = False
 
     def n_candidates(self, k: int) -> int:
         """How many candidates to draw per worker for a requested batch of k per worker."""

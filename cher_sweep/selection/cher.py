@@ -14,6 +14,8 @@ switch             ``authors`` (code, default)  ``paper`` (Eq. 1–7, Alg. 1)
 graph_k            1                            ⌈log2 C⌉
 self_similarity    False                        True
 proximity          distance_penalty −λ‖X−Y‖     rbf_to_desired +λ·sim(X, D)
+proximity_bandw.   graph (σ of the kNN graph)   to_desired (mean ‖X − D‖)
+relabel_all        False (future_p = 0.8)       True (Alg. 2: the whole pool)
 coverage_quirk     True (B3 step 3)             False (clean stochastic greedy)
 =================  ===========================  ==============================
 
@@ -233,19 +235,30 @@ def facility_location(graph: Graph, selected: np.ndarray) -> np.ndarray:
 # proximity
 
 
-def proximity(X: np.ndarray, Y: np.ndarray, D: np.ndarray, sigma: np.ndarray, mode: str) -> tuple[np.ndarray, np.ndarray]:
-    """Per-candidate proximity; X, Y, D (W, C, d), σ (W,).
+def proximity(X: np.ndarray, Y: np.ndarray, D: np.ndarray, sigma: np.ndarray, mode: str,
+              bandwidth: str = "graph") -> tuple[np.ndarray, np.ndarray]:
+    """Per-candidate proximity; X, Y, D (W, C, d), σ (W,) the graph's.
 
     Returns (raw, signed), both (W, C): raw is the measure itself, signed is what λ
     multiplies in the greedy score (higher = preferred).
       distance_penalty (code, B3):  raw = ‖X − Y‖ (relabelled goal vs. own-step ag), signed = −raw
-      rbf_to_desired (paper Eq. 4): raw = sim(X, D) with the graph's σ,            signed = raw
+      rbf_to_desired (paper Eq. 4): raw = sim(X, D) = exp(−‖X − D‖²/σ_D²),          signed = raw
+    with σ_D = σ (bandwidth "graph") or the mean of ‖X − D‖ over the worker's C candidates
+    ("to_desired"). The graph's σ is a 1-NN distance between candidates, far below typical
+    goal-to-desired distances, so under it sim(X, D) ≈ 0 for every X ≠ D (B5.7).
     """
     if mode == "distance_penalty":
         raw = np.sqrt(_sqdist(X, Y))
         return raw, -raw
     if mode == "rbf_to_desired":
-        raw = rbf(np.sqrt(_sqdist(X, D)), sigma)
+        d = np.sqrt(_sqdist(X, D))
+        if bandwidth == "graph":
+            s = sigma
+        elif bandwidth == "to_desired":
+            s = d.mean(1)
+        else:
+            raise ValueError(f"cher.proximity_bandwidth: got {bandwidth!r}; allowed: graph | to_desired")
+        raw = rbf(d, s)
         return raw, raw
     raise ValueError(f"cher.proximity: got {mode!r}; allowed: distance_penalty | rbf_to_desired")
 
@@ -410,7 +423,7 @@ def top_k(signed: np.ndarray, k: int) -> np.ndarray:
 
 def cher_select(X: np.ndarray, Y: np.ndarray, D: np.ndarray, u: np.ndarray, *, k: int, m: int, lam: float,
                 graph_k: int = 1, self_similarity: bool = False, proximity_mode: str = "distance_penalty",
-                coverage_quirk: bool = True) -> tuple[np.ndarray, Graph, np.ndarray]:
+                coverage_quirk: bool = True, proximity_bandwidth: str = "graph") -> tuple[np.ndarray, Graph, np.ndarray]:
     """One CHER selection for W workers (B3 / Alg. 1).
 
     X: (W, C, d) relabelled goals (already sliced), Y: (W, C, d) achieved goals at the
@@ -418,7 +431,7 @@ def cher_select(X: np.ndarray, Y: np.ndarray, D: np.ndarray, u: np.ndarray, *, k
     (unused when λ = ∞). Returns (indices (W, k), graph, raw proximity (W, C)).
     """
     graph = build_graph(X, graph_k, self_similarity)
-    raw, signed = proximity(X, Y, D, graph.sigma, proximity_mode)
+    raw, signed = proximity(X, Y, D, graph.sigma, proximity_mode, proximity_bandwidth)
     if math.isinf(lam):
         return top_k(signed, k), graph, raw
     return stochastic_greedy(graph, lam * signed, u, k, m, coverage_quirk), graph, raw
@@ -456,6 +469,7 @@ class CherSelector(Selector):
         self.cfg = cfg
         self.rotation = rotation
         self.selects_normalizer = bool(cfg.select_normalizer)
+        self.relabel_all = bool(cfg.relabel_all)
         self.stats_every = stats_every
         self._stats_rng = np.random.Generator(np.random.PCG64(stats_seed))
         self._s = 0
@@ -510,7 +524,7 @@ class CherSelector(Selector):
         u = greedy_uniforms(rng, W, C, k, c.m) if not math.isinf(lam) else None
         idx, graph, raw = cher_select(X, Y, D, u, k=k, m=c.m, lam=lam, graph_k=c.graph_k,
                                       self_similarity=c.self_similarity, proximity_mode=c.proximity,
-                                      coverage_quirk=c.coverage_quirk)
+                                      coverage_quirk=c.coverage_quirk, proximity_bandwidth=c.proximity_bandwidth)
         self._s += 1  # B2 step 4: every sampler call, the normaliser's included
         if not for_normalizer:
             self._record(cands, idx, graph, raw, lam)
