@@ -1,5 +1,6 @@
 """python -m analysis SWEEP_DIR [SWEEP_DIR ...] [--out DIR] [--format md,csv,tex] [--metric NAME]
                      [--tables-only | --figures-only | --report]
+                     [--final-epochs K] [--bootstrap N]
 
 Reads Ray Tune experiment folders (finished or still running), prints the comparison tables as
 Markdown and writes tables (CSV, LaTeX, Markdown), figures (PNG, PDF) and, with --report, one
@@ -28,6 +29,9 @@ def main(argv: list[str] | None = None) -> int:
     mode.add_argument("--figures-only", action="store_true", help="write the figures only")
     mode.add_argument("--report", action="store_true", help="tables, figures and DIR/report.md")
     p.add_argument("--bootstrap", type=int, default=2000, help="bootstrap replicates (default 2000)")
+    p.add_argument("--final-epochs", type=int, default=1, metavar="K",
+                   help="'final' = the mean over each run's last K epochs (default 1: the last epoch, the paper's "
+                        "reading; use 3-5 where one epoch's test estimate is noisy, e.g. 20 test episodes)")
     p.add_argument("--quiet", action="store_true", help="do not print the tables")
     a = p.parse_args(argv)
 
@@ -43,7 +47,7 @@ def main(argv: list[str] | None = None) -> int:
 
     try:
         results = load_sweeps(a.sweeps)
-        analyses = report.analyse(results, a.metric, reps=a.bootstrap)
+        analyses = report.analyse(results, a.metric, reps=a.bootstrap, final_epochs=a.final_epochs)
     except AnalysisError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2

@@ -3,7 +3,8 @@
 * ``plot_curves`` — learning curves, median line and IQR band over seeds, one panel per env
   (Fig. 2a, Fig. 3);
 * ``plot_ablation`` — one line per value of the swept CHER setting (λ0: Fig. 4, fixed λ: Fig. 5,
-  η, variants), HER dashed as the reference, one panel per env;
+  η, variants), the references in black: HER dashed and, for fixed λ, the curriculum CHER dotted;
+  one panel per env (four envs: 2 × 2);
 * ``plot_selection`` — the selection scatter of Fig. 2b/c: candidate goals grey, selected red,
   desired green, an early and a late epoch side by side.
 
@@ -36,7 +37,8 @@ METRIC_LABELS = {M.TEST_SUCCESS: "median test success rate", M.TRAIN_SUCCESS: "m
 
 
 def _grid(n: int, max_cols: int = 3, w: float = 4.2, h: float = 3.3):
-    cols = min(n, max_cols)
+    # four panels (the hand envs) as 2 × 2, not 3 + 1 with two holes
+    cols = 2 if n == 4 else min(n, max_cols)
     rows = math.ceil(n / cols)
     fig, axes = plt.subplots(rows, cols, figsize=(w * cols, h * rows + 0.6), squeeze=False)
     flat = list(axes.ravel())
@@ -149,6 +151,11 @@ def fig_ablation(curves: Sequence[ConfigCurve], metric: str = M.TEST_SUCCESS, me
     for i, (env, ax) in enumerate(zip(envs, axes)):
         cs = sorted((c for c in curves if c.env == env and c.method == method),
                     key=lambda c: tuple(_sort_value(v) for v in c.factors.values()))
+        # Fig. 5: with fixed-λ values ablated, the method's curriculum runs are a reference, drawn black dotted.
+        if any(c.key.get("lambda_schedule") == "fixed" for c in cs):
+            for c in (c for c in cs if c.key.get("lambda_schedule") not in ("fixed", "")):
+                _band(ax, c, "black", f"{c.label.split(' ')[0]} (curriculum)", ls=":", alpha=0.06)
+            cs = [c for c in cs if c.key.get("lambda_schedule") == "fixed"]
         cmap = plt.get_cmap("viridis")
         for j, c in enumerate(cs):
             lab = ", ".join(f"{FACTOR_NAMES.get(f, f.split('.')[-1])}={fmt_value(v)}" for f, v in c.factors.items()) or c.label

@@ -38,6 +38,9 @@ class SweepAnalysis:
     statements: list[str]
     warnings: list[str]
     files: dict[str, list[Path]] = field(default_factory=dict)
+    pairwise: pd.DataFrame = field(default_factory=pd.DataFrame)  # every pair that matters, Holm per family
+    decisions: list[str] = field(default_factory=list)  # plain sentences: flat envs, then each test
+    final_epochs: int = 1
 
     @property
     def name(self) -> str:
@@ -45,7 +48,11 @@ class SweepAnalysis:
 
 
 def analyse(results: Results, metric: str = M.TEST_SUCCESS, rng: np.random.Generator | None = None,
-            reps: int = 2000) -> list[SweepAnalysis]:
+            reps: int = 2000, final_epochs: int = 1) -> list[SweepAnalysis]:
+    """final_epochs: "final" is the mean over each run's last that many epochs (1: the last epoch, the
+    paper's reading; more where one epoch's test estimate is noisy)."""
+    if final_epochs < 1:
+        raise AnalysisError(f"--final-epochs: got {final_epochs}; allowed: an integer ≥ 1")
     rng = rng if rng is not None else np.random.default_rng(0)
     df = results.frame
     if metric not in df.columns or df[metric].isna().all():
@@ -58,14 +65,38 @@ def analyse(results: Results, metric: str = M.TEST_SUCCESS, rng: np.random.Gener
             out.append(SweepAnalysis(s, d, [], pd.DataFrame(), [], pd.DataFrame(), pd.DataFrame(), [],
                                      list(s.warnings)))
             continue
-        curves = tables.config_curves(d, metric, results.config_columns)
+        curves = tables.config_curves(d, metric, results.config_columns, final_epochs=final_epochs,
+                                      drop_runs=tables.failed_runs(d, s.errored_trials))
         summary = tables.summarize(curves)
         factors = tables.varying_factors(c for c in curves if c.method == "cher")
         iqm = tables.iqm_table(curves, rng, reps)
         comps, cl = tables.comparisons(curves, rng, reps=reps)
+        pw, decisions = tables.pairwise(curves, rng, reps=reps)
         out.append(SweepAnalysis(s, d, curves, summary, factors, iqm, comps, [c.statement for c in cl],
-                                 list(s.warnings) + tables.seed_warnings(curves)))
+                                 list(s.warnings) + tables.seed_warnings(curves), pairwise=pw, decisions=decisions,
+                                 final_epochs=final_epochs))
     return out
+
+
+def _ablation_rows(a: SweepAnalysis) -> pd.DataFrame:
+    """The ablation table: CHER's values and its references (HER; the curriculum CHER of Fig. 5)."""
+    return a.summary[(a.summary["method"] == "cher") | (a.summary["method"] == "her")]
+
+
+def stats_text(a: SweepAnalysis) -> str:
+    """stats.md: IQM and CHER-vs-HER (as before), per-run AUC and epochs to 0.9, then every pairwise decision."""
+    parts = [tables.stats_markdown(a.iqm, a.comparisons)]
+    runs = tables.runs_markdown(a.summary)
+    if runs:
+        parts.append("Per run, over seeds (95 % bootstrap CIs): AUC = the mean of a run's test curve; epochs to 0.9 = "
+                     "its first epoch at ≥ 0.9 (never = not within the budget).\n\n" + runs)
+    if len(a.pairwise) or a.decisions:
+        k = a.final_epochs
+        parts.append(f"Decisions, on final ({'the last epoch' if k == 1 else f'the mean of the last {k} epochs'}) and "
+                     "on per-run AUC: P(X > Y) + ½P(X = Y) with a bootstrap CI, two-sided Mann–Whitney (exact; an "
+                     "exact permutation test when there are ties), Holm-adjusted within each env × measure.\n\n"
+                     + tables.pairwise_markdown(a.pairwise, a.decisions))
+    return "\n".join(p for p in parts if p)
 
 
 def sweep_dir(out: Path, name: str) -> Path:
@@ -79,19 +110,22 @@ def write_tables(a: SweepAnalysis, out: Path, formats: Sequence[str]) -> None:
     a.files["main"] = tables.write_table(a.summary, d / "main", formats,
                                          caption=f"{a.name}: {_metric_caption(a)}")
     if a.factors:
-        abl = a.summary[(a.summary["method"] == "cher") | (a.summary["method"] == "her")]
+        abl = _ablation_rows(a)
         a.files["ablation"] = tables.write_table(abl, d / "ablation", formats, factors=a.factors, ablation=True,
                                                  caption=f"{a.name}: ablation over "
                                                          f"{', '.join(tables.FACTOR_NAMES.get(f, f) for f in a.factors)}")
     d.mkdir(parents=True, exist_ok=True)
-    (d / "stats.md").write_text(tables.stats_markdown(a.iqm, a.comparisons))
+    (d / "stats.md").write_text(stats_text(a))
     a.iqm.to_csv(d / "iqm.csv", index=False)
     a.comparisons.to_csv(d / "comparisons.csv", index=False)
-    a.files["stats"] = [d / "stats.md", d / "iqm.csv", d / "comparisons.csv"]
+    a.pairwise.to_csv(d / "pairwise.csv", index=False)
+    a.files["stats"] = [d / "stats.md", d / "iqm.csv", d / "comparisons.csv", d / "pairwise.csv"]
 
 
 def _metric_caption(a: SweepAnalysis) -> str:
-    return "final-epoch median over seeds (IQR = 25th–75th percentile); AUC = mean of the median curve"
+    k = a.final_epochs
+    fin = "final-epoch" if k == 1 else f"final (mean of each run's last {k} epochs)"
+    return f"{fin} median over seeds (IQR = 25th–75th percentile); AUC = mean of the median curve"
 
 
 def write_figures(a: SweepAnalysis, out: Path, metric: str = M.TEST_SUCCESS) -> None:
@@ -104,7 +138,8 @@ def write_figures(a: SweepAnalysis, out: Path, metric: str = M.TEST_SUCCESS) -> 
     if a.factors:
         a.files["ablation_fig"] = plots.plot_ablation(
             a.curves, d / "ablation", metric,
-            title=f"{a.name}: CHER by {', '.join(tables.FACTOR_NAMES.get(f, f) for f in a.factors)} (HER dashed)")
+            title=f"{a.name}: CHER by {', '.join(tables.FACTOR_NAMES.get(f, f) for f in a.factors)} "
+                  f"(references black: HER dashed{', curriculum CHER dotted' if _has_curriculum_ref(a) else ''})")
     # Selection scatter: the first CHER run per env that saved snapshots, its first and last epoch.
     done: set[str] = set()
     cher = a.frame[a.frame["method"] == "cher"]
@@ -121,15 +156,22 @@ def write_figures(a: SweepAnalysis, out: Path, metric: str = M.TEST_SUCCESS) -> 
                                                      f"({'early vs late' if len(picks) > 1 else 'one snapshot'})"))
 
 
+def _has_curriculum_ref(a: SweepAnalysis) -> bool:
+    cher = [c for c in a.curves if c.method == "cher"]
+    return any(c.key.get("lambda_schedule") == "fixed" for c in cher) and any(
+        c.key.get("lambda_schedule") not in ("fixed", "") for c in cher)
+
+
 def print_tables(a: SweepAnalysis, file=None) -> None:
     if not a.curves:
         return
     print(f"## {a.name}\n", file=file)
+    for _sw, _env, line in tables.nothing_learned(a.curves):
+        print(line + "\n", file=file)
     print(tables.to_markdown(a.summary), file=file)
     if a.factors:
-        abl = a.summary[(a.summary["method"] == "cher") | (a.summary["method"] == "her")]
-        print(tables.to_markdown(abl, a.factors, ablation=True), file=file)
-    st = tables.stats_markdown(a.iqm, a.comparisons)
+        print(tables.to_markdown(_ablation_rows(a), a.factors, ablation=True), file=file)
+    st = stats_text(a)
     if st:
         print(st, file=file)
 
@@ -165,11 +207,11 @@ def write_report(analyses: Sequence[SweepAnalysis], out: Path, metric: str = M.T
         if not a.curves:
             L += ["No results yet.", ""]
             continue
-        L += ["### Final performance", "", tables.to_markdown(a.summary)]
+        L += ["### Final performance", ""] + [line + "\n" for _sw, _e, line in tables.nothing_learned(a.curves)]
+        L += [tables.to_markdown(a.summary)]
         if a.factors:
-            abl = a.summary[(a.summary["method"] == "cher") | (a.summary["method"] == "her")]
-            L += ["### Ablation", "", tables.to_markdown(abl, a.factors, ablation=True)]
-        st = tables.stats_markdown(a.iqm, a.comparisons)
+            L += ["### Ablation", "", tables.to_markdown(_ablation_rows(a), a.factors, ablation=True)]
+        st = stats_text(a)
         if st:
             L += ["### Statistics", "", st]
         figs = [("Learning curves", "curves"), ("Ablation", "ablation_fig"), ("Selection", "selection")]

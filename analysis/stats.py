@@ -170,3 +170,158 @@ def compare(x_name: str, y_name: str, xs: Sequence[np.ndarray], ys: Sequence[np.
             why.append(f"p ≥ {alpha:g}")
         st = f"{where}{seeds} cannot separate {x_name} from {y_name}: {nums} ({' and '.join(why)})."
     return Comparison(x_name, y_name, n_x, n_y, p, lo, hi, pval, separated, st)
+
+
+# --------------------------------------------------------------------------------------
+# per-run statistics and decisions (pairwise families, Holm)
+
+
+def final_score(runs: np.ndarray, k: int = 1) -> np.ndarray:
+    """runs: (runs, epochs) → (runs,): the mean over each run's last k epochs ("final"; k = 1 is the last
+    epoch). Fewer than k epochs: the mean of all of them."""
+    r = np.asarray(runs, float)
+    if r.ndim != 2 or not r.shape[1]:
+        return np.full(len(r), np.nan)
+    return r[:, -max(1, int(k)):].mean(axis=1)
+
+
+def run_auc(runs: np.ndarray) -> np.ndarray:
+    """runs: (runs, epochs) → (runs,): each run's normalised AUC, the mean of its curve (``auc``)."""
+    r = np.asarray(runs, float)
+    return r.mean(axis=1) if r.ndim == 2 and r.shape[1] else np.full(len(r), np.nan)
+
+
+def run_epochs_to_reach(runs: np.ndarray, threshold: float, epochs: np.ndarray) -> np.ndarray:
+    """runs: (runs, E), epochs: (E,) labels → (runs,) float: each run's first epoch ≥ threshold, inf if never."""
+    r = np.asarray(runs, float)
+    hit = r >= threshold
+    first = np.argmax(hit, axis=1)
+    out = np.asarray(epochs, float)[first] if r.shape[1] else np.full(len(r), np.inf)
+    return np.where(hit.any(axis=1), out, np.inf)
+
+
+def bootstrap_ci(x: np.ndarray, statistic, rng: np.random.Generator, reps: int = 2000,
+                 alpha: float = 0.05) -> tuple[float, float, float]:
+    """statistic(x) with a percentile bootstrap CI over runs. x: (runs,); statistic maps (reps, runs) →
+    (reps,) along axis 1 (e.g. ``lambda a: np.mean(a, axis=1)``). inf values stay inf (a median of
+    "never reached" is inf). → (point, lo, hi)."""
+    x = np.asarray(x, float)
+    point = float(statistic(x[None])[0])
+    if x.size < 2:
+        return point, math.nan, math.nan
+    boot = statistic(_resample(x, rng, reps))
+    lo, hi = np.percentile(boot, [100 * alpha / 2, 100 * (1 - alpha / 2)], method="lower")
+    return point, float(lo), float(hi)
+
+
+def _u_statistic(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """U of X (pairs with x > y, ties ½) for x (..., n), y (..., m) → (...)."""
+    gt = (x[..., :, None] > y[..., None, :]).sum(axis=(-2, -1))
+    eq = (x[..., :, None] == y[..., None, :]).sum(axis=(-2, -1))
+    return gt + 0.5 * eq
+
+
+def mann_whitney_exact_p(x: np.ndarray, y: np.ndarray, rng: np.random.Generator | None = None,
+                         max_exact: int = 200_000, reps: int = 20_000) -> tuple[float, str]:
+    """Two-sided Mann–Whitney p for x: (n,) vs y: (m,), exact even with ties.
+
+    Without ties: scipy's exact distribution of U. With ties (common: success rates of 0.0 or 1.0),
+    the permutation distribution of U over all C(n+m, n) splits of the pooled values (every split
+    when there are at most ``max_exact``; else ``reps`` random splits from ``rng``, with the +1
+    correction). p = P(|U − nm/2| ≥ |u − nm/2|). Returns (p, method) with method
+    "exact" | "permutation (exact)" | "permutation (Monte Carlo)"; all values equal → (1.0, "exact").
+    """
+    import itertools
+
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    n, m = x.size, y.size
+    pooled = np.concatenate([x, y])
+    if np.ptp(pooled) == 0:
+        return 1.0, "exact"
+    if np.unique(pooled).size == pooled.size:
+        return float(sps.mannwhitneyu(x, y, alternative="two-sided", method="exact").pvalue), "exact"
+    obs = abs(float(_u_statistic(x, y)) - n * m / 2)
+    if math.comb(n + m, n) <= max_exact:
+        idx = np.array(list(itertools.combinations(range(n + m), n)))
+        mask = np.zeros((len(idx), n + m), bool)
+        mask[np.arange(len(idx))[:, None], idx] = True
+        xs = pooled[None].repeat(len(idx), 0)[mask].reshape(-1, n)
+        ys = pooled[None].repeat(len(idx), 0)[~mask].reshape(-1, m)
+        u = _u_statistic(xs, ys)
+        # ≥ with a tolerance: the half-counts make U a multiple of ½, exact in floating point
+        return float(np.mean(np.abs(u - n * m / 2) >= obs - 1e-9)), "permutation (exact)"
+    if rng is None:
+        raise ValueError("mann_whitney_exact_p: a Monte Carlo permutation test needs rng")
+    perm = np.argsort(rng.random((reps, n + m)), axis=1)
+    sh = pooled[perm]
+    u = _u_statistic(sh[:, :n], sh[:, n:])
+    hits = int(np.sum(np.abs(u - n * m / 2) >= obs - 1e-9))
+    return (hits + 1) / (reps + 1), "permutation (Monte Carlo)"
+
+
+def holm(p: Sequence[float]) -> np.ndarray:
+    """Holm–Bonferroni adjusted p-values of one family, in the input order (NaN stays NaN, not counted).
+
+    Sorted ascending p_(1) ≤ … ≤ p_(k): adj_(i) = max_{j ≤ i} min(1, (k − j + 1)·p_(j)).
+    """
+    p = np.asarray(p, float)
+    out = np.full(p.shape, np.nan)
+    ok = np.flatnonzero(~np.isnan(p))
+    k = ok.size
+    if not k:
+        return out
+    order = ok[np.argsort(p[ok], kind="stable")]
+    adj = np.minimum(1.0, (k - np.arange(k)) * p[order])
+    out[order] = np.maximum.accumulate(adj)
+    return out
+
+
+@dataclass(frozen=True)
+class PairTest:
+    """One pairwise test of a family (``decide``)."""
+
+    x_name: str
+    y_name: str
+    n_x: int
+    n_y: int
+    p_improve: float
+    lo: float
+    hi: float
+    p_value: float
+    p_method: str
+    p_holm: float
+    separated: bool
+    statement: str
+
+
+def decide(pairs: Sequence[tuple[str, str, np.ndarray, np.ndarray]], rng: np.random.Generator,
+           where: str = "", reps: int = 2000, alpha: float = 0.05) -> list[PairTest]:
+    """One family of pairwise comparisons, Holm-adjusted across it.
+
+    pairs: (x_name, y_name, x (n,), y (m,)) per comparison. Each gets P(X > Y) + ½P(X = Y) with a
+    bootstrap CI (``prob_improvement_ci``, one task) and a two-sided exact / permutation Mann–Whitney p
+    (``mann_whitney_exact_p``); the p-values are Holm-adjusted over the family. Separated means both:
+    the CI excludes 0.5 and the Holm-adjusted p < α; otherwise the statement says plainly that these
+    seeds cannot separate the two.
+    """
+    raw = []
+    for xn, yn, x, y in pairs:
+        p, lo, hi = prob_improvement_ci([x], [y], rng, reps, alpha)
+        pv, how = mann_whitney_exact_p(x, y, rng)
+        raw.append((xn, yn, len(x), len(y), p, lo, hi, pv, how))
+    adj = holm([r[7] for r in raw])
+    out = []
+    pre = f"{where}: " if where else ""
+    for (xn, yn, nx, ny, p, lo, hi, pv, how), pa in zip(raw, adj):
+        ci_sep = lo > 0.5 or hi < 0.5
+        sep = bool(ci_sep and pa < alpha)
+        nums = (f"P({xn} > {yn}) = {p:.2f} [{lo:.2f}, {hi:.2f}], Mann–Whitney p = {pv:.3f} ({how}), "
+                f"Holm-adjusted over {len(raw)} = {pa:.3f}")
+        seeds = f"{nx} vs {ny} seeds"
+        if sep:
+            better, worse = (xn, yn) if p > 0.5 else (yn, xn)
+            st = f"{pre}{better} beats {worse} ({seeds}): {nums}."
+        else:
+            st = f"{pre}{seeds} cannot separate {xn} from {yn}: {nums}."
+        out.append(PairTest(xn, yn, nx, ny, p, lo, hi, pv, how, float(pa), sep, st))
+    return out

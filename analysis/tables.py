@@ -54,6 +54,9 @@ class ConfigCurve:
     epochs_planned: int
     n_unfinished: int
     n_repeated_seeds: int = 0  # runs dropped because their seed already ran in this configuration
+    final_epochs: int = 1  # "final" = the mean over each run's last final_epochs common epochs
+    metric: str = M.TEST_SUCCESS
+    dropped: list[tuple[str, int, int]] = field(default_factory=list)  # (trial_dir, seed, last epoch) left out
     median: np.ndarray = field(init=False)
     q25: np.ndarray = field(init=False)
     q75: np.ndarray = field(init=False)
@@ -79,8 +82,19 @@ class ConfigCurve:
 
     @property
     def final(self) -> np.ndarray:
-        """(runs,) values at the final common epoch."""
-        return self.runs[:, -1] if self.runs.shape[1] else np.full(len(self.runs), np.nan)
+        """(runs,) "final" values: at the final common epoch, or (final_epochs = k > 1) the mean over
+        the last k common epochs."""
+        return stats.final_score(self.runs, self.final_epochs)
+
+    def final_at(self, epoch: int) -> np.ndarray:
+        """(runs,) "final" values with ``epoch`` as the last one (the window ends there)."""
+        i = int(np.flatnonzero(self.epochs == epoch)[0])
+        return stats.final_score(self.runs[:, : i + 1], self.final_epochs)
+
+    @property
+    def auc_runs(self) -> np.ndarray:
+        """(runs,) each run's AUC over the common epochs (the mean of its curve)."""
+        return stats.run_auc(self.runs)
 
 
 def fmt_value(v: Any) -> str:
@@ -107,16 +121,34 @@ def _sort_value(v: Any) -> tuple:
 
 
 def config_curves(df: pd.DataFrame, metric: str = M.TEST_SUCCESS,
-                  config_columns: Sequence[str] | None = None) -> list[ConfigCurve]:
-    """Group the frame into configurations and pivot each to (runs × common epochs)."""
+                  config_columns: Sequence[str] | None = None, final_epochs: int = 1,
+                  drop_runs: Iterable[tuple[str, int]] = ()) -> list[ConfigCurve]:
+    """Group the frame into configurations and pivot each to (runs × common epochs).
+
+    final_epochs: "final" is the mean over each run's last that many common epochs (1: the last
+    epoch). drop_runs: (trial_dir, seed) runs to leave out, e.g. ``failed_runs``: a run that stopped
+    for good would otherwise cut its configuration's common epochs short; they are listed in
+    ``ConfigCurve.dropped`` (and ``seed_warnings``).
+    """
     from .load import CONFIG_COLUMNS
 
     cols = [c for c in (config_columns or CONFIG_COLUMNS) if c in df.columns]
     if metric not in df.columns:
         raise KeyError(metric)
     d = df[df[metric].notna()]
+    drop = {(str(t), int(sd)) for t, sd in drop_runs}
     out: list[ConfigCurve] = []
     for key_vals, g in d.groupby(cols, sort=False, dropna=False):
+        dropped: list[tuple[str, int, int]] = []
+        if drop:
+            run_key = list(zip(g["trial_dir"].astype(str), g["seed"].astype(int)))
+            gone = np.array([k in drop for k in run_key])
+            if gone.any():
+                last_ep = g[gone].groupby(["trial_dir", "seed"])[M.EPOCH].max()
+                dropped = [(str(t), int(sd), int(e)) for (t, sd), e in last_ep.items()]
+                g = g[~gone]
+                if not len(g):
+                    continue
         key = dict(zip(cols, key_vals))
         wide = g.pivot_table(index=["trial_dir", "seed"], columns=M.EPOCH, values=metric, aggfunc="last")
         wide = wide.reindex(columns=sorted(wide.columns))
@@ -134,7 +166,8 @@ def config_curves(df: pd.DataFrame, metric: str = M.TEST_SUCCESS,
         planned = int(pd.to_numeric(g["epochs_planned"], errors="coerce").max()) if g["epochs_planned"].notna().any() else int(last.max())
         out.append(ConfigCurve(key=key, label="", factors={}, epochs=epochs, runs=vals[:, :n_common],
                                run_ids=[(str(a), int(b)) for a, b in wide.index], epochs_planned=planned,
-                               n_unfinished=int((last < planned).sum()), n_repeated_seeds=n_dup))
+                               n_unfinished=int((last < planned).sum()), n_repeated_seeds=n_dup,
+                               final_epochs=int(final_epochs), dropped=dropped, metric=metric))
     _label(out, cols)
     out.sort(key=lambda c: (c.sweep, env_rank(c.env), c.env, METHOD_ORDER.get(c.method, 9), c.method,
                             tuple(_sort_value(v) for v in c.factors.values())))
@@ -209,6 +242,20 @@ def summarize(curves: Sequence[ConfigCurve]) -> pd.DataFrame:
         for t in THRESHOLDS:
             row[f"epochs_to_{t:g}"] = stats.epochs_to_reach(c.median, t, c.epochs) if has else None
         row["n_unfinished"] = c.n_unfinished
+        # Per run, then over seeds with a bootstrap CI: AUC (mean), epochs to 0.9 (median; inf = never).
+        row["final_epochs"] = c.final_epochs
+        if has:
+            row["run_auc_mean"], row["run_auc_lo"], row["run_auc_hi"] = stats.bootstrap_ci(
+                c.auc_runs, lambda a: np.mean(a, axis=1), np.random.default_rng(0))
+            e9 = stats.run_epochs_to_reach(c.runs, 0.9, c.epochs)
+            row["run_epochs_to_0.9_median"], row["run_epochs_to_0.9_lo"], row["run_epochs_to_0.9_hi"] = (
+                stats.bootstrap_ci(e9, lambda a: np.median(a, axis=1), np.random.default_rng(0)))
+            row["n_reached_0.9"] = int(np.isfinite(e9).sum())
+        else:
+            for k in ("run_auc_mean", "run_auc_lo", "run_auc_hi", "run_epochs_to_0.9_median", "run_epochs_to_0.9_lo",
+                      "run_epochs_to_0.9_hi"):
+                row[k] = np.nan
+            row["n_reached_0.9"] = 0
         row["note"] = _note(c)
         rows.append(row)
     df = pd.DataFrame(rows)
@@ -216,6 +263,10 @@ def summarize(curves: Sequence[ConfigCurve]) -> pd.DataFrame:
         # Best to the shown precision: configurations that print the same top value are all marked.
         shown = df["final_median"].round(2)
         df["best"] = (shown == shown.groupby([df["sweep"], df["env"]]).transform("max")) & shown.notna()
+        # Nothing learned anywhere in an env: no ranking, no bold "best" (``nothing_learned``).
+        flat = {(sw, env) for sw, env, _ in nothing_learned(curves)}
+        df["comparable"] = [(sw, env) not in flat for sw, env in zip(df["sweep"], df["env"])]
+        df["best"] &= df["comparable"]
         for t in THRESHOLDS:
             df[f"epochs_to_{t:g}"] = df[f"epochs_to_{t:g}"].astype("Int64")
         df["best_epoch"] = df["best_epoch"].astype("Int64")
@@ -246,6 +297,51 @@ def seed_warnings(curves: Sequence[ConfigCurve]) -> list[str]:
             rep.setdefault(c.sweep, []).append(f"{c.label} on {c.env}: {c.n_repeated_seeds}")
     out += [f"{sw}: runs repeating a seed of the same configuration were counted once ({'; '.join(v[:4])}"
             f"{' …' if len(v) > 4 else ''})" for sw, v in rep.items()]
+    for c in curves:
+        for tdir, seed, last in c.dropped:
+            out.append(f"{c.sweep}: dropped seed {seed} of {c.label} on {c.env} ({Path(tdir).name}): its trial failed "
+                       f"for good at epoch {last} of {c.epochs_planned}; the other {len(c.runs)} seeds keep their "
+                       f"final epoch {int(c.epochs[-1]) if c.runs.shape[1] else 0}")
+    return out
+
+
+def failed_runs(df: pd.DataFrame, errored_trials: Iterable[str]) -> list[tuple[str, int]]:
+    """Runs (trial_dir, seed) of a finished sweep that stopped for good: unfinished, in a trial with an
+    error (Tune's error.txt: a crash, or a TrainingError on non-finite values, i.e. a diverged run).
+
+    A sweep counts as finished when every unfinished run is such a run; while any other run is still
+    short of its planned epochs (the sweep runs, or Tune may retry), nothing is dropped.
+    """
+    if not len(df):
+        return []
+    names = {Path(str(t)).name for t in errored_trials}
+    g = df.groupby(["trial_dir", "seed"], sort=False)
+    prog = g.agg(last=(M.EPOCH, "max"), planned=("epochs_planned", "max")).reset_index()
+    unfinished = prog[prog["last"] < pd.to_numeric(prog["planned"], errors="coerce").fillna(0)]
+    failed = unfinished["trial_dir"].map(lambda t: Path(str(t)).name in names)
+    if not len(unfinished) or not failed.all():
+        return []
+    return [(str(t), int(sd)) for t, sd in zip(unfinished["trial_dir"], unfinished["seed"])]
+
+
+# A success rate that never reaches this in any configuration of an env: the budget learned nothing there.
+NOTHING_LEARNED_BELOW = 0.05
+
+
+def nothing_learned(curves: Sequence[ConfigCurve], below: float = NOTHING_LEARNED_BELOW) -> list[tuple[str, str, str]]:
+    """(sweep, env, one line) for every env where every configuration's median curve stays below ``below``
+    at every epoch: this budget cannot compare them, so nothing there is ranked or bolded."""
+    out = []
+    by: dict[tuple[str, str], list[ConfigCurve]] = {}
+    for c in curves:
+        by.setdefault((c.sweep, c.env), []).append(c)
+    for (sw, env), cs in by.items():
+        if not cs[0].metric.endswith(("success_rate", "success_auc")):
+            continue  # a rate in [0, 1] only: 0.05 means nothing for Q values or losses
+        peaks = [float(np.nanmax(c.median)) for c in cs if c.runs.shape[1] and not np.isnan(c.median).all()]
+        if peaks and max(peaks) < below:
+            out.append((sw, env, f"{sw}: {env}: every configuration ({len(cs)}) stays below {below:g} (highest median "
+                                 f"{max(peaks):.2f}): this budget cannot compare them; nothing is ranked"))
     return out
 
 
@@ -294,7 +390,7 @@ def comparisons(curves: Sequence[ConfigCurve], rng: np.random.Generator, x_metho
         for x, y in ps:
             # Both at the same epoch: the last one every seed of both reached (a running sweep may differ).
             ep = int(min(x.epochs[-1], y.epochs[-1]))
-            fx, fy = x.at_epoch(ep), y.at_epoch(ep)
+            fx, fy = x.final_at(ep), y.final_at(ep)
             finals.append((fx, fy))
             where = x.env if ep == max(x.epochs_planned, y.epochs_planned) else f"{x.env} at epoch {ep}"
             cmp = stats.compare(xl, yl, [fx], [fy], rng, where=where, reps=reps)
@@ -308,6 +404,111 @@ def comparisons(curves: Sequence[ConfigCurve], rng: np.random.Generator, x_metho
     cols = ["sweep", "env", "epoch", "x", "y", "n_x", "n_y", "p_improve", "lo", "hi", "mann_whitney_p", "separated",
             "statement"]
     return pd.DataFrame(rows, columns=cols), comps
+
+
+def references(cs: Sequence[ConfigCurve]) -> tuple[list[ConfigCurve], list[ConfigCurve]]:
+    """Split one env's configurations into (references, ablation values).
+
+    No method with several configurations: every configuration is a reference (compare all pairs of
+    methods). Otherwise the method with several configurations is the ablation, and the references are
+    every configuration of the other methods (HER, once per env and seed) plus, when fixed-λ values are
+    ablated, its configurations with a λ curriculum (Fig. 5's curriculum CHER).
+    """
+    by: dict[str, list[ConfigCurve]] = {}
+    for c in cs:
+        by.setdefault(c.method, []).append(c)
+    multi = [m for m, v in by.items() if len(v) > 1]
+    if not multi:
+        return list(cs), []
+    refs, vals = [], []
+    for c in cs:
+        if c.method not in multi:
+            refs.append(c)
+        elif (any(o.key.get("lambda_schedule") == "fixed" for o in by[c.method])
+              and c.key.get("lambda_schedule") not in ("fixed", "")):
+            refs.append(c)
+        else:
+            vals.append(c)
+    return refs, vals
+
+
+def pairwise(curves: Sequence[ConfigCurve], rng: np.random.Generator, reps: int = 2000,
+             alpha: float = 0.05) -> tuple[pd.DataFrame, list[str]]:
+    """Decide every pair that matters, per sweep and env, on "final" and on per-run AUC.
+
+    Pairs (``references``): every pair of methods where each has one configuration; in an ablation, every
+    value against every reference, and the references among themselves. One family per (sweep, env,
+    measure), Holm-adjusted (``stats.decide``); at the last epoch both configurations' seeds reached.
+    Envs where nothing learned (``nothing_learned``) get their one line instead of tests.
+    Returns the table (one row per test) and the plain statements, flat-env lines first.
+    """
+    flat = {(sw, env): line for sw, env, line in nothing_learned(curves)}
+    rows, lines = [], [line for line in flat.values()]
+    for sw in dict.fromkeys(c.sweep for c in curves):
+        for env in dict.fromkeys(c.env for c in curves if c.sweep == sw):
+            if (sw, env) in flat:
+                continue
+            cs = [c for c in curves if c.sweep == sw and c.env == env and c.runs.shape[1]]
+            refs, vals = references(cs)
+            pairs = [(v, r) for v in vals for r in refs]
+            pairs += [(a, b) for i, a in enumerate(refs) for b in refs[i + 1:]]
+            if not pairs:
+                continue
+            for measure in ("final", "auc"):
+                data = []
+                for x, y in pairs:
+                    ep = int(min(x.epochs[-1], y.epochs[-1]))
+                    if measure == "final":
+                        fx, fy = x.final_at(ep), y.final_at(ep)
+                    else:
+                        ix, iy = (int(np.flatnonzero(c.epochs == ep)[0]) + 1 for c in (x, y))
+                        fx, fy = stats.run_auc(x.runs[:, :ix]), stats.run_auc(y.runs[:, :iy])
+                    data.append((x, y, ep, fx, fy))
+                k = cs[0].final_epochs
+                what = ("final" if k == 1 else f"final (mean of the last {k} epochs)") if measure == "final" else "AUC"
+                tests = stats.decide([(x.label, y.label, fx, fy) for x, y, _, fx, fy in data], rng,
+                                     where=f"{env}, {what}", reps=reps, alpha=alpha)
+                for (x, y, ep, _, _), t in zip(data, tests):
+                    rows.append({"sweep": sw, "env": env, "measure": measure, "epoch": ep, "x": t.x_name,
+                                 "y": t.y_name, "reference": y in refs and x in vals, "n_x": t.n_x, "n_y": t.n_y,
+                                 "p_improve": t.p_improve, "lo": t.lo, "hi": t.hi, "mann_whitney_p": t.p_value,
+                                 "p_method": t.p_method, "p_holm": t.p_holm, "family_size": len(tests),
+                                 "separated": t.separated, "statement": t.statement})
+                    lines.append(t.statement)
+    cols = ["sweep", "env", "measure", "epoch", "x", "y", "reference", "n_x", "n_y", "p_improve", "lo", "hi",
+            "mann_whitney_p", "p_method", "p_holm", "family_size", "separated", "statement"]
+    return pd.DataFrame(rows, columns=cols), lines
+
+
+def pairwise_markdown(pw: pd.DataFrame, lines: Sequence[str]) -> str:
+    """The decisions: one table per measure, then the plain sentences."""
+    out = []
+    if len(pw):
+        out += ["| env | measure | X | Y | P(X > Y) (95 % CI) | Mann–Whitney p | Holm p | separated |",
+                "|---|---|---|---|---|---|---|---|"]
+        for r in pw.itertuples(index=False):
+            out.append(f"| {r.env} | {r.measure} | {r.x} | {r.y} | {r.p_improve:.2f} ({r.lo:.2f}–{r.hi:.2f}) | "
+                       f"{r.mann_whitney_p:.3f} | {r.p_holm:.3f} | {'yes' if r.separated else 'no'} |")
+        out.append("")
+    out += [f"- {s}" for s in lines]
+    return "\n".join(out) + ("\n" if out else "")
+
+
+def runs_markdown(summary: pd.DataFrame) -> str:
+    """Per-run statistics over seeds: AUC (mean, 95 % bootstrap CI) and epochs to 0.9 (median, CI)."""
+    if not len(summary) or "run_auc_mean" not in summary:
+        return ""
+    out = ["| env | configuration | run AUC, mean (95 % CI) | epochs to 0.9, median (95 % CI) | reached 0.9 |",
+           "|---|---|---|---|---|"]
+
+    def ep(v):
+        return "never" if isinstance(v, float) and math.isinf(v) else _num(v, 1)
+
+    for _, d in summary.iterrows():
+        out.append(f"| {d['env']} | {d['label']} | {_num(d['run_auc_mean'])} ({_num(d['run_auc_lo'])}–{_num(d['run_auc_hi'])}) | "
+                   f"{ep(d['run_epochs_to_0.9_median'])} ({ep(d['run_epochs_to_0.9_lo'])}–{ep(d['run_epochs_to_0.9_hi'])}) | "
+                   f"{d['n_reached_0.9']}/{d['n_seeds']} |")
+    return "\n".join(out) + "\n"
 
 
 def _cmp_row(sw: str, env: str, c: stats.Comparison, epoch: int | None) -> dict[str, Any]:
