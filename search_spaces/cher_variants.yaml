@@ -2,10 +2,12 @@ name: cher_variants
 description: >
   The authors' code against the paper's equations (ALGORITHM.md B5), one switch at a time from
   the authors' variant, then all of them (cher.variant = paper): coverage quirk off, self-coverage,
-  a K = 7 graph, RBF proximity to the desired goal, the per-episode and the no-reset per-call
-  lambda schedules, plain-HER normaliser samples. HandReach and Pen (lambda0 = 1), 5 seeds:
-  9 variants x 2 envs x 5 seeds = 90 trials. Laptop scale: about 1-2 min per trial, about
-  1.5-2 h on this 2-core machine.
+  a K = 7 graph, RBF proximity to the desired goal (with the graph's bandwidth, then with one
+  fitted to goal-to-desired distances), every candidate relabelled (Alg. 2), the per-episode and
+  the no-reset per-call lambda schedules, plain-HER normaliser samples. HandReach and Pen
+  (lambda0 = 1), 5 seeds: 11 variants x 2 envs x 5 seeds = 110 trials. No budget that fits this
+  machine is known to make these envs learn (README "Budgets that learn"). Laptop scale: about
+  1-2 min per trial, about 2-2.5 h on this 2-core machine.
 scale: laptop
 base:
   method: cher
@@ -15,6 +17,8 @@ grid:
   - {env: *envs, cher.self_similarity: [true]}
   - {env: *envs, cher.graph_k: [7]}
   - {env: *envs, cher.proximity: [rbf_to_desired]}
+  - {env: *envs, cher.proximity: [rbf_to_desired], cher.proximity_bandwidth: [to_desired]}
+  - {env: *envs, cher.relabel_all: [true]}
   - {env: *envs, cher.lambda_schedule: [per_episode, per_call]}
   - {env: *envs, cher.select_normalizer: [false]}
 seeds: 5

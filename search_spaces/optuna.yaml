@@ -1,15 +1,15 @@
 name: optuna
 description: >
-  Optuna TPE over CHER's lambda0 and lambda's growth per epoch on HandReach-v3 at a small budget
-  (laptop scale: 2 workers, 10 epochs x 10 cycles). Each suggestion trains 3 seeds in lockstep
-  inside one trial; the objective and ASHA's pruning use the seed median of test/success_auc (the
-  running mean of test success over epochs, so learning sooner counts). No laptop budget is known
-  to make HandReach learn (README "Budgets that learn"): run it at a larger scale for an answer.
-  12 suggestions x 3 seeds: about 3 min per unpruned trial, at most about 20 min on this
-  2-core machine (ASHA stops the weaker ones after 2, 4 and 8 epochs).
+  Optuna TPE over CHER's lambda0 and lambda's growth per epoch on FetchReach-v4 at the calibrated
+  laptop budget, where HER is half-way to 1.0 (README "Budgets that learn"; no laptop budget is
+  known to make a hand env learn, where TPE would optimise a flat zero). Each suggestion trains 3
+  seeds in lockstep inside one trial; the objective and ASHA's pruning use the seed median of
+  test/success_auc (the running mean of test success over epochs, so learning sooner counts).
+  12 suggestions x 3 seeds: about 2 min per unpruned trial, at most about 15 min on this 2-core
+  machine.
 scale: laptop
 base:
-  env: HandReach-v3
+  env: FetchReach-v4
   method: cher
 seeds: [0, 1, 2]
 search:

@@ -61,11 +61,13 @@ def test_paper_scale_resolves_to_the_authors_eta_and_both_forms_are_recorded():
     assert AUTHORS_LAMBDA_GROWTH_PER_EPOCH == pytest.approx(1.0001 ** 2049, rel=1e-12)
     laptop = TrainConfig.from_dict({"method": "cher", "scale": "laptop"})
     d = laptop.to_dict()["cher"]
-    assert d["eta_form"] == "per_epoch" and d["eta"] == pytest.approx(AUTHORS_LAMBDA_GROWTH_PER_EPOCH ** (1 / 409) - 1)
+    n = lambda_steps_per_epoch(laptop)
+    assert n == laptop.cycles * (laptop.batches + 1) - 1
+    assert d["eta_form"] == "per_epoch" and d["eta"] == pytest.approx(AUTHORS_LAMBDA_GROWTH_PER_EPOCH ** (1 / n) - 1)
     assert d["lambda_growth_per_epoch"] == AUTHORS_LAMBDA_GROWTH_PER_EPOCH
     per_call = TrainConfig.from_dict({"method": "cher", "scale": "laptop", "cher": {"eta_form": "per_call"}})
     assert per_call.cher.eta == AUTHORS_ETA
-    assert per_call.cher.lambda_growth_per_epoch == pytest.approx(1.0001 ** 409)
+    assert per_call.cher.lambda_growth_per_epoch == pytest.approx(1.0001 ** n)
     for cfg in (paper, laptop, per_call):  # a resolved config round-trips
         assert TrainConfig.from_dict(cfg.to_dict()) == cfg
 
