@@ -287,8 +287,11 @@ SCALE_PRESETS: dict[str, dict[str, dict[str, Any]]] = {
         "hand_reach": {"epochs": 50, "cycles": 50, "batches": 40, "workers": 20, "test_rollouts": 10},
         "hand_manipulate": {"epochs": 50, "cycles": 50, "batches": 40, "workers": 20, "test_rollouts": 10},
     },
+    # laptop fetch: the calibrated budget (README "Budgets that learn"): 10 cycles in all, where HER's
+    # median over 5 seeds is half-way (in [0.2, 0.8]) instead of 1.0, so learning faster shows; 50 test
+    # rollouts (100 episodes) per epoch put one epoch's standard error at ≤ 0.05.
     "laptop": {
-        "fetch": {"epochs": 10, "cycles": 10, "batches": 40, "workers": 1, "test_rollouts": 10},
+        "fetch": {"epochs": 5, "cycles": 2, "batches": 40, "workers": 1, "test_rollouts": 50},
         "hand_reach": {"epochs": 10, "cycles": 10, "batches": 40, "workers": 2, "test_rollouts": 5},
         "hand_manipulate": {"epochs": 10, "cycles": 10, "batches": 40, "workers": 2, "test_rollouts": 5},
     },

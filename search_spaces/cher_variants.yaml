@@ -7,7 +7,7 @@ description: >
   the no-reset per-call lambda schedules, plain-HER normaliser samples. HandReach and Pen
   (lambda0 = 1), 5 seeds: 11 variants x 2 envs x 5 seeds = 110 trials. No budget that fits this
   machine is known to make these envs learn (README "Budgets that learn"). Laptop scale: about
-  1-2 min per trial, about 2-2.5 h on this 2-core machine.
+  1-2 min per trial, about 2-2.5 h on this 2-core machine; paper scale about 575 core-hours.
 scale: laptop
 base:
   method: cher

@@ -2,9 +2,10 @@ name: fetchreach
 description: >
   Fig. 2a: DDPG, DDPG+HER, DDPG+HEREBP and DDPG+CHER on FetchReach-v4, 5 seeds (20 trials),
   1 worker x 2 rollouts as in the paper; CHER's selection snapshots for Fig. 2b/c.
-  Laptop scale (10 epochs x 10 cycles): about 45-60 s per trial, about 10-12 min on this
-  2-core machine (two trials at once). Paper scale (50 x 50): about 15-20 min per trial,
-  about 6 core-hours (see --dry-run).
+  Laptop scale: the calibrated budget (5 epochs x 2 cycles, 100 test episodes per epoch; README
+  "Budgets that learn"), where HER is half-way, so faster learning shows in final success and
+  AUC: about 40 s per trial, about 7-10 min on this 2-core machine (two trials at once). Paper
+  scale (50 x 50): about 15-20 min per trial, about 5 core-hours (see --dry-run).
 scale: laptop
 base:
   env: FetchReach-v4

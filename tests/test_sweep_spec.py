@@ -92,7 +92,7 @@ def test_grid_union_and_overrides(tmp_path):
     cfg = spec.train_config(spec.points[2], 2)
     assert (cfg.epochs, cfg.cher.eta, cfg.cher.coverage_quirk, cfg.seed, cfg.scale) == (1, 0.001, False, 2, "smoke")
     assert len(spec.trials()) == 9
-    assert load_spec(p, scale="laptop").train_config({}, 0).cycles == 10
+    assert load_spec(p, scale="laptop").train_config({}, 0).cycles == 2  # the laptop FetchReach preset
 
 
 def test_search_block(tmp_path):
@@ -189,8 +189,9 @@ def test_plan_budgets_without_measuring():
     budgets, _ = plan(spec, measure=False)
     assert len(budgets) == 20
     b = budgets[0]
-    # laptop FetchReach: 10 epochs × 10 cycles × 2 envs × T=50; 10 × 10 × 40 updates
-    assert (b.env_steps, b.grad_steps, b.test_env_steps) == (10_000, 4_000, 10_000)
+    # laptop FetchReach (the calibrated budget): 5 epochs × 2 cycles × 2 envs × T=50; 5 × 2 × 40 updates;
+    # 5 × 50 test rollouts × 2 envs × T=50
+    assert (b.env_steps, b.grad_steps, b.test_env_steps) == (1_000, 400, 25_000)
 
 
 def test_dry_run_cli(capsys, tmp_path):
