@@ -34,7 +34,8 @@ ENV_ORDER = {e: i for i, e in enumerate(("FetchReach", "HandReach", "HandManipul
                                          "HandManipulatePen"))}
 METHOD_NAMES = {"ddpg": "DDPG", "her": "HER", "herebp": "HEREBP", "cher": "CHER"}
 FACTOR_NAMES = {"cher_variant": "variant", "lambda_schedule": "schedule", "lambda0": "λ0", "eta": "η",
-                "fixed_lambda": "fixed λ", "workers": "workers", "scale": "scale"}
+                "fixed_lambda": "fixed λ", "workers": "workers", "scale": "scale",
+                "cher.lambda_growth_per_epoch": "λ growth/epoch"}
 FACTOR_TEX = {"lambda0": r"$\lambda_0$", "eta": r"$\eta$", "fixed_lambda": r"fixed $\lambda$"}
 MIN_SEEDS = 5
 THRESHOLDS = (0.5, 0.9)
