@@ -23,17 +23,15 @@ def _lambda_at_last_call_of_epoch1(cfg: TrainConfig) -> float:
     """Drive a real selector through the sampler calls of one epoch in the loop's order (B2, B4)."""
     sel = make_selector(cfg, 50)
     rng = np.random.default_rng(0)
-    c = _cands(rng, cfg.workers)
+    c = _cands(rng, 1)  # λ does not depend on the number of workers: one keeps thousands of calls cheap
     sel.on_epoch_start(1)
     lam = math.nan
     for _cycle in range(cfg.cycles):
-        sel.on_store(np.zeros((cfg.workers, cfg.rollouts_per_worker), int), None)
-        for call in range(1 + cfg.batches):
+        sel.on_store(np.zeros((1, cfg.rollouts_per_worker), int), None)
+        sel.select(c, rng, for_normalizer=True)
+        for _ in range(cfg.batches):
             lam = sel.lam
-            # the cost of thousands of real greedy selections is not the point here: advance the counter
-            # the way select() does (its own test below checks select() moves it the same way)
-            if call > 0 or sel.selects_normalizer:
-                sel._s += 1
+            sel.select(c, rng)
     return lam
 
 
