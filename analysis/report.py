@@ -67,7 +67,8 @@ def analyse(results: Results, metric: str = M.TEST_SUCCESS, rng: np.random.Gener
             continue
         curves = tables.config_curves(d, metric, results.config_columns, final_epochs=final_epochs,
                                       drop_runs=tables.failed_runs(d, s.errored_trials))
-        summary = tables.summarize(curves)
+        # a child stream: the per-run CIs leave the IQM and comparison bootstraps' draws as they were
+        summary = tables.summarize(curves, rng.spawn(1)[0], reps)
         factors = tables.varying_factors(c for c in curves if c.method == "cher")
         iqm = tables.iqm_table(curves, rng, reps)
         comps, cl = tables.comparisons(curves, rng, reps=reps)

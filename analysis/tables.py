@@ -219,8 +219,10 @@ def varying_factors(curves: Iterable[ConfigCurve]) -> list[str]:
     return seen
 
 
-def summarize(curves: Sequence[ConfigCurve]) -> pd.DataFrame:
-    """One row per configuration with the paper's numbers (see the module docstring)."""
+def summarize(curves: Sequence[ConfigCurve], rng: np.random.Generator | None = None, reps: int = 2000) -> pd.DataFrame:
+    """One row per configuration with the paper's numbers (see the module docstring), and per-run
+    statistics over seeds with bootstrap CIs from ``rng`` (default: a generator seeded 0)."""
+    rng = rng if rng is not None else np.random.default_rng(0)
     rows = []
     factors = varying_factors(curves)
     for c in curves:
@@ -247,10 +249,10 @@ def summarize(curves: Sequence[ConfigCurve]) -> pd.DataFrame:
         row["final_epochs"] = c.final_epochs
         if has:
             row["run_auc_mean"], row["run_auc_lo"], row["run_auc_hi"] = stats.bootstrap_ci(
-                c.auc_runs, lambda a: np.mean(a, axis=1), np.random.default_rng(0))
+                c.auc_runs, lambda a: np.mean(a, axis=1), rng, reps)
             e9 = stats.run_epochs_to_reach(c.runs, 0.9, c.epochs)
             row["run_epochs_to_0.9_median"], row["run_epochs_to_0.9_lo"], row["run_epochs_to_0.9_hi"] = (
-                stats.bootstrap_ci(e9, lambda a: np.median(a, axis=1), np.random.default_rng(0)))
+                stats.bootstrap_ci(e9, lambda a: np.median(a, axis=1), rng, reps))
             row["n_reached_0.9"] = int(np.isfinite(e9).sum())
         else:
             for k in ("run_auc_mean", "run_auc_lo", "run_auc_hi", "run_epochs_to_0.9_median", "run_epochs_to_0.9_lo",
@@ -413,7 +415,8 @@ def references(cs: Sequence[ConfigCurve]) -> tuple[list[ConfigCurve], list[Confi
     No method with several configurations: every configuration is a reference (compare all pairs of
     methods). Otherwise the method with several configurations is the ablation, and the references are
     every configuration of the other methods (HER, once per env and seed) plus, when fixed-λ values are
-    ablated, its configurations with a λ curriculum (Fig. 5's curriculum CHER).
+    ablated, its configurations with a λ curriculum (Fig. 5's curriculum CHER). An ablation with no
+    reference at all (e.g. cher_variants: CHER only) compares all pairs.
     """
     by: dict[str, list[ConfigCurve]] = {}
     for c in cs:
@@ -430,6 +433,8 @@ def references(cs: Sequence[ConfigCurve]) -> tuple[list[ConfigCurve], list[Confi
             refs.append(c)
         else:
             vals.append(c)
+    if not refs:
+        return vals, []
     return refs, vals
 
 
