@@ -103,11 +103,11 @@ class CherConfig:
     selected: int = 64
     m: int = 3
     lambda0: float = 1.0
-    # How λ's pace is given (B4). per_epoch: λ at epoch 1's last λ update over λ0 (its first) is
-    # lambda_growth_per_epoch, and the per-update factor η follows from the budget
-    # (``lambda_steps_per_epoch``), so every scale preset keeps the paper scale's λ trajectory within
-    # an epoch; the default growth is the authors' η = 1e-4 at the paper's 2 050 calls per epoch (at
-    # paper scale η resolves to 1e-4). per_call: η is given as is (the authors' form; the trajectory
+    # How λ's pace is given (B4). per_epoch: λ grows by lambda_growth_per_epoch over an epoch (with the
+    # per-epoch reset: from its first sampler call to its last; without: from one epoch to the next),
+    # and the per-update factor η follows from the budget (``lambda_steps_per_epoch``), so every scale
+    # preset keeps the paper scale's λ trajectory per epoch; the default growth is the authors' η = 1e-4
+    # at the paper's 2 050 calls per epoch (at paper scale η resolves to 1e-4). per_call: η is given as is (the authors' form; the trajectory
     # then shrinks with the budget: ×1.04 per epoch at 10 cycles). After resolution both fields hold
     # the run's values, the given one and the derived one, and both are recorded with every result.
     eta_form: EtaForm = "per_epoch"
@@ -348,17 +348,20 @@ def _resolve(user: dict[str, Any]) -> TrainConfig:
 
 
 def lambda_steps_per_epoch(cfg: TrainConfig) -> int:
-    """s of λ0·(1 + η)^s at epoch 1's last λ update, i.e. the η-steps from its first to its last λ (B4).
+    """The η-steps that cher.lambda_growth_per_epoch spans: λ_end = λ_start·(1 + η)^steps (B4).
 
-    per_call schedules: one step per sampler call that goes through the selection, cycles·(batches + 1)
-    with the normaliser's (B2), cycles·batches without; the last call has s = that − 1. per_episode:
-    λ moves by (1 + η)^R at each store, so the last cycle of the epoch trains at s = (cycles − 1)·R.
-    fixed: as per_call (η is unused).
+    One step per sampler call that goes through the selection: cycles·(batches + 1) per epoch with
+    the normaliser's (B2), cycles·batches without; per_episode: R per cycle (one per stored episode).
+      per_call_epoch_reset (and fixed, where η is unused): from the epoch's first call to its last,
+        calls − 1 steps: the sawtooth's height, λ at the last call of every epoch = λ0·growth.
+      per_call, per_episode (never reset): from one epoch's start to the next, all of the epoch's
+        steps: λ at the start of epoch e = λ0·growth^(e − 1).
     """
     c = cfg.cher
     if c.lambda_schedule == "per_episode":
-        return (cfg.cycles - 1) * cfg.rollouts_per_worker
-    return cfg.cycles * (cfg.batches + int(c.select_normalizer)) - 1
+        return cfg.cycles * cfg.rollouts_per_worker
+    calls = cfg.cycles * (cfg.batches + int(c.select_normalizer))
+    return calls if c.lambda_schedule == "per_call" else calls - 1
 
 
 def _resolve_eta(cfg: TrainConfig, cher_user: Mapping[str, Any]) -> TrainConfig:
@@ -377,7 +380,7 @@ def _resolve_eta(cfg: TrainConfig, cher_user: Mapping[str, Any]) -> TrainConfig:
         else:
             raise ConfigError("cher.lambda_growth_per_epoch", c.lambda_growth_per_epoch,
                               f"allowed: 1.0 with this budget: λ takes one value per epoch ({c.lambda_schedule}, "
-                              f"cycles = {cfg.cycles}); set cher.eta_form: per_call to give η per update")
+                              f"one sampler call per epoch); set cher.eta_form: per_call to give η per update")
         if "eta" in cher_user and not math.isclose(float(c.eta), eta, rel_tol=1e-9, abs_tol=1e-300):
             raise ConfigError("cher.eta", cher_user["eta"],
                               f"allowed: only with cher.eta_form: per_call (with per_epoch, η = {eta:.6g} follows "

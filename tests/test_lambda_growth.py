@@ -19,29 +19,34 @@ def _cands(rng, W, C=128, dg=3):
                       relabelled=rng.random((W, C)) < 0.8, episode=np.zeros((W, C), int), t=np.zeros((W, C), int))
 
 
-def _lambda_at_last_call_of_epoch1(cfg: TrainConfig) -> float:
-    """Drive a real selector through the sampler calls of one epoch in the loop's order (B2, B4)."""
+def _lambdas(cfg: TrainConfig) -> tuple[float, float]:
+    """(λ at the last sampler call of epoch 1, λ at the first call of epoch 2): a real selector driven
+    through real select() calls in the loop's order (B2, B4)."""
     sel = make_selector(cfg, 50)
     rng = np.random.default_rng(0)
     c = _cands(rng, 1)  # λ does not depend on the number of workers: one keeps thousands of calls cheap
-    sel.on_epoch_start(1)
     lam = math.nan
-    for _cycle in range(cfg.cycles):
-        sel.on_store(np.zeros((1, cfg.rollouts_per_worker), int), None)
-        sel.select(c, rng, for_normalizer=True)
-        for _ in range(cfg.batches):
-            lam = sel.lam
-            sel.select(c, rng)
-    return lam
+    for epoch in (1, 2):
+        sel.on_epoch_start(epoch)
+        for _cycle in range(cfg.cycles):
+            sel.on_store(np.zeros((1, cfg.rollouts_per_worker), int), None)
+            if epoch == 2:
+                return lam, sel.lam
+            sel.select(c, rng, for_normalizer=True)
+            for _ in range(cfg.batches):
+                lam = sel.lam
+                sel.select(c, rng)
+    raise AssertionError("unreachable")
 
 
-@pytest.mark.parametrize("schedule", ["per_call_epoch_reset", "per_call", "per_episode"])
-def test_lambda_at_the_last_sampler_call_of_epoch_1_is_the_same_at_paper_and_laptop_scale(schedule):
+# The reset schedule keeps the sawtooth (λ at every epoch's last call); the others, λ epoch to epoch.
+@pytest.mark.parametrize("schedule, which", [("per_call_epoch_reset", 0), ("per_call", 1), ("per_episode", 1)])
+def test_lambda_per_epoch_is_the_same_at_paper_laptop_and_smoke_scale(schedule, which):
     got = {}
     for scale in ("paper", "laptop", "smoke"):
         cfg = TrainConfig.from_dict({"method": "cher", "env": "HandReach-v3", "scale": scale,
                                      "cher": {"lambda0": 2.0, "lambda_schedule": schedule}})
-        got[scale] = _lambda_at_last_call_of_epoch1(cfg)
+        got[scale] = _lambdas(cfg)[which]
         assert cfg.cher.lambda_growth_per_epoch == AUTHORS_LAMBDA_GROWTH_PER_EPOCH
     assert got["paper"] == pytest.approx(2.0 * AUTHORS_LAMBDA_GROWTH_PER_EPOCH, rel=1e-12)
     assert got["laptop"] == pytest.approx(got["paper"], rel=1e-12)
@@ -49,7 +54,15 @@ def test_lambda_at_the_last_sampler_call_of_epoch_1_is_the_same_at_paper_and_lap
     # the per-call form does not survive scaling: that is what the per-epoch form is for
     per_call = TrainConfig.from_dict({"method": "cher", "env": "HandReach-v3", "scale": "laptop",
                                       "cher": {"lambda0": 2.0, "lambda_schedule": schedule, "eta_form": "per_call"}})
-    assert _lambda_at_last_call_of_epoch1(per_call) < 0.9 * got["paper"]
+    assert _lambdas(per_call)[which] < 0.9 * got["paper"]
+
+
+def test_lambda_at_the_last_sampler_call_of_epoch_1_is_the_same_at_paper_and_laptop_scale():
+    """The issue's test, for the authors' schedule (the default)."""
+    paper, laptop = (TrainConfig.from_dict({"method": "cher", "env": "HandReach-v3", "scale": s}) for s in
+                     ("paper", "laptop"))
+    assert _lambdas(paper)[0] == pytest.approx(_lambdas(laptop)[0], rel=1e-12)
+    assert _lambdas(laptop)[0] == pytest.approx(AUTHORS_LAMBDA_GROWTH_PER_EPOCH, rel=1e-12)
 
 
 def test_paper_scale_resolves_to_the_authors_eta_and_both_forms_are_recorded():
@@ -74,7 +87,8 @@ def test_steps_per_epoch_follow_the_budget():
     base = {"method": "cher", "cycles": 7, "batches": 3, "rollouts_per_worker": 2}
     assert lambda_steps_per_epoch(TrainConfig.from_dict(base)) == 7 * 4 - 1
     assert lambda_steps_per_epoch(TrainConfig.from_dict({**base, "cher": {"select_normalizer": False}})) == 7 * 3 - 1
-    assert lambda_steps_per_epoch(TrainConfig.from_dict({**base, "cher": {"variant": "paper"}})) == 6 * 2
+    assert lambda_steps_per_epoch(TrainConfig.from_dict({**base, "cher": {"variant": "paper"}})) == 7 * 2
+    assert lambda_steps_per_epoch(TrainConfig.from_dict({**base, "cher": {"lambda_schedule": "per_call"}})) == 7 * 4
 
 
 def test_the_real_loop_makes_as_many_sampler_calls_as_counted():
@@ -108,7 +122,9 @@ def test_mistakes_name_the_dotted_key(cher, key, says):
 
 
 def test_one_lambda_per_epoch_cannot_grow_within_it():
+    one_call = {"cycles": 1, "batches": 1, "cher": {"select_normalizer": False}}
     with pytest.raises(ConfigError, match="cher.lambda_growth_per_epoch"):
-        TrainConfig.from_dict({"method": "cher", "cycles": 1, "cher": {"variant": "paper"}})
-    # not CHER, or no growth asked for: nothing to resolve
-    assert TrainConfig.from_dict({"method": "her", "cycles": 1, "cher": {"variant": "paper"}}).cher.eta == 0.0
+        TrainConfig.from_dict({"method": "cher", **one_call})
+    # not CHER: nothing to resolve; the schedules without a reset grow from epoch to epoch, so one cycle is fine
+    assert TrainConfig.from_dict({"method": "her", **one_call}).cher.eta == 0.0
+    assert TrainConfig.from_dict({"method": "cher", "cycles": 1, "cher": {"variant": "paper"}}).cher.eta > 0
