@@ -27,6 +27,8 @@ Device = Literal["cpu", "cuda"]
 CherVariant = Literal["authors", "paper"]
 Proximity = Literal["distance_penalty", "rbf_to_desired"]
 LambdaSchedule = Literal["per_call_epoch_reset", "per_episode", "per_call", "fixed"]
+EtaForm = Literal["per_epoch", "per_call"]
+ProximityBandwidth = Literal["graph", "to_desired"]
 GoalSlice = Literal["auto", "full", "rotation"]
 RankMethod = Literal["none", "min", "dense", "average"]
 ReplayStrategy = Literal["future", "none"]
@@ -88,6 +90,13 @@ class DDPGConfig:
             _in_range(p, self, "gamma", 0.0, 1.0, high_open=True)
 
 
+# The authors' η (B1) and the budget it was tuned at: 50 cycles × (1 normaliser + 40 batch) sampler
+# calls per epoch (B4), so λ at an epoch's last call is λ0·(1 + η)^2049 ≈ 1.227·λ0.
+AUTHORS_ETA = 1e-4
+PAPER_SAMPLER_CALLS_PER_EPOCH = 50 * (1 + 40)
+AUTHORS_LAMBDA_GROWTH_PER_EPOCH = math.exp((PAPER_SAMPLER_CALLS_PER_EPOCH - 1) * math.log1p(AUTHORS_ETA))
+
+
 @dataclass(frozen=True)
 class CherConfig:
     """ALGORITHM.md B. ``variant`` only sets the defaults of the other keys."""
@@ -97,13 +106,29 @@ class CherConfig:
     selected: int = 64
     m: int = 3
     lambda0: float = 1.0
-    eta: float = 1e-4
+    # How λ's pace is given (B4). per_epoch: λ grows by lambda_growth_per_epoch over an epoch (with the
+    # per-epoch reset: from its first sampler call to its last; without: from one epoch to the next),
+    # and the per-update factor η follows from the budget (``lambda_steps_per_epoch``), so every scale
+    # preset keeps the paper scale's λ trajectory per epoch; the default growth is the authors' η = 1e-4
+    # at the paper's 2 050 calls per epoch (at paper scale η resolves to 1e-4). per_call: η is given as is (the authors' form; the trajectory
+    # then shrinks with the budget: ×1.04 per epoch at 10 cycles). After resolution both fields hold
+    # the run's values, the given one and the derived one, and both are recorded with every result.
+    eta_form: EtaForm = "per_epoch"
+    eta: float = AUTHORS_ETA
+    lambda_growth_per_epoch: float = AUTHORS_LAMBDA_GROWTH_PER_EPOCH
     lambda_schedule: LambdaSchedule = "per_call_epoch_reset"
     # Used when lambda_schedule == "fixed"; math.inf means proximity-only ranking (B5.11).
     fixed_lambda: float = 1.0
     graph_k: int = 1
     self_similarity: bool = False
     proximity: Proximity = "distance_penalty"
+    # σ of rbf_to_desired's sim(X, D) (Eq. 4; the paper leaves it open). graph: the kNN graph's σ, the
+    # mean 1-NN distance between candidates (B5.4), small next to goal-to-desired distances, so sim ≈ 0
+    # unless X = D. to_desired: the mean ‖X − D‖ over the call's candidates, a scale that fits them.
+    proximity_bandwidth: ProximityBandwidth = "graph"
+    # Relabel every candidate of the pool with a future achieved goal (Alg. 2 draws hindsight goals for
+    # the whole minibatch; B5.7). False: HER's future_p, so ~20 % keep their desired goal (code, B2).
+    relabel_all: bool = False
     coverage_quirk: bool = True
     goal_slice: GoalSlice = "auto"
     # Normaliser samples go through the selector too (B2); False gives them plain HER samples.
@@ -117,6 +142,8 @@ class CherConfig:
             raise ConfigError(f"{p}m", self.m, f"must be ≤ {p}candidates = {self.candidates}")
         _in_range(p, self, "lambda0", 0.0, math.inf)
         _in_range(p, self, "eta", 0.0, math.inf)
+        if self.eta_form == "per_epoch":
+            _in_range(p, self, "lambda_growth_per_epoch", 1.0, math.inf, high_open=True)
         if not (self.fixed_lambda >= 0.0):
             raise ConfigError(f"{p}fixed_lambda", self.fixed_lambda, "allowed: a float ≥ 0, or inf (proximity only)")
         if self.graph_k < 1 or self.graph_k >= self.candidates:
@@ -129,6 +156,8 @@ CHER_VARIANT_DEFAULTS: dict[str, dict[str, Any]] = {
     "paper": {
         "self_similarity": True,
         "proximity": "rbf_to_desired",
+        "proximity_bandwidth": "to_desired",
+        "relabel_all": True,
         "lambda_schedule": "per_episode",
         "coverage_quirk": False,
         "select_normalizer": False,
@@ -262,8 +291,11 @@ SCALE_PRESETS: dict[str, dict[str, dict[str, Any]]] = {
         "hand_reach": {"epochs": 50, "cycles": 50, "batches": 40, "workers": 20, "test_rollouts": 10},
         "hand_manipulate": {"epochs": 50, "cycles": 50, "batches": 40, "workers": 20, "test_rollouts": 10},
     },
+    # laptop fetch: the calibrated budget (README "Budgets that learn"): 10 cycles in all, where HER's
+    # median over 5 seeds is half-way (in [0.2, 0.8]) instead of 1.0, so learning faster shows; 50 test
+    # rollouts (100 episodes) per epoch put one epoch's standard error at ≤ 0.05.
     "laptop": {
-        "fetch": {"epochs": 10, "cycles": 10, "batches": 40, "workers": 1, "test_rollouts": 10},
+        "fetch": {"epochs": 5, "cycles": 2, "batches": 40, "workers": 1, "test_rollouts": 50},
         "hand_reach": {"epochs": 10, "cycles": 10, "batches": 40, "workers": 2, "test_rollouts": 5},
         "hand_manipulate": {"epochs": 10, "cycles": 10, "batches": 40, "workers": 2, "test_rollouts": 5},
     },
@@ -315,7 +347,59 @@ def _resolve(user: dict[str, Any]) -> TrainConfig:
     layered = _deep_merge(layered, user)
     cfg = _build(TrainConfig, layered, "")
     cfg._check()
+    cfg = _resolve_eta(cfg, cher_user if isinstance(cher_user, Mapping) else {})
     return cfg
+
+
+def lambda_steps_per_epoch(cfg: TrainConfig) -> int:
+    """The η-steps that cher.lambda_growth_per_epoch spans: λ_end = λ_start·(1 + η)^steps (B4).
+
+    One step per sampler call that goes through the selection: cycles·(batches + 1) per epoch with
+    the normaliser's (B2), cycles·batches without; per_episode: R per cycle (one per stored episode).
+      per_call_epoch_reset (and fixed, where η is unused): from the epoch's first call to its last,
+        calls − 1 steps: the sawtooth's height, λ at the last call of every epoch = λ0·growth.
+      per_call, per_episode (never reset): from one epoch's start to the next, all of the epoch's
+        steps: λ at the start of epoch e = λ0·growth^(e − 1).
+    """
+    c = cfg.cher
+    if c.lambda_schedule == "per_episode":
+        return cfg.cycles * cfg.rollouts_per_worker
+    calls = cfg.cycles * (cfg.batches + int(c.select_normalizer))
+    return calls if c.lambda_schedule == "per_call" else calls - 1
+
+
+def _resolve_eta(cfg: TrainConfig, cher_user: Mapping[str, Any]) -> TrainConfig:
+    """Fill in the derived one of cher.eta and cher.lambda_growth_per_epoch (see CherConfig.eta_form).
+
+    A derived key the user also gave must agree with what it derives to (a round trip of a resolved
+    config does); anything else is a mistake that would otherwise be ignored silently.
+    """
+    c = cfg.cher
+    steps = lambda_steps_per_epoch(cfg)
+    if c.eta_form == "per_epoch":
+        if steps > 0:
+            eta = math.expm1(math.log(c.lambda_growth_per_epoch) / steps)
+        elif c.lambda_growth_per_epoch == 1.0 or cfg.method != "cher" or c.lambda_schedule == "fixed":
+            eta = 0.0
+        else:
+            raise ConfigError("cher.lambda_growth_per_epoch", c.lambda_growth_per_epoch,
+                              f"allowed: 1.0 with this budget: λ takes one value per epoch ({c.lambda_schedule}, "
+                              f"one sampler call per epoch); set cher.eta_form: per_call to give η per update")
+        if "eta" in cher_user and not math.isclose(float(c.eta), eta, rel_tol=1e-9, abs_tol=1e-300):
+            raise ConfigError("cher.eta", cher_user["eta"],
+                              f"allowed: only with cher.eta_form: per_call (with per_epoch, η = {eta:.6g} follows "
+                              f"from cher.lambda_growth_per_epoch = {c.lambda_growth_per_epoch:.6g} over {steps} "
+                              f"λ steps per epoch)")
+        return dataclasses.replace(cfg, cher=dataclasses.replace(c, eta=eta))
+    try:
+        growth = math.exp(steps * math.log1p(c.eta))
+    except OverflowError:
+        growth = math.inf
+    if "lambda_growth_per_epoch" in cher_user and not math.isclose(c.lambda_growth_per_epoch, growth, rel_tol=1e-9):
+        raise ConfigError("cher.lambda_growth_per_epoch", cher_user["lambda_growth_per_epoch"],
+                          f"allowed: only with cher.eta_form: per_epoch (with per_call, the growth = {growth:.6g} "
+                          f"follows from cher.eta = {c.eta:.6g} over {steps} λ steps per epoch)")
+    return dataclasses.replace(cfg, cher=dataclasses.replace(c, lambda_growth_per_epoch=growth))
 
 
 def _build(cls, d: Any, prefix: str):

@@ -72,7 +72,8 @@ def test_fixed_lambda_includes_inf():
     fl = load_spec(ROOT / "search_spaces/fixed_lambda.yaml")
     vals = {fl.train_config(p, 0).cher.fixed_lambda for p in fl.points}
     assert math.inf in vals
-    assert all(fl.train_config(p, 0).cher.lambda_schedule == "fixed" for p in fl.points)
+    # every fixed-λ value runs the fixed schedule; the references (HER, curriculum CHER) do not
+    assert all(fl.train_config(p, 0).cher.lambda_schedule == "fixed" for p in fl.points if "cher.fixed_lambda" in p)
 
 
 def test_grid_union_and_overrides(tmp_path):
@@ -86,13 +87,13 @@ def test_grid_union_and_overrides(tmp_path):
           - {cher.lambda0: [1]}          # a repeat of a point above, dropped
         seeds: 3
     """)
-    spec = load_spec(p, sets=["epochs=1", "cher.eta=0.001"])
+    spec = load_spec(p, sets=["epochs=1", "cher.eta_form=per_call", "cher.eta=0.001"])
     assert spec.points == [{"cher.lambda0": 0}, {"cher.lambda0": 1}, {"cher.coverage_quirk": False}]
     assert spec.seeds == [0, 1, 2]
     cfg = spec.train_config(spec.points[2], 2)
     assert (cfg.epochs, cfg.cher.eta, cfg.cher.coverage_quirk, cfg.seed, cfg.scale) == (1, 0.001, False, 2, "smoke")
     assert len(spec.trials()) == 9
-    assert load_spec(p, scale="laptop").train_config({}, 0).cycles == 10
+    assert load_spec(p, scale="laptop").train_config({}, 0).cycles == 2  # the laptop FetchReach preset
 
 
 def test_search_block(tmp_path):
@@ -189,8 +190,9 @@ def test_plan_budgets_without_measuring():
     budgets, _ = plan(spec, measure=False)
     assert len(budgets) == 20
     b = budgets[0]
-    # laptop FetchReach: 10 epochs × 10 cycles × 2 envs × T=50; 10 × 10 × 40 updates
-    assert (b.env_steps, b.grad_steps, b.test_env_steps) == (10_000, 4_000, 10_000)
+    # laptop FetchReach (the calibrated budget): 5 epochs × 2 cycles × 2 envs × T=50; 5 × 2 × 40 updates;
+    # 5 × 50 test rollouts × 2 envs × T=50
+    assert (b.env_steps, b.grad_steps, b.test_env_steps) == (1_000, 400, 25_000)
 
 
 def test_dry_run_cli(capsys, tmp_path):
