@@ -25,7 +25,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("spec", help="a sweep spec, e.g. search_spaces/lambda0.yaml")
     p.add_argument("--scale", help="paper | laptop | smoke (budget presets; default: the spec's scale)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                   help="override a training-config key in every trial, dotted (e.g. cher.eta=1e-3); "
+                   help="override a training-config key in every trial, dotted (e.g. cher.lambda0=0.1); "
                         "value parsed as YAML; validated like the file")
     p.add_argument("--storage", default=None,
                    help="results root: a local path (default ./results, made absolute) or a URI Tune "

@@ -27,7 +27,7 @@ A spec (README "Sweeps"; one per experiment in search_spaces/):
       heldout_seeds: [3, 4]            # the follow-up's seeds (default: the seeds the search leaves out)
       space:
         cher.lambda0: {type: loguniform, low: 0.01, high: 10}
-        cher.eta: {type: choice, values: [0, 1e-4, 1e-3]}
+        cher.lambda_growth_per_epoch: {type: choice, values: [1.0, 1.227, 10.0]}
 
 Everything is validated before Ray starts: every grid point and both ends of every search
 range go through TrainConfig.from_dict. An error is one line naming the file, the dotted
