@@ -35,6 +35,7 @@ pytestmark = [pytest.mark.cluster, pytest.mark.timeout(480)]
 ROOT = Path(__file__).resolve().parents[1]
 PREFIX = f"{BUCKET}/sweeps"
 EXP = f"{PREFIX}/smoke"
+EPOCHS = 3
 LOOPBACK = ("127.0.0.1:", "[::ffff:127.0.0.1]:", "[::1]:")
 
 
@@ -51,6 +52,19 @@ def files(fs: pafs.FileSystem, root: str) -> dict[str, int]:
     """{path relative to root: size} of every object under root."""
     infos = fs.get_file_info(pafs.FileSelector(root, recursive=True, allow_not_found=True))
     return {i.path[len(root) + 1:]: i.size for i in infos if i.type == pafs.FileType.File}
+
+
+def mid_run(paths) -> set[str]:
+    """Trials whose epoch-1 checkpoint (checkpoint_000000) is whole in the bucket, and none later."""
+    ckpts: dict[str, set[str]] = {}
+    whole: set[str] = set()
+    for p in paths:
+        parts = p.split("/")
+        if len(parts) > 2 and parts[1].startswith("checkpoint_"):
+            ckpts.setdefault(parts[0], set()).add(parts[1])
+            if parts[1] == "checkpoint_000000" and parts[2] == "replay.json":
+                whole.add(parts[0])
+    return {t for t, c in ckpts.items() if c == {"checkpoint_000000"} and t in whole}
 
 
 def read(fs: pafs.FileSystem, path: str) -> str:
@@ -80,16 +94,21 @@ def test_smoke_sweep_on_two_nodes_with_s3_survives_losing_a_node(tmp_path, s3, m
         log = tmp_path / "driver.log"
         driver = subprocess.Popen(
             [sys.executable, "-m", "cher_sweep.run", "search_spaces/smoke.yaml", "--address", cluster.address,
-             "--storage", f"s3://{PREFIX}", "--verbose", "1"],
+             "--storage", f"s3://{PREFIX}", "--verbose", "1",
+             # Three epochs of 8 cycles: a smoke epoch alone (~0.5 s) ends before a kill can land.
+             "--set", f"epochs={EPOCHS}", "--set", "cycles=8"],
             cwd=ROOT, env={**os.environ, "PYTHONUNBUFFERED": "1"}, start_new_session=True,
             stdout=open(log, "w"), stderr=subprocess.STDOUT)
 
-        # Kill the second node once the first checkpoint is in the bucket: both nodes hold a trial then.
+        # Kill the second node once two trials have their epoch-1 checkpoint in the bucket and neither
+        # has finished: with one CPU per node they run one on each node, so the trial on the killed
+        # node has a checkpoint to go on from. (The first checkpoint alone may be the head's trial's,
+        # and the other trial's restart would then begin from scratch.)
         deadline = time.time() + 240
-        while not any("/checkpoint_" in p for p in files(s3, EXP)):
+        while len(mid_run(files(s3, EXP))) < 2:
             assert driver.poll() is None, log.read_text()[-3000:]
-            assert time.time() < deadline, "no checkpoint reached the bucket\n" + log.read_text()[-3000:]
-            time.sleep(0.5)
+            assert time.time() < deadline, "no two trials checkpointed at once\n" + log.read_text()[-3000:]
+            time.sleep(0.2)
         recorded = {**process_tree(os.getpid()), **process_tree(driver.pid)}
         recorded.pop(os.getpid())
         addrs = listening([*recorded, os.getpid()])
@@ -124,9 +143,9 @@ def test_smoke_sweep_on_two_nodes_with_s3_survives_losing_a_node(tmp_path, s3, m
         planned = json.loads(read(s3, f"{EXP}/{t}/params.json"))
         rows = list(csv.DictReader(io.StringIO(read(s3, f"{EXP}/{t}/curves.csv"))))
         epochs = [int(r["epoch"]) for r in rows]
-        assert epochs == [1, 2], (t, epochs)  # the smoke budget: no epoch missing or duplicated
+        assert epochs == list(range(1, EPOCHS + 1)), (t, epochs)  # no epoch missing or duplicated
         progress = [int(r["epoch"]) for r in csv.DictReader(io.StringIO(read(s3, f"{EXP}/{t}/progress.csv")))]
-        assert progress == [1, 2], (t, progress)
+        assert progress == list(range(1, EPOCHS + 1)), (t, progress)
         prov = json.loads(read(s3, f"{EXP}/{t}/provenance.json"))
         assert prov["seeds"] == [0] and prov["versions"]["cher_sweep"] and planned["scale"] == "smoke"
         # The replay lives in chunks beside the checkpoints; every kept checkpoint's chain is there.
