@@ -10,7 +10,7 @@ RESULTS ?= results
 ARGS ?=
 export RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER := 0
 
-.PHONY: install test test-all test-heavy bench-sb3 smoke sweep ablation tables figures report bench clean
+.PHONY: install test test-all test-heavy mutation bench-sb3 smoke sweep ablation tables figures report bench clean
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -54,6 +54,15 @@ figures: $(STAMP)
 
 report: $(STAMP)
 	$(PY) -m analysis $(SWEEPS) --out reports --report
+
+# Mutation testing of the core math and wiring (config: [tool.mutmut] in pyproject.toml). Not in CI:
+# it takes tens of minutes on 2 cores. Results are cached in mutants/; `mutmut results` lists survivors,
+# `mutmut show NAME` prints one. MUTATION_JOBS sets the parallel mutant runs.
+MUTATION_JOBS ?= 2
+mutation: $(STAMP)
+	$(PY) -m pip install -q -e '.[dev,mutation]'
+	nice -n 10 $(VENV)/bin/mutmut run --max-children $(MUTATION_JOBS)
+	$(VENV)/bin/mutmut results
 
 # Stable-Baselines3 is only needed here: the optional `bench` extra.
 bench-sb3: $(STAMP)

@@ -63,7 +63,7 @@ def written(tmp_path_factory):
     root = tmp_path_factory.mktemp("numbers")
     sweep = make_sweep(root / "results", "skewed", trials(), epochs=3, curve=curve)
     out = root / "reports"
-    assert main([str(sweep), "--out", str(out), "--report", "--quiet", "--bootstrap", "300"]) == 0
+    assert main([str(sweep), "--out", str(out), "--tables-only", "--quiet", "--bootstrap", "300"]) == 0
     return out / "skewed"
 
 
@@ -221,8 +221,8 @@ def test_comparisons_numbers_and_direction(written):
     assert "P(CHER λ0=0 > HER) = 0.00" in st["statement"]
     close = csv[(csv["env"] == E1) & (csv["x"] == "CHER λ0=1")].iloc[0]
     assert not bool(close["separated"]) and "cannot separate CHER λ0=1 from HER" in close["statement"]
-    report = (written.parent / "report.md").read_text()
-    assert st["statement"] in report and close["statement"] in report
+    listed = (written / "stats.md").read_text()
+    assert f"- {st['statement']}" in listed and f"- {close['statement']}" in listed
 
 
 def test_final_means_the_last_epoch_every_seed_reached(tmp_path):
