@@ -260,3 +260,50 @@ def test_learner_cher_selection_stats_are_reported():
     h = Learner(smoke("FetchReach-v4", method="cher")).run_epoch()
     # the normaliser call (s = 0) advances s but is not counted; the 4 training calls run at s = 1..4 (B2, B4)
     assert h[M.LAMBDA] == pytest.approx(np.mean(1.0001 ** np.arange(1, 5)), rel=1e-12)
+
+
+# --------------------------------------------------------------------------------------
+# A5: what the normaliser is fed, once per cycle
+
+# Where the running count starts, in pooled units. Today's code: 1 (one zero-valued
+# pseudo-sample). ALGORITHM.md A5's exact single-process equivalent of N MPI workers starts
+# at N; issue 9 item 5 changes the code to that, and with it this one expectation.
+def count_start(cfg):
+    return 1
+
+
+@pytest.mark.parametrize("method, per_worker", [("her", 2 * 50), ("cher", 64)])
+def test_learner_normaliser_gets_the_new_episodes_relabelled_samples(method, per_worker):
+    cfg = smoke("FetchReach-v4", method=method, workers=2, cycles=2, batches=1)
+    learner = Learner(cfg)
+    sampled, fed = [], []
+    sample, feed = learner.buffers.sample, learner.agent.update_normalizers
+
+    def observed_sample(*a, **kw):
+        out = sample(*a, **kw)
+        if kw.get("from_slots") is not None:
+            sampled.append({k: np.array(v) for k, v in out.items()})
+        return out
+
+    def observed_feed(o, g):
+        fed.append((np.array(o), np.array(g)))
+        return feed(o, g)
+
+    learner.buffers.sample, learner.agent.update_normalizers = observed_sample, observed_feed
+    learner.run_epoch()
+    assert len(sampled) == len(fed) == cfg.cycles  # once per cycle, right after storing
+    for s, (o, g) in zip(sampled, fed):
+        np.testing.assert_array_equal(o, s["o"])
+        np.testing.assert_array_equal(g, s["g"])  # the relabelled goal, not ag or the desired one
+        assert len(o) == cfg.workers * per_worker  # R·T per worker (HER), 64 selected per worker (CHER, B2)
+    n = sum(len(o) for o, _ in fed)
+    o_all = np.clip(np.concatenate([o for o, _ in fed]).astype(np.float64), -200, 200)
+    g_all = np.clip(np.concatenate([g for _, g in fed]).astype(np.float64), -200, 200)
+    on, gn = learner.agent.o_norm, learner.agent.g_norm
+    assert on.count[0] == gn.count[0] == count_start(cfg) + n
+    for norm, x in ((on, o_all), (gn, g_all)):
+        c = count_start(cfg) + n
+        mean = x.sum(0) / c
+        std = np.sqrt(np.maximum(0.01 ** 2, np.square(x).sum(0) / c - mean ** 2))
+        np.testing.assert_allclose(norm.mean, mean, rtol=1e-5, atol=1e-6)
+        np.testing.assert_allclose(norm.std, std, rtol=1e-4, atol=1e-6)
