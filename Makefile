@@ -55,13 +55,29 @@ figures: $(STAMP)
 report: $(STAMP)
 	$(PY) -m analysis $(SWEEPS) --out reports --report
 
-# Mutation testing of the core math and wiring (config: [tool.mutmut] in pyproject.toml). Not in CI:
-# it takes tens of minutes on 2 cores. Results are cached in mutants/; `mutmut results` lists survivors,
-# `mutmut show NAME` prints one. MUTATION_JOBS sets the parallel mutant runs.
+# Mutation testing (mutmut; config: [tool.mutmut] in pyproject.toml), not in CI. MUTANTS picks the
+# functions that carry the math and the wiring (fnmatch patterns over mutmut's mutant names; `?` stands
+# for mutmut's class separator); MUTANTS='' runs every mutant of the configured files (≈3 400, hours on
+# 2 cores). Results are cached in mutants/ (a rerun only redoes what changed); `mutmut results` lists
+# the survivors and `mutmut show NAME` prints one. MUTATION_JOBS sets the parallel mutant runs.
 MUTATION_JOBS ?= 2
+MUTANTS ?= 'cher_sweep.normalizer.*' \
+  'cher_sweep.ddpg.x_td_target__*' 'cher_sweep.ddpg.x_exploration_actions__*' 'cher_sweep.ddpg.*DDPG?_input__*' \
+  'cher_sweep.ddpg.*DDPG?update__*' 'cher_sweep.ddpg.*DDPG?update_normalizers__*' \
+  'cher_sweep.replay.*ReplayBuffers?store__*' 'cher_sweep.replay.*ReplayBuffers?sample__*' \
+  'cher_sweep.selection.cher.x_rbf__*' 'cher_sweep.selection.cher.x_build_graph__*' \
+  'cher_sweep.selection.cher.x_facility_location__*' 'cher_sweep.selection.cher.x_proximity__*' \
+  'cher_sweep.selection.cher.x_top_k__*' 'cher_sweep.selection.cher.x_cher_select__*' \
+  'cher_sweep.selection.cher.*CherSelector?select__*' \
+  'cher_sweep.selection.energy.x_trajectory_energy__*' 'cher_sweep.selection.energy.*HerebpSelector?scores__*' \
+  'cher_sweep.selection.energy.*HerebpSelector?sample_episodes__*' \
+  'analysis.stats.x_median_iqr__*' 'analysis.stats.x_iqm__*' 'analysis.stats.x_iqm_ci__*' 'analysis.stats.x_auc__*' \
+  'analysis.stats.x_epochs_to_reach__*' 'analysis.stats.x_prob_improvement__*' \
+  'analysis.stats.x__prob_improvement_batched__*' 'analysis.stats.x_prob_improvement_ci__*' \
+  'analysis.stats.x_mann_whitney_p__*' 'analysis.tables.x_summarize__*' 'analysis.tables.x_comparisons__*'
 mutation: $(STAMP)
 	$(PY) -m pip install -q -e '.[dev,mutation]'
-	nice -n 10 $(VENV)/bin/mutmut run --max-children $(MUTATION_JOBS)
+	nice -n 10 $(VENV)/bin/mutmut run --max-children $(MUTATION_JOBS) $(MUTANTS)
 	$(VENV)/bin/mutmut results
 
 # Stable-Baselines3 is only needed here: the optional `bench` extra.

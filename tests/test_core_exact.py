@@ -1,0 +1,105 @@
+"""Exact behaviour of small core functions, written to kill the mutants `make mutation` found
+surviving (issue 8 item 7): plain-loop oracles and properties on data that tells variants apart."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from cher_sweep.ddpg import exploration_actions
+from cher_sweep.replay import ReplayBuffers
+from cher_sweep.selection import Selector
+from cher_sweep.selection import cher as ch
+
+
+# ---- exploration (A6) -------------------------------------------------------------------
+
+def loop_exploration(u, rng, noise_eps, random_eps, max_u):
+    """A6 row by row, consuming the generator in the documented order (noise, coin, uniform)."""
+    b, du = u.shape
+    noise = rng.standard_normal((b, du))
+    coin = rng.random(b)
+    rand_u = rng.uniform(-max_u, max_u, size=(b, du))
+    out = np.empty((b, du))
+    for i in range(b):
+        if coin[i] < random_eps:
+            out[i] = rand_u[i]
+        else:
+            for j in range(du):
+                out[i, j] = min(max(u[i, j] + noise_eps * max_u * noise[i, j], -max_u), max_u)
+    return out.astype(np.float32)
+
+
+@pytest.mark.parametrize("max_u", [1.0, 2.0])
+def test_exploration_matches_the_row_loop(max_u):
+    u = np.random.default_rng(0).uniform(-max_u, max_u, size=(500, 4)).astype(np.float32)
+    got = exploration_actions(u, np.random.default_rng(1), 0.2, 0.3, max_u)
+    want = loop_exploration(u, np.random.default_rng(1), 0.2, 0.3, max_u)
+    np.testing.assert_array_equal(got, want)
+    assert got.dtype == np.float32 and got.shape == u.shape
+
+
+def test_exploration_noise_scale_clip_and_uniform_range():
+    rng = np.random.default_rng(2)
+    max_u = 2.0
+    zero = np.zeros((20000, 3), np.float32)
+    a = exploration_actions(zero, rng, 0.2, 0.0, max_u)
+    assert a.std() == pytest.approx(0.2 * max_u, rel=0.03)  # std noise_eps·max_u (not /max_u)
+    assert abs(a.mean()) < 0.01
+    # big noise: clipped on both sides at ±max_u, and both bounds are reached
+    a = exploration_actions(zero, rng, 10.0, 0.0, max_u)
+    assert a.max() == max_u and a.min() == -max_u
+    # random_eps = 1: Uniform(−max_u, max_u) for the whole action
+    a = exploration_actions(zero + 0.5, rng, 0.0, 1.0, max_u)
+    assert a.min() < -0.99 * max_u and a.max() > 0.99 * max_u and abs(a.mean()) < 0.03
+    # random_eps = 0, noise 0: the greedy action unchanged
+    g = np.random.default_rng(3).uniform(-1, 1, (50, 3)).astype(np.float32)
+    np.testing.assert_array_equal(exploration_actions(g, rng, 0.0, 0.0, max_u), g)
+
+
+# ---- CHER λ = ∞ and the kd-tree path ---------------------------------------------------
+
+def test_top_k_ties_go_to_the_lower_index():
+    signed = np.zeros((2, 128))
+    signed[0, [5, 77]] = 1.0  # two clear winners, then 126 tied
+    signed[1, 100:] = -1.0
+    got = ch.top_k(signed, 10)
+    assert got[0].tolist() == [5, 77, 0, 1, 2, 3, 4, 6, 7, 8]
+    assert got[1].tolist() == list(range(10))
+
+
+@pytest.mark.parametrize("axis", [0, 1, 2])
+def test_kdtree_duplicates_go_to_the_lowest_index_whatever_the_differing_axis(monkeypatch, axis):
+    """Interleaved copies of two points that differ in one coordinate only: every node's 1-NN is
+    its lowest-index other copy, on the tree path as on the dense scan."""
+    rng = np.random.default_rng(axis)
+    C = 60
+    X = rng.normal(size=(2, C, 3))
+    a, b = rng.normal(size=3), rng.normal(size=3)
+    b[:] = a
+    b[axis] += 0.5
+    X[:, 0:30:2] = a  # copies of a at even slots, of b at odd ones, lots of exact ties
+    X[:, 1:30:2] = b
+    dense = ch.knn(X, 1)[0]
+    monkeypatch.setattr(ch, "DENSE_MAX_CANDIDATES", 10)
+    tree = ch.knn(X, 1)[0]
+    np.testing.assert_array_equal(tree, dense)
+    assert dense[0, 0, 0] == 2 and dense[0, 2, 0] == 0 and dense[0, 28, 0] == 0 and dense[0, 29, 0] == 1
+
+
+# ---- replay state ------------------------------------------------------------------------
+
+def test_replay_restore_keeps_float32_and_the_stored_episodes():
+    T, dims = 5, {"o": 2, "ag": 3, "g": 3, "u": 1}
+    rng = np.random.default_rng(0)
+    buf = ReplayBuffers(2, capacity=10, T=T, dims=dims)
+    ep = {k: rng.normal(size=(2, 2, T + 1 if k in ("o", "ag") else T, d)).astype(np.float32) for k, d in dims.items()}
+    buf.store(ep, rng)
+    other = ReplayBuffers(2, capacity=10, T=T, dims=dims)
+    other.load_state_dict(buf.state_dict())
+    assert other.n_stored == 2
+    for k in dims:
+        assert other.data[k].dtype == np.float32
+        np.testing.assert_array_equal(other.data[k][:, :2], ep[k])
+    b = other.sample(8, Selector(), np.random.default_rng(1), rng, 0.8, lambda a, g: -np.ones(a.shape[0], np.float32))
+    assert all(v.dtype == np.float32 for v in b.values())
