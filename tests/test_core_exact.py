@@ -103,3 +103,42 @@ def test_replay_restore_keeps_float32_and_the_stored_episodes():
         np.testing.assert_array_equal(other.data[k][:, :2], ep[k])
     b = other.sample(8, Selector(), np.random.default_rng(1), rng, 0.8, lambda a, g: -np.ones(a.shape[0], np.float32))
     assert all(v.dtype == np.float32 for v in b.values())
+
+
+# ---- HEREBP priorities (C3) ----------------------------------------------------------------
+
+def lifted(heights, T=4):
+    """ag (1, n, T+1, 3): episode i lifts the object by heights[i] at t = 1 and then holds it."""
+    ag = np.zeros((1, len(heights), T + 1, 3))
+    ag[0, :, 1:, 2] = np.asarray(heights)[:, None]
+    return ag
+
+
+@pytest.mark.parametrize("method, ranks", [("min", [0, 1, 1, 3]), ("dense", [0, 1, 1, 2]),
+                                           ("average", [0, 1.5, 1.5, 3]), ("none", None)])
+def test_herebp_scores_rank_ties_by_the_configured_method(method, ranks):
+    from cher_sweep.config import HerebpConfig
+    from cher_sweep.selection import HerebpSelector
+    from cher_sweep.selection.energy import trajectory_energy
+
+    sel = HerebpSelector(HerebpConfig(rank_method=method, temperature=0.49), rotational=False)
+    ag = lifted([0.0, 0.1, 0.1, 0.2])
+    sel.on_store(np.arange(4)[None], ag)
+    e = trajectory_energy(ag, rotational=False)[0]
+    assert e[0] == 0 and e[1] == e[2] < e[3]
+    base = e if ranks is None else np.asarray(ranks, float)
+    np.testing.assert_allclose(sel.scores(4)[0], base ** 2.0)  # exponent 1/(τ + 0.01) = 2
+
+
+def test_herebp_refuses_to_sample_episodes_it_has_not_seen():
+    from cher_sweep.config import HerebpConfig
+    from cher_sweep.selection import HerebpSelector
+
+    sel = HerebpSelector(HerebpConfig(), rotational=False)
+    sel.on_store(np.array([[0, 1]] * 3), np.concatenate([lifted([0.1, 0.2])] * 3))  # 3 workers, 2 slots
+    rng = np.random.default_rng(0)
+    assert sel.sample_episodes(rng, 2, 3, 5).shape == (3, 5)
+    with pytest.raises(ValueError, match=r"energies known for 2 slots of 3 workers, asked for 3 of 3"):
+        sel.sample_episodes(rng, 3, 3, 5)
+    with pytest.raises(ValueError, match=r"energies known for 2 slots of 3 workers, asked for 2 of 4"):
+        sel.sample_episodes(rng, 2, 4, 5)
