@@ -142,3 +142,35 @@ def test_herebp_refuses_to_sample_episodes_it_has_not_seen():
         sel.sample_episodes(rng, 3, 3, 5)
     with pytest.raises(ValueError, match=r"energies known for 2 slots of 3 workers, asked for 2 of 4"):
         sel.sample_episodes(rng, 2, 4, 5)
+
+
+# ---- DDPG update: what it reports (A3) ---------------------------------------------------
+
+def test_ddpg_update_reports_the_losses_and_q_of_the_pre_update_nets():
+    import copy
+
+    import torch
+
+    from cher_sweep.config import DDPGConfig
+    from cher_sweep.ddpg import DDPG, td_target
+
+    rng = np.random.default_rng(4)
+    a = DDPG(5, 3, 2, DDPGConfig(action_l2=0.5), gamma=0.9, gen=torch.Generator().manual_seed(0))
+    a.update_normalizers(rng.normal(size=(50, 5)), rng.normal(size=(50, 3)))
+    n = 16
+    b = {"o": rng.normal(size=(n, 5)).astype(np.float32), "o2": rng.normal(size=(n, 5)).astype(np.float32),
+         "g": rng.normal(size=(n, 3)).astype(np.float32), "u": rng.uniform(-1, 1, (n, 2)).astype(np.float32),
+         "r": -rng.integers(0, 2, n).astype(np.float32)}
+    ref = copy.deepcopy(a)
+    out = a.update(b)
+    assert set(out) == {"loss_q", "loss_pi", "q"}
+    with torch.no_grad():
+        x, x2 = ref._input(b["o"], b["g"]), ref._input(b["o2"], b["g"])
+        q = ref.critic(x, torch.from_numpy(b["u"]))
+        y = td_target(torch.from_numpy(b["r"])[:, None], ref.critic_targ(x2, ref.actor_targ(x2)), 0.9, 10.0, True)
+        pi = ref.actor(x)
+        loss_pi = -ref.critic(x, pi).mean() + 0.5 * pi.pow(2).mean()
+    torch.testing.assert_close(out["q"], q)
+    torch.testing.assert_close(out["loss_q"], (y - q).pow(2).mean())
+    torch.testing.assert_close(out["loss_pi"], loss_pi)
+    assert out["q"].shape == (n, 1) and not out["loss_q"].requires_grad
