@@ -174,3 +174,14 @@ def test_ddpg_update_reports_the_losses_and_q_of_the_pre_update_nets():
     torch.testing.assert_close(out["loss_q"], (y - q).pow(2).mean())
     torch.testing.assert_close(out["loss_pi"], loss_pi)
     assert out["q"].shape == (n, 1) and not out["loss_q"].requires_grad
+
+
+# ---- normaliser defaults (A1: norm_eps 0.01, norm_clip 5) -------------------------------
+
+def test_normalizer_defaults_are_the_papers():
+    from cher_sweep.normalizer import Normalizer
+
+    n = Normalizer(2)
+    n.update(np.zeros((10, 2)))  # zero variance: σ is the eps floor
+    np.testing.assert_allclose(n.std, 0.01, rtol=1e-6)
+    assert n.normalize(np.array([[100.0, -100.0]])).tolist() == [[5.0, -5.0]]
