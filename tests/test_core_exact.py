@@ -185,3 +185,62 @@ def test_normalizer_defaults_are_the_papers():
     n.update(np.zeros((10, 2)))  # zero variance: σ is the eps floor
     np.testing.assert_allclose(n.std, 0.01, rtol=1e-6)
     assert n.normalize(np.array([[100.0, -100.0]])).tolist() == [[5.0, -5.0]]
+
+
+def test_normalizer_keeps_float32_totals():
+    """A5: float32 running totals (as the reference's); the state a checkpoint stores is float32 too."""
+    from cher_sweep.normalizer import Normalizer
+
+    n = Normalizer(3)
+    n.update(np.random.default_rng(0).normal(size=(40, 3)))  # float64 input
+    for k, v in n.state_dict().items():
+        assert v.dtype == np.float32, k
+    assert n.mean.dtype == n.std.dtype == np.float32
+    assert n.normalize(np.zeros((2, 3))).dtype == np.float32
+
+
+# ---- HER sampler: the future step and the normaliser's sample size ------------------------
+
+def test_future_step_is_uniform_on_the_later_steps_for_every_candidate():
+    T, dims = 8, {"o": 1, "ag": 1, "g": 1, "u": 1}
+    buf = ReplayBuffers(1, capacity=4, T=T, dims=dims)
+    ep = {k: np.zeros((1, 2, T + 1 if k in ("o", "ag") else T, 1), np.float32) for k in dims}
+    ep["ag"][..., 0] = np.arange(T + 1)  # ag encodes its own step
+    ep["g"][:] = -1.0
+    rng = np.random.default_rng(0)
+    buf.store(ep, rng)
+    seen = {}
+
+    class Spy(Selector):
+        def select(self, cands, rng, for_normalizer=False):
+            seen["c"] = cands
+            return super().select(cands, rng, for_normalizer)
+
+    buf.sample(40000, Spy(), rng, rng, 1.0, lambda a, g: np.zeros(a.shape[0], np.float32))
+    c = seen["c"]
+    t_f = c.g[0, :, 0].astype(int)
+    for t in (0, 3):
+        f = t_f[c.t[0] == t]
+        counts = np.bincount(f - t - 1, minlength=T - t)
+        assert len(counts) == T - t  # only {t+1..T}
+        np.testing.assert_allclose(counts / counts.sum(), 1 / (T - t), atol=0.02)
+
+
+def test_normaliser_sample_size_follows_the_selector():
+    """B2: CHER authors send the normaliser 64 selected of 128; the paper variant (select_normalizer
+    off) plain HER's R·T per worker."""
+    from cher_sweep.config import TrainConfig
+    from cher_sweep.selection import CherSelector
+
+    T, dims = 10, {"o": 2, "ag": 3, "g": 3, "u": 1}
+    rng = np.random.default_rng(0)
+    buf = ReplayBuffers(2, capacity=10, T=T, dims=dims)
+    ep = {k: rng.normal(size=(2, 2, T + 1 if k in ("o", "ag") else T, d)).astype(np.float32) for k, d in dims.items()}
+    slots = buf.store(ep, rng)
+    r = lambda a, g: -np.ones(a.shape[0], np.float32)  # noqa: E731
+    for variant, per_worker in (("authors", 64), ("paper", 2 * T)):
+        cfg = TrainConfig.from_dict({"method": "cher", "cher": {"variant": variant}}).cher
+        sel = CherSelector(cfg, rotation=False, stats_seed=np.random.SeedSequence(0))
+        b = buf.sample(2 * T, sel, rng, np.random.default_rng(1), 0.8, r, from_slots=slots)
+        assert len(b["o"]) == 2 * per_worker, variant
+        assert len(buf.sample(2 * T, sel, rng, np.random.default_rng(1), 0.8, r)["o"]) == 2 * 64  # training: 64
