@@ -244,3 +244,15 @@ def test_normaliser_sample_size_follows_the_selector():
         b = buf.sample(2 * T, sel, rng, np.random.default_rng(1), 0.8, r, from_slots=slots)
         assert len(b["o"]) == 2 * per_worker, variant
         assert len(buf.sample(2 * T, sel, rng, np.random.default_rng(1), 0.8, r)["o"]) == 2 * 64  # training: 64
+
+
+def test_rbf_with_zero_bandwidth_is_quiet_and_exact():
+    """σ = 0 (every goal duplicated) is a normal case in training: the σ → 0⁺ limit, without warnings."""
+    import warnings
+
+    d = np.array([[0.0, 0.5, 0.0], [1.0, 0.0, 2.0]])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        out = ch.rbf(d, np.array([0.0, 2.0]))
+    np.testing.assert_array_equal(out[0], [1.0, 0.0, 1.0])
+    np.testing.assert_allclose(out[1], np.exp(-np.square(d[1]) / 4.0))
