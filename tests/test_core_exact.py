@@ -3,6 +3,8 @@ surviving (issue 8 item 7): plain-loop oracles and properties on data that tells
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -256,3 +258,33 @@ def test_rbf_with_zero_bandwidth_is_quiet_and_exact():
         out = ch.rbf(d, np.array([0.0, 2.0]))
     np.testing.assert_array_equal(out[0], [1.0, 0.0, 1.0])
     np.testing.assert_allclose(out[1], np.exp(-np.square(d[1]) / 4.0))
+
+
+# ---- analysis: batched statistics, empty configurations ----------------------------------
+
+def test_prob_improvement_batched_equals_the_per_replicate_loop():
+    from analysis import stats
+
+    x = np.array([[0.0, 0.5, 1.0], [1.0, 1.0, 1.0], [0.2, 0.2, 0.9]])  # replicates with different tie rates
+    y = np.array([[0.5, 1.0], [1.0, 1.0], [0.1, 0.2]])
+    want = [stats.prob_improvement(a, b) for a, b in zip(x, y)]
+    np.testing.assert_allclose(stats._prob_improvement_batched(x, y), want)
+    assert want == [pytest.approx((1 + 0.5 * 2) / 6), 0.5, pytest.approx((4 + 0.5 * 2) / 6)]
+
+
+@pytest.mark.xfail(strict=True, raises=ValueError,
+                   reason="known bug: stats.median_iqr raises on (runs, 0) (np.nanpercentile returns shape (0,)), "
+                          "so ConfigCurve cannot hold a configuration without a common epoch and summarize\x27s "
+                          "empty-row branch is unreachable")
+def test_a_configuration_without_a_common_epoch_gets_an_empty_row(tmp_path):
+    from analysis import load_sweeps
+    from analysis.synthetic import TrialSpec, make_sweep
+    from analysis.tables import config_curves, summarize
+
+    def curve(cfg, seed, epoch):
+        return math.nan if (seed == 0 and epoch == 1) else 0.5  # seed 0 never reported epoch 1
+
+    sw = make_sweep(tmp_path, "gap", [TrialSpec(method="her", seeds=(s,)) for s in range(3)], epochs=2, curve=curve)
+    s = summarize(config_curves(load_sweeps(sw).frame)).iloc[0]
+    assert s["n_seeds"] == 3 and s["final_epoch"] == 0
+    assert math.isnan(s["final_median"]) and math.isnan(s["auc"]) and math.isnan(s["best_median"])
