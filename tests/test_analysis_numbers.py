@@ -243,3 +243,42 @@ def test_final_means_the_last_epoch_every_seed_reached(tmp_path):
     assert comp["epoch"] == 2 and comp["p_improve"] == pytest.approx(1.0)  # .6 vs .3 on every pair
     assert comp["statement"].startswith(f"{E1} at epoch 2: CHER beats HER")
     assert math.isclose(pd.read_csv(out / "running" / "iqm.csv").query("label == 'HER'")["iqm"].iloc[0], 0.3)
+
+
+def test_main_csv_writes_integer_epochs_and_the_planned_epochs(written):
+    raw = pd.read_csv(written / "main.csv", dtype=str, keep_default_na=False)
+    for col in ("best_epoch", "epochs_to_0.5", "final_epoch", "epochs_planned", "n_seeds", "n_unfinished"):
+        assert all(re.fullmatch(r"\d*", v) for v in raw[col]), (col, list(raw[col]))  # 2, not 2.0
+    assert set(raw["epochs_planned"]) == {"3"} and set(raw["n_unfinished"]) == {"0"}
+
+
+def test_best_is_marked_to_the_shown_precision_and_epoch_labels_survive_gaps(tmp_path):
+    """Two configurations whose final medians print the same (0.50) are both best; an epoch every
+    run skipped keeps the epoch numbers (epochs to 0.5 is the epoch label, not the column index)."""
+    def c(cfg, seed, epoch):
+        if epoch == 2:
+            return math.nan  # no run reported epoch 2
+        return 0.0 if epoch == 1 else (0.501 if cfg["lambda0"] == 0.0 else 0.504)
+
+    trials = [TrialSpec(method="cher", seeds=(s,), cher={"lambda0": v}) for v in (0.0, 1.0) for s in range(5)]
+    sweep = make_sweep(tmp_path / "results", "ties", trials + [TrialSpec(method="her", seeds=(s,)) for s in range(5)],
+                       epochs=3, curve=lambda cfg, s, e: 0.0 if cfg["method"] == "her" else c(cfg, s, e))
+    out = tmp_path / "reports"
+    assert main([str(sweep), "--out", str(out), "--tables-only", "--quiet", "--bootstrap", "50"]) == 0
+    csv = pd.read_csv(out / "ties" / "main.csv")
+    cher = csv[csv["method"] == "cher"]
+    assert cher["best"].all() and not csv[csv["method"] == "her"]["best"].any()
+    assert (cher["final_epoch"] == 3).all() and (cher["epochs_to_0.5"] == 3).all()
+    abl = md_tables((out / "ties" / "ablation.md").read_text())[0]
+    assert find(abl, method="HER")["λ0"] == "—"
+
+
+def test_ablation_over_a_string_factor_leaves_her_blank(tmp_path):
+    trials = [TrialSpec(method="cher", seeds=(s,), cher={"variant": v}) for v in ("authors", "paper") for s in range(5)]
+    trials += [TrialSpec(method="her", seeds=(s,)) for s in range(5)]
+    sweep = make_sweep(tmp_path / "results", "variants", trials, epochs=2)
+    out = tmp_path / "reports"
+    assert main([str(sweep), "--out", str(out), "--tables-only", "--quiet", "--bootstrap", "50"]) == 0
+    abl = md_tables((out / "variants" / "ablation.md").read_text())[0]
+    assert find(abl, method="HER")["variant"] == "—"
+    assert sorted(r["variant"] for r in abl if r["method"] == "CHER") == ["authors", "paper"]
