@@ -58,9 +58,11 @@ def label(key):
     return LABEL["her"] if key[1] == "her" else LABEL[key[2]]
 
 
-@pytest.fixture(scope="module")
-def written(tmp_path_factory):
-    root = tmp_path_factory.mktemp("numbers")
+# Function-scoped on purpose: mutmut credits the functions a fixture calls to the first test that
+# uses it, so a module-scoped fixture would hide most of these tests from `make mutation`.
+@pytest.fixture
+def written(tmp_path):
+    root = tmp_path
     sweep = make_sweep(root / "results", "skewed", trials(), epochs=3, curve=curve)
     out = root / "reports"
     assert main([str(sweep), "--out", str(out), "--tables-only", "--quiet", "--bootstrap", "300"]) == 0
@@ -201,7 +203,7 @@ def test_comparisons_numbers_and_direction(written):
         r = csv[(csv["env"] == e) & (csv["x"] == LABEL[lam])]
         assert len(r) == 1, (env, lam)
         r = r.iloc[0]
-        assert r["y"] == "HER"
+        assert r["y"] == "HER" and r["sweep"] == "skewed"
         assert r["p_improve"] == pytest.approx(want), (env, lam)  # P(CHER > HER), not P(HER > CHER)
         assert r["lo"] - 1e-12 <= r["p_improve"] <= r["hi"] + 1e-12
         if env == "all":
@@ -219,6 +221,8 @@ def test_comparisons_numbers_and_direction(written):
     assert bool(st["separated"]) and st["hi"] < 0.5
     assert st["statement"].startswith(f"{E2}: HER beats CHER λ0=0 (5 vs 5 seeds)")
     assert "P(CHER λ0=0 > HER) = 0.00" in st["statement"]
+    agg = csv[(csv["env"] == "all (2 envs)") & (csv["x"] == "CHER λ0=1")].iloc[0]
+    assert agg["statement"].startswith("all 2 envs: ") and "10 vs 10 runs over 2 envs" in agg["statement"]
     close = csv[(csv["env"] == E1) & (csv["x"] == "CHER λ0=1")].iloc[0]
     assert not bool(close["separated"]) and "cannot separate CHER λ0=1 from HER" in close["statement"]
     listed = (written / "stats.md").read_text()
@@ -239,7 +243,9 @@ def test_final_means_the_last_epoch_every_seed_reached(tmp_path):
     assert her["best_median"] == pytest.approx(0.3) and her["auc"] == pytest.approx(0.15)
     assert "1/5 unfinished (epoch 2/3)" in her["note"]
     assert cher["final_epoch"] == 3 and cher["final_median"] == pytest.approx(0.5)
-    comp = pd.read_csv(out / "running" / "comparisons.csv").iloc[0]
+    comps = pd.read_csv(out / "running" / "comparisons.csv")
+    assert len(comps) == 1  # one env: no aggregate row
+    comp = comps.iloc[0]
     assert comp["epoch"] == 2 and comp["p_improve"] == pytest.approx(1.0)  # .6 vs .3 on every pair
     assert comp["statement"].startswith(f"{E1} at epoch 2: CHER beats HER")
     assert math.isclose(pd.read_csv(out / "running" / "iqm.csv").query("label == 'HER'")["iqm"].iloc[0], 0.3)
@@ -282,3 +288,25 @@ def test_ablation_over_a_string_factor_leaves_her_blank(tmp_path):
     abl = md_tables((out / "variants" / "ablation.md").read_text())[0]
     assert find(abl, method="HER")["variant"] == "—"
     assert sorted(r["variant"] for r in abl if r["method"] == "CHER") == ["authors", "paper"]
+
+
+def test_bootstrap_replicates_follow_the_cli(tmp_path):
+    """--bootstrap 1: one replicate, so every interval collapses to a point (the aggregates' too)."""
+    sweep = make_sweep(tmp_path / "results", "one", trials(), epochs=3, curve=curve)
+    out = tmp_path / "reports"
+    assert main([str(sweep), "--out", str(out), "--tables-only", "--quiet", "--bootstrap", "1"]) == 0
+    for name in ("comparisons.csv", "iqm.csv"):
+        t = pd.read_csv(out / "one" / name)
+        assert len(t) and (t["lo"] == t["hi"]).all(), name
+
+
+def test_no_baseline_gives_an_empty_comparisons_table_with_its_columns(tmp_path):
+    from analysis import load_sweeps
+    from analysis.tables import comparisons, config_curves
+
+    sweep = make_sweep(tmp_path / "results", "cheronly", [TrialSpec(method="cher", seeds=(s,)) for s in range(3)],
+                       epochs=2)
+    df, comps = comparisons(config_curves(load_sweeps(sweep).frame), np.random.default_rng(0), reps=10)
+    assert len(df) == 0 and comps == []
+    assert {"sweep", "env", "epoch", "x", "y", "n_x", "n_y", "p_improve", "lo", "hi", "mann_whitney_p",
+            "separated", "statement"} <= set(df.columns)

@@ -288,3 +288,42 @@ def test_a_configuration_without_a_common_epoch_gets_an_empty_row(tmp_path):
     s = summarize(config_curves(load_sweeps(sw).frame)).iloc[0]
     assert s["n_seeds"] == 3 and s["final_epoch"] == 0
     assert math.isnan(s["final_median"]) and math.isnan(s["auc"]) and math.isnan(s["best_median"])
+
+
+def test_prob_improvement_ci_checks_tasks_and_honours_alpha():
+    from analysis import stats
+
+    x, y = [np.array([0.1, 0.5, 0.9, 0.3])], [np.array([0.2, 0.4, 0.6, 0.0])]
+    with pytest.raises(ValueError, match="xs and ys need the same, non-zero number of tasks"):
+        stats.prob_improvement_ci(x, y + y, np.random.default_rng(0))
+    with pytest.raises(ValueError, match="non-zero number of tasks"):
+        stats.prob_improvement_ci([], [], np.random.default_rng(0))
+    p, lo95, hi95 = stats.prob_improvement_ci(x, y, np.random.default_rng(0), reps=500)
+    p2, lo50, hi50 = stats.prob_improvement_ci(x, y, np.random.default_rng(0), reps=500, alpha=0.5)
+    assert p == p2 == pytest.approx((1 + 3 + 4 + 2) / 16)
+    assert lo95 < lo50 <= p <= hi50 < hi95  # same replicates, a narrower interval
+
+
+def test_herebp_energy_keeps_the_wrapped_euler_angles_by_default():
+    from cher_sweep.selection.energy import trajectory_energy
+
+    ag = np.zeros((3, 7))
+    ag[:, 3] = 1.0  # identity quaternions, then a yaw that crosses ±π between t = 1 and t = 2
+    for t, yaw in ((1, 3.1), (2, -3.1)):
+        ag[t, 3:7] = [np.cos(yaw / 2), 0, 0, np.sin(yaw / 2)]
+    default = trajectory_energy(ag, rotational=True, clip_energy=1e9)
+    legacy = trajectory_energy(ag, rotational=True, clip_energy=1e9, legacy_euler=True)
+    unwrapped = trajectory_energy(ag, rotational=True, clip_energy=1e9, legacy_euler=False)
+    assert default == legacy > 2 * unwrapped  # the wrap spike (C2) dominates
+
+
+def test_cher_refuses_fewer_candidates_than_it_selects():
+    from cher_sweep.config import CherConfig
+    from cher_sweep.selection import Candidates, CherSelector
+
+    sel = CherSelector(CherConfig(), rotation=False, stats_seed=np.random.SeedSequence(0))
+    z = np.zeros((1, 10, 3))
+    c = Candidates(g=z, ag=z, ag_next=z, desired=z, relabelled=np.zeros((1, 10), bool),
+                   episode=np.zeros((1, 10), int), t=np.zeros((1, 10), int))
+    with pytest.raises(ValueError, match="cher.selected = 64 but only 10 candidates were drawn"):
+        sel.select(c, np.random.default_rng(0))
