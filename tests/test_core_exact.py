@@ -294,7 +294,7 @@ def test_prob_improvement_ci_checks_tasks_and_honours_alpha():
     from analysis import stats
 
     x, y = [np.array([0.1, 0.5, 0.9, 0.3])], [np.array([0.2, 0.4, 0.6, 0.0])]
-    with pytest.raises(ValueError, match="xs and ys need the same, non-zero number of tasks"):
+    with pytest.raises(ValueError, match="^xs and ys need the same, non-zero number of tasks$"):
         stats.prob_improvement_ci(x, y + y, np.random.default_rng(0))
     with pytest.raises(ValueError, match="non-zero number of tasks"):
         stats.prob_improvement_ci([], [], np.random.default_rng(0))
