@@ -55,8 +55,9 @@ def spy(cls):
     return Spy
 
 
-def check_candidates(buf, c):
-    """Every field of Candidates against an independent gather from the buffer."""
+def check_candidates(buf, c, relabel_all=False):
+    """Every field of Candidates against an independent gather from the buffer. With
+    ``relabel_all`` (the paper variant's pool, Alg. 2) every candidate carries a hindsight goal."""
     d = buf.data
     w = np.arange(buf.W)[:, None]
     np.testing.assert_array_equal(c.ag, d["ag"][w, c.episode, c.t])  # the achieved goal at t, not t+1 (B2)
@@ -70,7 +71,7 @@ def check_candidates(buf, c):
     later = hit & (steps > c.t[..., None])
     assert later[c.relabelled].any(-1).all()
     assert not hit[~c.relabelled].any()  # the desired goal is none of the achieved ones
-    assert c.relabelled.any() and (~c.relabelled).any()
+    assert c.relabelled.all() if relabel_all else (c.relabelled.any() and (~c.relabelled).any())
 
 
 def check_batch(buf, c, idx, b):
@@ -111,7 +112,8 @@ def test_cher_selects_on_relabelled_goal_ag_at_t_and_desired(variant):
     b = buf.sample(64, sel, rng, np.random.default_rng(7), 0.8, reward)
     c, idx = sel.seen
     assert c.g.shape[1] == cfg.candidates and idx.shape == (2, cfg.selected)
-    check_candidates(buf, c)
+    assert cfg.relabel_all == (variant == "paper")
+    check_candidates(buf, c, relabel_all=cfg.relabel_all)
     check_batch(buf, c, idx, b)
 
     d, w = buf.data, np.arange(2)[:, None]
@@ -120,7 +122,8 @@ def test_cher_selects_on_relabelled_goal_ag_at_t_and_desired(variant):
     Y_next = d["ag"][w, c.episode, c.t + 1].astype(np.float64)
     D = d["g"][w, c.episode, c.t].astype(np.float64)
     kw = dict(k=cfg.selected, m=cfg.m, lam=3.0, graph_k=cfg.graph_k, self_similarity=cfg.self_similarity,
-              proximity_mode=cfg.proximity, coverage_quirk=cfg.coverage_quirk)
+              proximity_mode=cfg.proximity, coverage_quirk=cfg.coverage_quirk,
+              proximity_bandwidth=cfg.proximity_bandwidth)
 
     def expected(X, Y, D):
         u = ch.greedy_uniforms(np.random.default_rng(7), 2, cfg.candidates, cfg.selected, cfg.m)
@@ -257,9 +260,14 @@ def test_learner_feeds_herebp_the_stored_achieved_goals():
 
 
 def test_learner_cher_selection_stats_are_reported():
-    h = Learner(smoke("FetchReach-v4", method="cher")).run_epoch()
+    cfg = smoke("FetchReach-v4", method="cher")
+    # η per call follows from λ's growth per epoch over this budget's sampler calls (eta_form: per_epoch)
+    # (B4: s = 0 … calls − 1 within an epoch), here 1 cycle × (1 + 4) calls
+    eta = cfg.cher.eta
+    assert (1 + eta) ** (cfg.cycles * (1 + cfg.batches) - 1) == pytest.approx(cfg.cher.lambda_growth_per_epoch)
+    h = Learner(cfg).run_epoch()
     # the normaliser call (s = 0) advances s but is not counted; the 4 training calls run at s = 1..4 (B2, B4)
-    assert h[M.LAMBDA] == pytest.approx(np.mean(1.0001 ** np.arange(1, 5)), rel=1e-12)
+    assert h[M.LAMBDA] == pytest.approx(np.mean((1 + eta) ** np.arange(1, 5)), rel=1e-12)
 
 
 # --------------------------------------------------------------------------------------
@@ -269,7 +277,8 @@ def test_learner_cher_selection_stats_are_reported():
 # pseudo-sample). ALGORITHM.md A5's exact single-process equivalent of N MPI workers starts
 # at N; issue 9 item 5 changes the code to that, and with it this one expectation.
 def count_start(cfg):
-    return 1
+    # A5: N per-worker totals start at count 1 and are averaged as MPI did, i.e. pooled from N
+    return cfg.workers
 
 
 @pytest.mark.parametrize("method, per_worker", [("her", 2 * 50), ("cher", 64)])
