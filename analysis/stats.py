@@ -29,6 +29,8 @@ def median_iqr(x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     x = np.asarray(x, float)
     if x.ndim == 1:
         x = x[:, None]
+    if x.shape[1] == 0:  # no epoch every run reached: nanpercentile would give (0,), not (2, 0)
+        return np.empty(0), np.empty(0), np.empty(0)
     with warnings.catch_warnings():  # an all-NaN epoch gives NaN, quietly
         warnings.simplefilter("ignore", RuntimeWarning)
         med = np.nanmedian(x, axis=0)

@@ -272,10 +272,6 @@ def test_prob_improvement_batched_equals_the_per_replicate_loop():
     assert want == [pytest.approx((1 + 0.5 * 2) / 6), 0.5, pytest.approx((4 + 0.5 * 2) / 6)]
 
 
-@pytest.mark.xfail(strict=True, raises=ValueError,
-                   reason="known bug: stats.median_iqr raises on (runs, 0) (np.nanpercentile returns shape (0,)), "
-                          "so ConfigCurve cannot hold a configuration without a common epoch and summarize\x27s "
-                          "empty-row branch is unreachable")
 def test_a_configuration_without_a_common_epoch_gets_an_empty_row(tmp_path):
     from analysis import load_sweeps
     from analysis.synthetic import TrialSpec, make_sweep
