@@ -327,3 +327,95 @@ def test_cher_refuses_fewer_candidates_than_it_selects():
                    episode=np.zeros((1, 10), int), t=np.zeros((1, 10), int))
     with pytest.raises(ValueError, match="cher.selected = 64 but only 10 candidates were drawn"):
         sel.select(c, np.random.default_rng(0))
+
+
+# ---- batch 4 of the mutation run ------------------------------------------------------------
+
+def _ddpg(**kw):
+    import torch
+
+    from cher_sweep.config import DDPGConfig
+    from cher_sweep.ddpg import DDPG
+
+    return DDPG(3, 2, 2, DDPGConfig(**kw), gamma=0.9, gen=torch.Generator().manual_seed(0))
+
+
+def test_clip_obs_applies_on_both_sides_to_o_and_g_before_the_normalisers():
+    a = _ddpg(clip_obs=1.0)
+    o = np.array([[-3.0, 0.5, 3.0], [2.0, -2.0, 0.0]])
+    g = np.array([[-4.0, 4.0], [0.25, -0.25]])
+    a.update_normalizers(o, g)
+    np.testing.assert_allclose(a.o_norm.sum, np.clip(o, -1, 1).sum(0))
+    np.testing.assert_allclose(a.g_norm.sum, np.clip(g, -1, 1).sum(0))
+    x = a._input(o, g).numpy()
+    want = np.concatenate([a.o_norm.normalize(np.clip(o, -1, 1)), a.g_norm.normalize(np.clip(g, -1, 1))], -1)
+    np.testing.assert_allclose(x, want)
+
+
+def test_action_penalty_is_on_actions_divided_by_max_u():
+    import copy
+
+    import torch
+
+    a = _ddpg(max_u=2.0, action_l2=3.0)
+    rng = np.random.default_rng(0)
+    b = {"o": rng.normal(size=(8, 3)).astype(np.float32), "o2": rng.normal(size=(8, 3)).astype(np.float32),
+         "g": rng.normal(size=(8, 2)).astype(np.float32), "u": rng.uniform(-2, 2, (8, 2)).astype(np.float32),
+         "r": -np.ones(8, np.float32)}
+    ref = copy.deepcopy(a)
+    out = a.update(b)
+    with torch.no_grad():
+        x = ref._input(b["o"], b["g"])
+        pi = ref.actor(x)
+        want = -ref.critic(x, pi).mean() + 3.0 * (pi / 2.0).pow(2).mean()
+    torch.testing.assert_close(out["loss_pi"], want)
+
+
+def test_mann_whitney_on_identical_values_is_one():
+    from analysis import stats
+
+    assert stats.mann_whitney_p([0.5, 0.5, 0.5], [0.5, 0.5]) == 1.0
+    assert stats.mann_whitney_p([0.0, 1.0], [0.0, 1.0]) == pytest.approx(1.0)
+
+
+def test_store_fills_the_last_free_slots_in_order():
+    T, dims = 3, {"o": 1, "ag": 1, "g": 1, "u": 1}
+    buf = ReplayBuffers(2, capacity=4, T=T, dims=dims)
+    rng = np.random.default_rng(0)
+    ep = {k: np.zeros((2, 2, T + 1 if k in ("o", "ag") else T, 1), np.float32) for k in dims}
+    assert buf.store(ep, rng).tolist() == [[0, 1]] * 2
+    assert buf.store(ep, rng).tolist() == [[2, 3]] * 2  # n + R == capacity: still sequential
+    assert buf.n_stored == 4
+
+
+def test_build_graph_defaults_are_the_authors_graph():
+    X = np.random.default_rng(0).normal(size=(2, 20, 3))
+    g, h = ch.build_graph(X), ch.build_graph(X, 1, False)
+    np.testing.assert_array_equal(g.cover, h.cover)
+    np.testing.assert_array_equal(g.sim, h.sim)
+    assert g.cover.shape == (2, 20, 1)
+
+
+def test_proximity_names_a_bad_mode():
+    z = np.zeros((1, 4, 3))
+    with pytest.raises(ValueError, match=r"^cher.proximity: got 'nope'; allowed: distance_penalty \| rbf_to_desired$"):
+        ch.proximity(z, z, z, np.ones(1), "nope")
+
+
+def test_cher_may_select_all_its_candidates():
+    from cher_sweep.config import CherConfig
+    from cher_sweep.selection import Candidates, CherSelector
+
+    sel = CherSelector(CherConfig(candidates=8, selected=8), rotation=False, stats_seed=np.random.SeedSequence(0))
+    X = np.random.default_rng(1).normal(size=(1, 8, 3))
+    c = Candidates(g=X, ag=X + 0.1, ag_next=X, desired=X, relabelled=np.ones((1, 8), bool),
+                   episode=np.zeros((1, 8), int), t=np.zeros((1, 8), int))
+    assert sorted(sel.select(c, np.random.default_rng(0))[0].tolist()) == list(range(8))
+
+
+def test_energy_of_float32_goals_is_computed_in_float64():
+    from cher_sweep.selection.energy import trajectory_energy
+
+    ag = np.random.default_rng(0).normal(scale=0.05, size=(3, 11, 7)).astype(np.float32)
+    np.testing.assert_array_equal(trajectory_energy(ag, rotational=True),
+                                  trajectory_energy(ag.astype(np.float64), rotational=True))

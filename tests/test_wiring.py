@@ -143,7 +143,7 @@ def test_cher_normaliser_samples_come_from_the_new_episodes_through_the_selector
     check_candidates(buf, c)
     check_batch(buf, c, idx, b)
     assert idx.shape == (2, cfg.selected)  # B2: the normaliser sees 64 selected, not R·T
-    assert np.isin(c.episode, slots).all() and all(set(c.episode[w]) <= set(slots[w]) for w in range(2))
+    assert all(set(c.episode[w]) == set(slots[w]) for w in range(2))  # both new episodes, only they
 
 
 def test_herebp_draws_episodes_by_the_energy_of_their_achieved_goals():
