@@ -310,3 +310,21 @@ def test_no_baseline_gives_an_empty_comparisons_table_with_its_columns(tmp_path)
     assert len(df) == 0 and comps == []
     assert {"sweep", "env", "epoch", "x", "y", "n_x", "n_y", "p_improve", "lo", "hi", "mann_whitney_p",
             "separated", "statement"} <= set(df.columns)
+
+
+def test_a_one_epoch_sweep_has_its_numbers(tmp_path):
+    sweep = make_sweep(tmp_path / "results", "short", [TrialSpec(method="her", seeds=(s,)) for s in range(5)],
+                       epochs=1, curve=lambda cfg, s, e: FINALS[(E1, "her", None)][PERM[s]])
+    out = tmp_path / "reports"
+    assert main([str(sweep), "--out", str(out), "--tables-only", "--quiet", "--bootstrap", "50"]) == 0
+    r = pd.read_csv(out / "short" / "main.csv").iloc[0]
+    assert r["final_epoch"] == 1 and r["final_median"] == pytest.approx(0.2) and r["auc"] == pytest.approx(0.2)
+
+
+def test_an_env_without_the_baseline_does_not_end_the_comparisons(tmp_path):
+    trials = [TrialSpec(env=E1, method="cher", seeds=(s,)) for s in range(3)]  # FetchReach: no HER
+    trials += [TrialSpec(env=E2, method=m, seeds=(s,)) for m in ("her", "cher") for s in range(3)]
+    sweep = make_sweep(tmp_path / "results", "partial", trials, epochs=2)
+    out = tmp_path / "reports"
+    assert main([str(sweep), "--out", str(out), "--tables-only", "--quiet", "--bootstrap", "50"]) == 0
+    assert pd.read_csv(out / "partial" / "comparisons.csv")["env"].tolist() == [E2]
