@@ -6,6 +6,7 @@ import itertools
 import math
 import pickle
 import sys
+import zlib
 from pathlib import Path
 
 import numpy as np
@@ -71,7 +72,8 @@ def test_draw_positions_match_loop_and_are_distinct():
 @pytest.mark.parametrize("name", sorted(VARIANTS))
 @pytest.mark.parametrize("m", [3, 24])
 def test_kernel_matches_oracle(name, m):
-    rng = np.random.default_rng(hash((name, m)) % 2**32)
+    # str hashes change between processes (PYTHONHASHSEED): seed from the names' bytes instead
+    rng = np.random.default_rng(zlib.crc32(f"{name}/{m}".encode()))
     X, Y, D = _sets(rng)
     k = 12
     u = ch.greedy_uniforms(rng, 3, 24, k, m)
