@@ -60,10 +60,6 @@ def _init_ray(address: str | None, num_cpus: int | None) -> bool:
     if address:
         ray.init(address=address, include_dashboard=False, log_to_driver=True)
         return True
-    from ray._private import ray_constants  # noqa: PLC0415
-    if ray_constants.ENABLE_RAY_CLUSTER:
-        print("warning: Ray was imported before RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER=0 was set, so this local "
-              "Ray listens on all interfaces, not only 127.0.0.1", file=sys.stderr)
     ray.init(num_cpus=num_cpus, include_dashboard=False, log_to_driver=True)
     return True
 
@@ -87,6 +83,10 @@ def _loopback_if_local(address: str | None) -> None:
     an address the cluster can reach: there a value set by hand gets a warning."""
     address = address or os.environ.get("RAY_ADDRESS") or None
     if address is None or is_loopback_address(address):
+        if "ray" in sys.modules and os.environ.get(LOOPBACK_VAR) != "0":
+            # Too late for this process: Ray has read the variable already (main() from a caller that imported ray).
+            print(f"warning: Ray was imported before {LOOPBACK_VAR}=0 was set, so a local Ray started here "
+                  "listens on all interfaces, not only 127.0.0.1", file=sys.stderr)
         os.environ.setdefault(LOOPBACK_VAR, "0")
     elif os.environ.get(LOOPBACK_VAR) == "0":
         print(f"warning: {LOOPBACK_VAR}=0 is set, so this driver advertises 127.0.0.1 to the cluster at "
