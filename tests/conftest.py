@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import os
 import signal
+import subprocess
 import time
 from pathlib import Path
 
@@ -83,3 +84,16 @@ def end_processes(recorded: dict[int, int], grace_s: float = 5.0) -> list[int]:
             except ProcessLookupError:
                 pass
     return alive
+
+
+# Local addresses a loopback-only Ray may listen on, as `ss` prints them.
+LOOPBACK = ("127.0.0.1:", "[::ffff:127.0.0.1]:", "[::1]:")
+
+
+def listening(pids) -> list[str]:
+    """Local TCP addresses the given processes listen on, from `ss` ([] where ss is missing)."""
+    try:
+        out = subprocess.run(["ss", "-ltnpH"], capture_output=True, text=True, timeout=10).stdout
+    except (OSError, subprocess.SubprocessError):
+        return []
+    return [line.split()[3] for line in out.splitlines() if any(f"pid={p}," in line for p in pids)]

@@ -27,7 +27,7 @@ from pathlib import Path
 import pyarrow.fs as pafs
 import pytest
 
-from conftest import end_processes, process_tree
+from conftest import LOOPBACK, end_processes, listening, process_tree
 from test_storage_uri import BUCKET, s3  # noqa: F401  (the fixture)
 
 pytestmark = [pytest.mark.cluster, pytest.mark.timeout(480)]
@@ -36,16 +36,6 @@ ROOT = Path(__file__).resolve().parents[1]
 PREFIX = f"{BUCKET}/sweeps"
 EXP = f"{PREFIX}/smoke"
 EPOCHS = 3
-LOOPBACK = ("127.0.0.1:", "[::ffff:127.0.0.1]:", "[::1]:")
-
-
-def listening(pids) -> list[str]:
-    """Local TCP addresses the given processes listen on, from `ss` ([] where ss is missing)."""
-    try:
-        out = subprocess.run(["ss", "-ltnpH"], capture_output=True, text=True, timeout=10).stdout
-    except (OSError, subprocess.SubprocessError):
-        return []
-    return [line.split()[3] for line in out.splitlines() if any(f"pid={p}," in line for p in pids)]
 
 
 def files(fs: pafs.FileSystem, root: str) -> dict[str, int]:

@@ -17,7 +17,7 @@ from pathlib import Path
 import pytest
 
 from cher_sweep import metrics as M
-from conftest import end_processes, process_tree
+from conftest import LOOPBACK, end_processes, listening, process_tree
 
 pytestmark = [pytest.mark.ray, pytest.mark.timeout(400)]
 
@@ -57,15 +57,6 @@ def _snapshot(exp: Path) -> dict[int, tuple[str, int]]:
     return out
 
 
-def _listening(pids) -> list[str]:
-    """Local addresses the given processes listen on (TCP), from `ss`; [] where ss is missing."""
-    try:
-        out = subprocess.run(["ss", "-ltnpH"], capture_output=True, text=True, timeout=10).stdout
-    except (OSError, subprocess.SubprocessError):
-        return []
-    return [line.split()[3] for line in out.splitlines() if any(f"pid={p}," in line for p in pids)]
-
-
 def _epochs(path: Path) -> list[int]:
     with open(path, newline="") as f:
         return [int(r["epoch"]) for r in csv.DictReader(f)]
@@ -97,8 +88,8 @@ def test_sigkill_then_resume(tmp_path):
             time.sleep(0.2)
         time.sleep(1.5)  # a few more epochs after the snapshot
         recorded = process_tree(p.pid)
-        addrs = _listening(recorded)
-        assert all(a.startswith(("127.0.0.1:", "[::ffff:127.0.0.1]:", "[::1]:")) for a in addrs), addrs
+        addrs = listening(recorded)
+        assert all(a.startswith(LOOPBACK) for a in addrs), addrs
         os.kill(p.pid, signal.SIGKILL)
         p.wait(timeout=30)
     finally:
