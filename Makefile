@@ -6,6 +6,8 @@ STAMP := $(VENV)/.installed
 SPEC ?= search_spaces/fetchreach.yaml
 SCALE ?= laptop
 RESULTS ?= results
+# Where `make tables|figures|report|ablation` write: not reports/, which holds the committed results.
+OUT ?= $(RESULTS)/analysis
 # Where `make ablation` writes: a local folder, or a URI every node reaches (s3://bucket/prefix).
 STORAGE ?= $(RESULTS)
 # Extra cher_sweep.run options, e.g. ARGS=--resume or ARGS=--overwrite.
@@ -48,18 +50,18 @@ ABLATIONS ?= fetchreach_lambda0 fetchreach_fixed_lambda fetchreach_eta lambda0 f
 ablation: $(STAMP)
 	for s in $(ABLATIONS); do \
 	  $(PY) -m cher_sweep.run search_spaces/$$s.yaml --scale $(SCALE) --storage $(STORAGE) $(ARGS) || exit $$?; \
-	  $(PY) -m analysis $(STORAGE)/$$s --out reports/$$s --format md,csv,tex || exit $$?; \
+	  $(PY) -m analysis $(STORAGE)/$$s --out $(OUT)/$$s --format md,csv,tex || exit $$?; \
 	done
 
-SWEEPS ?= $(wildcard $(RESULTS)/*)
+SWEEPS ?= $(filter-out $(OUT),$(wildcard $(RESULTS)/*))
 tables: $(STAMP)
-	$(PY) -m analysis $(SWEEPS) --out reports --tables-only
+	$(PY) -m analysis $(SWEEPS) --out $(OUT) --tables-only
 
 figures: $(STAMP)
-	$(PY) -m analysis $(SWEEPS) --out reports --figures-only
+	$(PY) -m analysis $(SWEEPS) --out $(OUT) --figures-only
 
 report: $(STAMP)
-	$(PY) -m analysis $(SWEEPS) --out reports --report
+	$(PY) -m analysis $(SWEEPS) --out $(OUT) --report
 
 # Mutation testing (mutmut; config: [tool.mutmut] in pyproject.toml), not in CI. MUTANTS picks the
 # functions that carry the math and the wiring (fnmatch patterns over mutmut's mutant names; `?` stands

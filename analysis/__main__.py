@@ -21,7 +21,8 @@ FORMATS = ("md", "csv", "tex")
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m analysis", description=__doc__.splitlines()[0].split("  ")[0])
     p.add_argument("sweeps", nargs="*", help="Tune experiment folders (results/<sweep>), or a storage folder of them")
-    p.add_argument("--out", default="reports", help="output folder (default: reports)")
+    p.add_argument("--out", default="results/analysis",
+                   help="output folder (default: results/analysis; reports/ holds the committed results)")
     p.add_argument("--format", default="md,csv,tex", help="table formats to write, comma-separated (md,csv,tex)")
     p.add_argument("--metric", default=M.TEST_SUCCESS, help=f"metric of the tables and curves (default {M.TEST_SUCCESS})")
     mode = p.add_mutually_exclusive_group()

@@ -27,6 +27,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override a training-config key in every trial, dotted (e.g. cher.lambda0=0.1); "
                         "value parsed as YAML; validated like the file")
+    p.add_argument("--seeds", default=None, metavar="N|A,B,…",
+                   help="train these seeds instead of the spec's `seeds`: a count N (seeds 0..N-1) or a comma list")
     p.add_argument("--storage", default=None,
                    help="results root: a local path (default ./results, made absolute) or a URI Tune "
                         "accepts (s3://…, gs://…, file://…)")
@@ -49,6 +51,18 @@ def _parser() -> argparse.ArgumentParser:
                    help="MLflow: the tracking URI (default: $MLFLOW_TRACKING_URI, else ./mlruns); "
                         "W&B: the project (default: the sweep's name; WANDB_MODE=offline works offline)")
     return p
+
+
+def parse_seeds(text: str | None) -> int | list[int] | None:
+    """--seeds: "20" → 20 (seeds 0..19), "3,4,5" → [3, 4, 5]; the spec's own checks then apply."""
+    if text is None:
+        return None
+    try:
+        parts = [int(x) for x in text.split(",")]
+    except ValueError:
+        raise ConfigError("--seeds", text, "allowed: a count ≥ 1 (seeds 0..N-1) or a comma list of distinct "
+                          "integers ≥ 0", source="command line") from None
+    return parts[0] if len(parts) == 1 and "," not in text else parts
 
 
 def _init_ray(address: str | None, num_cpus: int | None) -> bool:
@@ -123,7 +137,7 @@ def main(argv: list[str] | None = None) -> int:
     # Tune's CLIReporter, whose columns we can title (cher_sweep.tuner.progress_reporter).
     os.environ.setdefault("RAY_AIR_NEW_OUTPUT", "0")
     try:
-        spec = load_spec(a.spec, scale=a.scale, sets=a.set)
+        spec = load_spec(a.spec, scale=a.scale, sets=a.set, seeds=parse_seeds(a.seeds))
         if a.max_concurrent is not None and a.max_concurrent < 1:
             raise ConfigError("--max-concurrent", a.max_concurrent, "allowed: an integer ≥ 1", source="command line")
     except (ConfigError, SpecError) as e:
@@ -153,8 +167,9 @@ def main(argv: list[str] | None = None) -> int:
         if not TU.can_restore(storage, spec.name):
             print(f"error: {exp}: nothing to resume (no Tune experiment there)", file=sys.stderr)
             return 2
-        if a.set or a.scale:
-            print("note: --resume continues the stored configuration; --set/--scale are ignored", file=sys.stderr)
+        if a.set or a.scale or a.seeds:
+            print("note: --resume continues the stored configuration; --set/--scale/--seeds are ignored",
+                  file=sys.stderr)
     else:
         try:
             S.prepare_new(exp, overwrite=a.overwrite)

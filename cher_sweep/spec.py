@@ -353,8 +353,10 @@ def _search(raw: Any, seeds: list[int] | None) -> tuple[SearchSpec, list[int]]:
                       tuple(ho)), seeds
 
 
-def load_spec(path: str | Path, scale: str | None = None, sets: list[str] | None = None) -> SweepSpec:
-    """Read and validate a spec file; scale (--scale) and sets (--set KEY=VALUE) override it.
+def load_spec(path: str | Path, scale: str | None = None, sets: list[str] | None = None,
+              seeds: int | list[int] | None = None) -> SweepSpec:
+    """Read and validate a spec file; scale (--scale), sets (--set KEY=VALUE) and seeds (--seeds: a
+    count or a list, in place of the file's `seeds`) override it.
 
     Raises ConfigError (file, dotted key, value, allowed) or SpecError, one line each.
     """
@@ -365,9 +367,14 @@ def load_spec(path: str | Path, scale: str | None = None, sets: list[str] | None
     except ConfigError as e:
         raise e.with_source("--set") from None
     raw = _read_yaml(path)
+    if seeds is not None and isinstance(raw, dict):
+        # The record (sweep.json's "spec") then shows the seeds that ran, not the file's.
+        raw = {**raw, "seeds": seeds}
     try:
         return _load(raw, src, scale, overrides)
     except ConfigError as e:
+        if seeds is not None and e.key == "seeds":
+            raise ConfigError("--seeds", e.value, e.allowed, source="command line") from None
         raise (e if e.source else e.with_source(src)) from None
 
 

@@ -235,3 +235,18 @@ def test_dry_run_estimate_follows_its_formula(tmp_path):
         assert estimate_seconds(cfg, T, *times[cfg.method]) * len(b.seeds) == pytest.approx(b.seconds)
     by = {b.method: b.seconds for b in budgets}
     assert by["cher"] > by["her"]
+
+
+def test_seeds_option_replaces_the_spec_seeds_and_is_recorded(tmp_path, capsys):
+    from cher_sweep.storage import sweep_record
+    p = write(tmp_path, "name: t\nscale: smoke\ngrid: {method: [her, cher]}\nseeds: 5\n")
+    assert run.parse_seeds("3") == 3 and run.parse_seeds("4,7") == [4, 7] and run.parse_seeds(None) is None
+    spec = load_spec(p, seeds=run.parse_seeds("3"))
+    assert spec.seeds == [0, 1, 2] and len(spec.trials()) == 6
+    assert sweep_record(spec)["spec"]["seeds"] == 3          # sweep.json shows the seeds that ran
+    assert load_spec(p, seeds=[4, 7]).seeds == [4, 7]
+    assert load_spec(p).seeds == [0, 1, 2, 3, 4]
+    for bad, msg in (("x", "--seeds: got 'x'"), ("0", "--seeds: got 0"), ("2,2", "--seeds: got [2, 2]")):
+        assert run.main([str(p), "--dry-run", "--seeds", bad]) == 2
+        err = capsys.readouterr().err.strip()
+        assert err.startswith("error: command line: " + msg) and len(err.splitlines()) == 1, err

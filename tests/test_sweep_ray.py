@@ -152,6 +152,21 @@ def test_smoke_spec_end_to_end(ray_start_2_cpus, tmp_path, capsys):
         assert len(list(d.glob("checkpoint_*"))) <= 2  # keep the last few
     assert methods == {("ddpg", ""), ("her", ""), ("herebp", ""), ("cher", "authors"), ("cher", "paper")}
 
+    # The committable copy (reports/data): no checkpoints or Tune state, and the same tables as the original.
+    from analysis import __main__ as analysis_cli
+    from analysis.export import main as export
+    assert export([str(exp), "--to", str(tmp_path / "data"), "--snapshots"]) == 0
+    copy = tmp_path / "data" / "smoke"
+    assert not list(copy.rglob("checkpoint_*")) and not list(copy.glob("experiment_state-*"))
+    assert list(copy.rglob("selection_snapshots/epoch_002.npz"))
+    for src, out in ((exp, "from_sweep"), (copy, "from_copy")):
+        assert analysis_cli.main([str(src), "--out", str(tmp_path / out), "--tables-only", "--quiet"]) == 0
+    made = sorted(p.relative_to(tmp_path / "from_sweep") for p in (tmp_path / "from_sweep").rglob("*") if p.is_file())
+    assert made and made == sorted(p.relative_to(tmp_path / "from_copy")
+                                   for p in (tmp_path / "from_copy").rglob("*") if p.is_file())
+    for rel in made:
+        assert (tmp_path / "from_sweep" / rel).read_bytes() == (tmp_path / "from_copy" / rel).read_bytes(), rel
+
 
 @pytest.mark.parametrize("every, fail_at, epochs", [(1, 2, 4), (2, 4, 5)])
 def test_failing_trial_resumes_from_checkpoint(ray_start_2_cpus, tmp_path, every, fail_at, epochs):
