@@ -325,8 +325,9 @@ def _normalise(df: pd.DataFrame) -> pd.DataFrame:
 
 
 def _extra_config_columns(sweeps: list[Sweep], df: pd.DataFrame) -> pd.DataFrame | None:
-    """Config keys (from provenance.json's train_configs) that differ between runs agreeing on every
-    CONFIG_COLUMNS value: without them such runs would wrongly be pooled as seeds of one config."""
+    """Config keys (from provenance.json's train_configs, other than CONFIG_COLUMNS) that differ between
+    runs of one sweep, env and method: without them runs agreeing on every CONFIG_COLUMNS value would
+    wrongly be pooled as seeds of one config."""
     rows = []
     for s in sweeps:
         for tdir, p in s.provenance.items():
@@ -343,8 +344,12 @@ def _extra_config_columns(sweeps: list[Sweep], df: pd.DataFrame) -> pd.DataFrame
                     rows.append(({"trial_dir": tdir, "seed": seed_i}, flat))
     if not rows:
         return None
-    runs = df.drop_duplicates(list(RUN_COLUMNS))[list(RUN_COLUMNS) + list(CONFIG_COLUMNS)]
-    key_of = {(r.trial_dir, int(r.seed)): tuple(getattr(r, c) for c in CONFIG_COLUMNS) for r in runs.itertuples()}
+    # Grouped by sweep, env and method, not by every CONFIG_COLUMNS value: a switch that also moves a
+    # derived column (cher.select_normalizer changes the sampler calls per epoch, so the per-call η)
+    # must still show as itself, not as that column.
+    group_cols = ("sweep", "env", "method")
+    runs = df.drop_duplicates(list(RUN_COLUMNS))[list(RUN_COLUMNS) + list(group_cols)]
+    key_of = {(r.trial_dir, int(r.seed)): tuple(getattr(r, c) for c in group_cols) for r in runs.itertuples()}
     by_group: dict[tuple, list[dict]] = {}
     for run, flat in rows:
         k = key_of.get((run["trial_dir"], run["seed"]))

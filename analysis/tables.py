@@ -176,7 +176,10 @@ def config_curves(df: pd.DataFrame, metric: str = M.TEST_SUCCESS,
 
 
 def _label(curves: list[ConfigCurve], cols: Sequence[str]) -> None:
-    factor_cols = [c for c in cols if c not in ("sweep", "env", "method")]
+    # η last: under the per-epoch form it follows from the budget and the switches before it (λ's
+    # growth per epoch, the sampler calls that cher.select_normalizer adds), so it labels a
+    # configuration only when nothing else tells it apart.
+    factor_cols = [c for c in cols if c not in ("sweep", "env", "method", "eta")] + (["eta"] if "eta" in cols else [])
     by: dict[tuple, list[ConfigCurve]] = {}
     for c in curves:
         by.setdefault((c.sweep, c.env, c.method), []).append(c)
@@ -199,11 +202,26 @@ def _label(curves: list[ConfigCurve], cols: Sequence[str]) -> None:
             if len(after) > len(before):
                 kept.append(f)
         vs[:] = [f for f in factor_cols if f in kept]
+    # A factor where most configurations share one value (one switch at a time from a base, as in
+    # cher_variants) is named only where a configuration departs from that value.
+    usual: dict[tuple, dict[str, str]] = {}
+    for (sw, m), vs in varying.items():
+        cs = {id(c): c for c in curves if c.sweep == sw and c.method == m}.values()
+        n = len({(c.env, tuple(fmt_value(c.key[f]) for f in vs)) for c in cs})
+        for f in vs:
+            counts = pd.Series([fmt_value(c.key[f]) for c in cs]).value_counts()
+            if counts.iloc[0] * 2 > len(cs) and n > 2:
+                usual.setdefault((sw, m), {})[f] = str(counts.index[0])
     for c in curves:
         fs = [f for f in factor_cols if f in varying[(c.sweep, c.method)]]
         c.factors = {f: c.key[f] for f in fs}
+        base = usual.get((c.sweep, c.method), {})
+        shown = [f for f in fs if base.get(f) != fmt_value(c.key[f])]
+        if fs and not shown:  # the base configuration itself: named by its first factor
+            shown = fs[:1]
         name = METHOD_NAMES.get(c.method, c.method)
-        c.label = name + ("" if not fs else " " + ", ".join(f"{FACTOR_NAMES.get(f, f.split('.')[-1])}={fmt_value(c.key[f])}" for f in fs))
+        c.label = name + ("" if not shown else " " + ", ".join(
+            f"{FACTOR_NAMES.get(f, f.split('.')[-1])}={fmt_value(c.key[f])}" for f in shown))
 
 
 def env_rank(env: str) -> int:
