@@ -250,15 +250,30 @@ def decide_claim(claim: Claim, results, curves: Sequence[tables.ConfigCurve], rn
     return Decided(claim, verdict(results_, claim.combine), f"{len(out)} checks: {counts}", ran, out)
 
 
+def compute(results) -> list[tuple[str, int, int, float]]:
+    """Per sweep: trials, runs and core-hours of training (each run's last ``time_s``: its learner's
+    wall time on one CPU; Ray's start-up and checkpoint writes between epochs are not in it)."""
+    df = results.frame
+    out = []
+    for s in results.sweeps:
+        d = df[df["sweep"] == s.name]
+        last = d.groupby(["trial_dir", "seed"])[M.TIME_S].max()
+        out.append((s.name, int(d["trial_dir"].nunique()), len(last), float(last.sum()) / 3600))
+    return out
+
+
 def decide_all(data: Sequence[str | Path], reps: int = 2000, claims: Sequence[Claim] = CLAIMS) -> list[Decided]:
-    results = load_sweeps(data)
+    return decide_results(load_sweeps(data), reps, claims)
+
+
+def decide_results(results, reps: int = 2000, claims: Sequence[Claim] = CLAIMS) -> list[Decided]:
     curves = tables.config_curves(results.frame, M.TEST_SUCCESS, results.config_columns)
     rng = np.random.default_rng(0)
     # One child stream per claim: adding a sweep or a claim leaves the others' numbers as they were.
     return [decide_claim(c, results, curves, r, reps) for c, r in zip(claims, rng.spawn(len(claims)))]
 
 
-def markdown(decided: Sequence[Decided]) -> str:
+def markdown(decided: Sequence[Decided], results=None) -> str:
     rows = ["| claim | what we ran | verdict | why |", "|---|---|---|---|"]
     for d in decided:
         rows.append(f"| {d.claim.figure}: {d.claim.text} | {d.ran or '—'} | **{d.verdict}** | {d.why} |")
@@ -268,6 +283,9 @@ def markdown(decided: Sequence[Decided]) -> str:
         for o in d.outcomes:
             rows.append(f"| {d.claim.figure} | {o.measure} | {o.x} | {o.y or '—'} | {o.expect} | {o.numbers} | "
                         f"{o.result} |")
+    if results is not None:
+        rows += ["", "| sweep | trials | runs | core-hours of training |", "|---|---|---|---|"]
+        rows += [f"| {name} | {t} | {r} | {h:.2f} |" for name, t, r, h in compute(results)]
     return "\n".join(rows) + "\n"
 
 
@@ -286,7 +304,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--bootstrap", type=int, default=2000, help="bootstrap replicates (default 2000)")
     a = p.parse_args(argv)
     try:
-        block = markdown(decide_all(a.data, a.bootstrap))
+        results = load_sweeps(a.data)
+        block = markdown(decide_results(results, a.bootstrap), results)
         if a.readme is None:
             print(block, end="")
             return 0

@@ -27,3 +27,4 @@ for row in "${ROWS[@]}"; do
   "$PY" -m analysis.export "$STORAGE/$spec" --to reports/data "${snaps[@]}"
   "$PY" -m analysis "reports/data/$spec" --out reports --quiet
 done
+"$PY" -m analysis.claims reports/data --readme reports/README.md
