@@ -1,5 +1,6 @@
 """Shared fixtures: a 2-CPU local Ray on loopback for the `ray` tests; helpers for the processes
-those tests start (ended by PID, never by name)."""
+those tests start (ended by PID, never by name); and the comparisons of learner histories and
+states that the restore and determinism tests share (``untimed``, ``assert_same``)."""
 
 from __future__ import annotations
 
@@ -9,7 +10,43 @@ import subprocess
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
+import torch
+
+from cher_sweep import metrics as M
+
+# Wall-clock metrics: they differ between any two runs, so equality checks leave them out.
+TIMING = {M.TIME_S, M.EPOCH_TIME_S, M.STEPS_PER_S, M.SELECT_TIME_S}
+
+
+def untimed(history):
+    """Per-epoch metric dicts without the wall-clock ones."""
+    return [{k: v for k, v in h.items() if k not in TIMING} for h in history]
+
+
+def assert_same(a, b, where="state"):
+    """Exact deep equality of learner states (dicts, lists, tensors and arrays bit for bit, NaN equal
+    to NaN); dict keys that are wall-clock counters (TIMING) are skipped."""
+    if isinstance(a, dict):
+        assert isinstance(b, dict) and set(a) == set(b), f"{where}: keys {sorted(set(a) ^ set(b))}"
+        for k in a:
+            if k not in TIMING:
+                assert_same(a[k], b[k], f"{where}.{k}")
+    elif isinstance(a, (list, tuple)):
+        assert isinstance(b, (list, tuple)) and len(a) == len(b), where
+        for i, (x, y) in enumerate(zip(a, b)):
+            assert_same(x, y, f"{where}[{i}]")
+    elif isinstance(a, torch.Tensor):
+        assert isinstance(b, torch.Tensor) and torch.equal(a, b), where
+    elif isinstance(a, np.ndarray):
+        assert isinstance(b, np.ndarray) and a.dtype == b.dtype, where
+        np.testing.assert_array_equal(a, b, err_msg=where)
+    elif isinstance(a, float) and np.isnan(a):
+        assert isinstance(b, float) and np.isnan(b), where
+    else:
+        assert a == b, f"{where}: {a!r} != {b!r}"
+
 
 # Keep every Ray these tests start on 127.0.0.1 (by default it listens on all interfaces).
 os.environ.setdefault("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "0")

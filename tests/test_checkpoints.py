@@ -16,8 +16,8 @@ from cher_sweep import metrics as M
 from cher_sweep.config import TrainConfig
 from cher_sweep.replay import ReplayBuffers
 from cher_sweep.train import Learner, run_training, train_epoch
+from conftest import TIMING, assert_same, untimed  # noqa: E402
 
-TIMING = {M.TIME_S, M.EPOCH_TIME_S, M.STEPS_PER_S, M.SELECT_TIME_S}
 DIMS = {"o": 2, "ag": 3, "g": 3, "u": 1}
 
 
@@ -26,28 +26,6 @@ def tiny(**kw) -> TrainConfig:
          "workers": 2, "method": "her"}
     d.update(kw)
     return TrainConfig.from_dict(d)
-
-
-def untimed(history):
-    return [{k: v for k, v in h.items() if k not in TIMING} for h in history]
-
-
-def assert_same(a, b, where="state"):
-    """Recursive exact equality of learner states (dicts, lists, arrays, tensors, scalars)."""
-    if isinstance(a, dict):
-        assert isinstance(b, dict) and set(a) == set(b), where
-        for k in set(a) - TIMING:  # wall-clock counters differ between any two runs
-            assert_same(a[k], b[k], f"{where}.{k}")
-    elif isinstance(a, (list, tuple)):
-        assert len(a) == len(b), where
-        for i, (x, y) in enumerate(zip(a, b)):
-            assert_same(x, y, f"{where}[{i}]")
-    elif isinstance(a, torch.Tensor):
-        assert torch.equal(a, b), where
-    elif isinstance(a, np.ndarray):
-        assert a.dtype == b.dtype and np.array_equal(a, b), where
-    else:
-        assert a == b, where
 
 
 def episode_bytes(buf: ReplayBuffers) -> int:

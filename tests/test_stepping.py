@@ -16,8 +16,8 @@ from cher_sweep.envs import make_env
 from cher_sweep.rollout import MAX_REGENERATIONS, Rollouts
 from cher_sweep.stepping import GymnasiumStepper, MujocoStepper, make_stepper
 from cher_sweep.train import Learner, main
+from conftest import TIMING
 
-TIMING = {M.TIME_S, M.EPOCH_TIME_S, M.STEPS_PER_S, M.SELECT_TIME_S}
 
 
 def twin_steppers(env_id: str, seeds: list[int]):

@@ -8,18 +8,14 @@ import pytest
 from cher_sweep import metrics as M
 from cher_sweep.config import TrainConfig
 from cher_sweep.train import TrainingError, run_training
+from conftest import untimed
 
-TIMING = {M.TIME_S, M.EPOCH_TIME_S, M.STEPS_PER_S, M.SELECT_TIME_S}
 
 
 def tiny(**kw):
     d = {"env": "FetchReach-v4", "scale": "smoke", "epochs": 3, "cycles": 2, "batches": 3, "test_rollouts": 1}
     d.update(kw)
     return TrainConfig.from_dict(d)
-
-
-def untimed(history):
-    return [{k: v for k, v in h.items() if k not in TIMING} for h in history]
 
 
 def test_same_seed_same_curve_different_seed_different():

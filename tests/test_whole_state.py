@@ -20,8 +20,8 @@ import torch
 from cher_sweep import metrics as M
 from cher_sweep.config import TrainConfig
 from cher_sweep.train import run_training
+from conftest import TIMING, assert_same, untimed  # noqa: E402
 
-TIMING = {M.TIME_S, M.EPOCH_TIME_S, M.STEPS_PER_S, M.SELECT_TIME_S}
 METHODS = {
     "her": {"method": "her"},
     "cher_authors": {"method": "cher", "cher": {"variant": "authors"}},
@@ -30,30 +30,6 @@ METHODS = {
     "ddpg": {"method": "ddpg"},
 }
 ENVS = {"fetch": "FetchReach-v4", "hand_reach": "HandReach-v3", "hand_manipulate": "HandManipulateBlockRotateXYZ-v1"}
-
-
-def untimed(history):
-    return [{k: v for k, v in h.items() if k not in TIMING} for h in history]
-
-
-def same(a, b, path="state"):
-    """Deep equality of state dicts: tensors and arrays bit for bit, NaN equal to NaN."""
-    if isinstance(a, dict):
-        assert isinstance(b, dict) and set(a) == set(b), f"{path}: keys {sorted(set(a) ^ set(b))}"
-        for k in a:
-            same(a[k], b[k], f"{path}.{k}")
-    elif isinstance(a, (list, tuple)):
-        assert len(a) == len(b), path
-        for i, (x, y) in enumerate(zip(a, b)):
-            same(x, y, f"{path}[{i}]")
-    elif isinstance(a, torch.Tensor):
-        assert torch.equal(a, b), path
-    elif isinstance(a, np.ndarray):
-        np.testing.assert_array_equal(a, b, err_msg=path)
-    elif isinstance(a, float) and np.isnan(a):
-        assert isinstance(b, float) and np.isnan(b), path
-    else:
-        assert a == b, f"{path}: {a!r} != {b!r}"
 
 
 def untimed_state(s):
@@ -84,7 +60,7 @@ def check_restore(method, env, k=1, epochs=2, **kw):
                         report=lambda r, s: resumed.__setitem__("state", s()) if r[M.EPOCH] == epochs else None)
     assert [r[M.EPOCH] for r in rest] == list(range(k + 1, epochs + 1))
     assert untimed(rest) == untimed(full[k:])
-    same(untimed_state(resumed["state"]), untimed_state(last["state"]))
+    assert_same(untimed_state(resumed["state"]), untimed_state(last["state"]))
     return full
 
 
