@@ -104,7 +104,7 @@ CLAIMS: tuple[Claim, ...] = (
     Claim("Fig. 2a", "CHER learns faster than HER; HEREBP ≈ HER; DDPG gets there later", "fetchreach",
           "FetchReach-v4", (Check(CHER, HER, ">"), Check(HEREBP, HER, "≈"), Check(HER, DDPG, ">")),
           measures=("auc",)),  # a claim about speed: where both reach 1.0, final success cannot show it
-    Claim("Fig. 3", "CHER > HER > DDPG on the hand tasks (HandReach here)", "handreach_baselines",
+    Claim("Fig. 3", "CHER > HER > DDPG on the hand tasks (HandReach here)", "handreach",
           "HandReach-v3", (Check(CHER, HER, ">"), Check(HER, DDPG, ">")), not_run=HAND),
     Claim("Fig. 4", "λ0 = 0 degrades performance, and too large a λ0 (10) does not help", "fetchreach_lambda0",
           "FetchReach-v4", (Check(pick(method="cher", lambda0=1.0), pick(method="cher", lambda0=0.0), ">"),
