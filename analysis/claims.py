@@ -97,8 +97,9 @@ AUTHORS = pick(method="cher", cher_variant="authors", lambda_schedule="per_call_
                **{"cher.coverage_quirk": True, "cher.graph_k": 1, "cher.proximity": "distance_penalty",
                   "cher.proximity_bandwidth": "graph", "cher.relabel_all": False, "cher.select_normalizer": True,
                   "cher.self_similarity": False})
-HAND = ("no HandReach budget within about 30 core-minutes per trial is known to learn on this machine "
-        "(README \"Budgets that learn\"); it needs the paper scale on a cluster")
+HAND = ("HandReach learns nothing at budgets that fit here; its paper-shape spec (search_spaces/handreach.yaml, "
+        "15 epochs, about 45 core-min per trial) awaits a cluster or a session of its own; one HER seed: "
+        "reports/handreach_probe.txt")
 
 CLAIMS: tuple[Claim, ...] = (
     Claim("Fig. 2a", "CHER learns faster than HER; HEREBP ≈ HER; DDPG gets there later", "fetchreach",

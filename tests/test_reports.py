@@ -1,0 +1,40 @@
+"""reports/ holds committed results: every table and the claims block regenerate exactly from the
+committed data (reports/data), so no number there is typed by hand."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from analysis import __main__ as analysis_cli
+from analysis import claims as C
+from analysis.load import load_sweeps
+
+ROOT = Path(__file__).resolve().parents[1]
+REPORTS = ROOT / "reports"
+SWEEPS = sorted(p for p in (REPORTS / "data").iterdir() if p.is_dir()) if (REPORTS / "data").is_dir() else []
+GENERATED = (".md", ".csv", ".tex")
+
+
+def test_there_is_committed_data():
+    assert SWEEPS, "reports/data holds the exported sweeps behind reports/"
+
+
+@pytest.mark.parametrize("data", SWEEPS, ids=[p.name for p in SWEEPS])
+def test_committed_tables_regenerate_exactly(data, tmp_path):
+    # The same command as reports/sweeps.sh, tables only (PNG bytes depend on the font stack).
+    assert analysis_cli.main([str(data), "--out", str(tmp_path), "--tables-only", "--quiet"]) == 0
+    made = sorted(p.relative_to(tmp_path) for p in tmp_path.rglob("*") if p.suffix in GENERATED)
+    committed = sorted(p.relative_to(REPORTS) for p in (REPORTS / data.name).rglob("*") if p.suffix in GENERATED)
+    assert made and made == committed
+    for rel in made:
+        assert (tmp_path / rel).read_text() == (REPORTS / rel).read_text(), f"reports/{rel} differs from its data"
+    assert list((REPORTS / data.name).glob("curves.png")), "each sweep's curves are committed as PNG"
+
+
+def test_claims_block_regenerates_exactly():
+    readme = (REPORTS / "README.md").read_text()
+    results = load_sweeps([REPORTS / "data"])
+    block = C.markdown(C.decide_results(results), results)
+    assert C.splice(readme, block) == readme, "reports/README.md: rerun python -m analysis.claims reports/data --readme reports/README.md"
