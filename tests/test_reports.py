@@ -38,3 +38,25 @@ def test_claims_block_regenerates_exactly():
     results = load_sweeps([REPORTS / "data"])
     block = C.markdown(C.decide_results(results), results)
     assert C.splice(readme, block) == readme, "reports/README.md: rerun python -m analysis.claims reports/data --readme reports/README.md"
+
+
+def test_the_same_run_in_two_sweeps_has_the_same_curve():
+    """Reproducible across processes and sweeps: a (config, seed) trained in two committed sweeps
+    (HER, the reference of every ablation; CHER at its defaults, with and without selection
+    snapshots) has identical curves in everything but wall-clock time and the sweep's own names."""
+    import csv
+    import json
+    from collections import defaultdict
+
+    runs = defaultdict(list)
+    for prov in sorted((REPORTS / "data").glob("*/*/provenance.json")):
+        for cfg in json.loads(prov.read_text())["train_configs"].values():
+            cfg = {k: v for k, v in cfg.items() if k != "snapshot_epochs"}  # snapshots only read the state
+            runs[json.dumps(cfg, sort_keys=True)].append(prov.parent / "curves.csv")
+    skip = {"sweep", "trial_id", "group_id"}
+    repeated = [paths for paths in runs.values() if len(paths) > 1]
+    assert repeated, "no run is in two committed sweeps"
+    for paths in repeated:
+        curves = [[{k: v for k, v in r.items() if k not in skip and "time" not in k and "per_s" not in k}
+                   for r in csv.DictReader(p.open())] for p in paths]
+        assert all(c == curves[0] for c in curves[1:]), [str(p.relative_to(REPORTS)) for p in paths]
