@@ -149,7 +149,12 @@ def build_tuner(spec: SweepSpec, storage: str, max_concurrent: int | None = None
     import ray  # noqa: PLC0415
     cpus = ray.cluster_resources().get("CPU") if ray.is_initialized() else None
     components = search_components(spec, max_concurrent, cpus)
-    tune_config = tune.TuneConfig(**components, trial_dirname_creator=T.trial_dirname,
+    # reuse_actors: a trial's actor runs the next trial (Tune resets its config, working directory
+    # and log files) instead of a fresh process importing torch, MuJoCo and gymnasium-robotics again,
+    # about 5 s per trial here against trials of 20-40 s at the laptop FetchReach budget. A learner
+    # keeps nothing in module state (its generators come from its seed), so a reused actor trains
+    # the same curve as a fresh one (tests/test_reports.py compares runs repeated across sweeps).
+    tune_config = tune.TuneConfig(**components, trial_dirname_creator=T.trial_dirname, reuse_actors=True,
                                   max_concurrent_trials=None if spec.search else max_concurrent)
     old_output = os.environ.get("RAY_AIR_NEW_OUTPUT") == "0"
     run_config = tune.RunConfig(
