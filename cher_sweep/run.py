@@ -45,6 +45,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--verbose", type=int, default=1, choices=(0, 1, 2, 3),
                    help="Tune's output: 0 silent, 1 the progress table (default), 2 + each result, 3 + details")
     p.add_argument("--num-cpus", type=int, default=None, help="CPUs of the local Ray (default: all)")
+    p.add_argument("--fresh-actors", action="store_true",
+                   help="start a new process for every trial (by default a finished trial's process runs the next)")
     p.add_argument("--tracker", choices=("mlflow", "wandb"), default=None,
                    help="also log every trial to MLflow or Weights & Biases, through Tune's logger callbacks")
     p.add_argument("--tracker-uri", default=None, metavar="URI",
@@ -189,7 +191,7 @@ def main(argv: list[str] | None = None) -> int:
         else:
             S.write_sweep_json(spec, storage)
             tuner = TU.build_tuner(spec, storage, max_concurrent=a.max_concurrent, verbose=a.verbose,
-                                   callbacks=callbacks)
+                                   callbacks=callbacks, reuse_actors=not a.fresh_actors)
         results = tuner.fit()
     finally:
         if started:

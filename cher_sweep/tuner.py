@@ -141,11 +141,11 @@ def progress_reporter(spec: SweepSpec):
 
 def build_tuner(spec: SweepSpec, storage: str, max_concurrent: int | None = None,
                 extra_config: Mapping[str, Any] | None = None, verbose: int | None = None,
-                callbacks: list | None = None, trainable: Callable | None = None):
+                callbacks: list | None = None, trainable: Callable | None = None, reuse_actors: bool = True):
     """The Tuner of a sweep (see search_components); results under <storage>/<spec.name>/.
 
     callbacks: more Tune callbacks (tracker_callback); trainable: train_trial by default (tests
-    wrap it to inject failures)."""
+    wrap it to inject failures); reuse_actors: False starts a fresh process per trial."""
     import ray  # noqa: PLC0415
     cpus = ray.cluster_resources().get("CPU") if ray.is_initialized() else None
     components = search_components(spec, max_concurrent, cpus)
@@ -154,7 +154,7 @@ def build_tuner(spec: SweepSpec, storage: str, max_concurrent: int | None = None
     # about 5 s per trial here against trials of 20-40 s at the laptop FetchReach budget. A learner
     # keeps nothing in module state (its generators come from its seed), so a reused actor trains
     # the same curve as a fresh one (tests/test_reports.py compares runs repeated across sweeps).
-    tune_config = tune.TuneConfig(**components, trial_dirname_creator=T.trial_dirname, reuse_actors=True,
+    tune_config = tune.TuneConfig(**components, trial_dirname_creator=T.trial_dirname, reuse_actors=reuse_actors,
                                   max_concurrent_trials=None if spec.search else max_concurrent)
     old_output = os.environ.get("RAY_AIR_NEW_OUTPUT") == "0"
     run_config = tune.RunConfig(
