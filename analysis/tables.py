@@ -219,6 +219,8 @@ def _label(curves: list[ConfigCurve], cols: Sequence[str]) -> None:
         shown = [f for f in fs if base.get(f) != fmt_value(c.key[f])]
         if fs and not shown:  # the base configuration itself: named by its first factor
             shown = fs[:1]
+        if len(shown) > 1:  # "fixed λ=—" says nothing where another factor names the configuration
+            shown = [f for f in shown if fmt_value(c.key[f]) != DASH] or shown
         name = METHOD_NAMES.get(c.method, c.method)
         c.label = name + ("" if not shown else " " + ", ".join(
             f"{FACTOR_NAMES.get(f, f.split('.')[-1])}={fmt_value(c.key[f])}" for f in shown))
