@@ -30,7 +30,7 @@ import numpy as np  # noqa: E402
 
 from cher_sweep import metrics as M  # noqa: E402
 
-from .tables import ConfigCurve, FACTOR_NAMES, _sort_value, fmt_value  # noqa: E402
+from .tables import ConfigCurve, _sort_value  # noqa: E402
 
 METHOD_COLORS = {"ddpg": "#7f7f7f", "her": "#1f77b4", "herebp": "#ff7f0e", "cher": "#d62728"}
 METRIC_LABELS = {M.TEST_SUCCESS: "median test success rate", M.TRAIN_SUCCESS: "median train success rate"}
@@ -158,7 +158,7 @@ def fig_ablation(curves: Sequence[ConfigCurve], metric: str = M.TEST_SUCCESS, me
             cs = [c for c in cs if c.key.get("lambda_schedule") == "fixed"]
         cmap = plt.get_cmap("viridis")
         for j, c in enumerate(cs):
-            lab = ", ".join(f"{FACTOR_NAMES.get(f, f.split('.')[-1])}={fmt_value(v)}" for f, v in c.factors.items()) or c.label
+            lab = c.label.split(" ", 1)[1] if " " in c.label else c.label  # the label without its method
             _band(ax, c, cmap(0.05 + 0.85 * j / max(1, len(cs) - 1)), lab, alpha=0.12)
         for c in (c for c in curves if c.env == env and c.method == reference):
             _band(ax, c, "black", c.label, ls="--", alpha=0.06)
