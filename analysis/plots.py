@@ -156,10 +156,12 @@ def fig_ablation(curves: Sequence[ConfigCurve], metric: str = M.TEST_SUCCESS, me
             for c in (c for c in cs if c.key.get("lambda_schedule") not in ("fixed", "")):
                 _band(ax, c, "black", f"{c.label.split(' ')[0]} (curriculum)", ls=":", alpha=0.06)
             cs = [c for c in cs if c.key.get("lambda_schedule") == "fixed"]
-        cmap = plt.get_cmap("viridis")
+        # An ordered sweep of one factor reads as a ramp; many unordered switches need distinct hues.
+        tab = len(cs) > 6
+        cmap = plt.get_cmap("tab20" if tab else "viridis")
         for j, c in enumerate(cs):
             lab = c.label.split(" ", 1)[1] if " " in c.label else c.label  # the label without its method
-            _band(ax, c, cmap(0.05 + 0.85 * j / max(1, len(cs) - 1)), lab, alpha=0.12)
+            _band(ax, c, cmap(j % 20) if tab else cmap(0.05 + 0.85 * j / max(1, len(cs) - 1)), lab, alpha=0.12)
         for c in (c for c in curves if c.env == env and c.method == reference):
             _band(ax, c, "black", c.label, ls="--", alpha=0.06)
         _style(ax, env, metric, i == 0)

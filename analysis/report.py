@@ -139,7 +139,7 @@ def write_figures(a: SweepAnalysis, out: Path, metric: str = M.TEST_SUCCESS) -> 
     if a.factors:
         a.files["ablation_fig"] = plots.plot_ablation(
             a.curves, d / "ablation", metric,
-            title=f"{a.name}: CHER by {', '.join(tables.FACTOR_NAMES.get(f, f) for f in a.factors)} "
+            title=f"{a.name}: CHER by {_factor_words(a.factors)} "
                   f"(references black: HER dashed{', curriculum CHER dotted' if _has_curriculum_ref(a) else ''})")
     # Selection scatter: the first CHER run per env that saved snapshots, its first and last epoch.
     done: set[str] = set()
@@ -155,6 +155,12 @@ def write_figures(a: SweepAnalysis, out: Path, metric: str = M.TEST_SUCCESS) -> 
         a.files.setdefault("selection", []).extend(plots.plot_selection(
             snaps, d / f"selection_{env_tag}", title=f"{row['env']}: CHER selection, seed {row['seed']} "
                                                      f"({'early vs late' if len(picks) > 1 else 'one snapshot'})"))
+
+
+def _factor_words(factors: Sequence[str]) -> str:
+    if len(factors) > 3:  # cher_variants: one switch at a time; the legend names each
+        return "configuration"
+    return ", ".join(tables.FACTOR_NAMES.get(f, f) for f in factors)
 
 
 def _has_curriculum_ref(a: SweepAnalysis) -> bool:

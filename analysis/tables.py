@@ -221,6 +221,13 @@ def _label(curves: list[ConfigCurve], cols: Sequence[str]) -> None:
             shown = fs[:1]
         if len(shown) > 1:  # "fixed λ=—" says nothing where another factor names the configuration
             shown = [f for f in shown if fmt_value(c.key[f]) != DASH] or shown
+        # Stop once the factors named so far single the configuration out ("variant=paper" brings
+        # its own schedule, proximity, …).
+        peers = by[(c.sweep, c.env, c.method)]
+        for n in range(1, len(shown)):
+            if sum(all(fmt_value(o.key[f]) == fmt_value(c.key[f]) for f in shown[:n]) for o in peers) == 1:
+                shown = shown[:n]
+                break
         name = METHOD_NAMES.get(c.method, c.method)
         c.label = name + ("" if not shown else " " + ", ".join(
             f"{FACTOR_NAMES.get(f, f.split('.')[-1])}={fmt_value(c.key[f])}" for f in shown))
