@@ -118,7 +118,10 @@ def _sort_value(v: Any) -> tuple:
         return (2, 0, "")
     if isinstance(v, (int, float, np.integer, np.floating)):
         return (0, float(v), "")
-    return (1, 0, str(v))
+    try:  # extra config columns hold display strings: "7.752" < "7.153e+08" by value
+        return (0, float(str(v)), "")
+    except ValueError:
+        return (1, 0, str(v))
 
 
 def config_curves(df: pd.DataFrame, metric: str = M.TEST_SUCCESS,
