@@ -141,13 +141,6 @@ class Decided:
     outcomes: list[Outcome] = field(default_factory=list)
 
 
-def _values(c: tables.ConfigCurve, ep: int, measure: str) -> np.ndarray:
-    """(runs,) final (the window ending at ``ep``) or AUC (the mean of the curve up to ``ep``)."""
-    if measure == "final":
-        return c.final_at(ep)
-    return stats.run_auc(c.runs[:, : int(np.flatnonzero(c.epochs == ep)[0]) + 1])
-
-
 def outcome(expect: str, t: stats.PairTest) -> str:
     better = t.p_improve > 0.5
     if expect == ">":
@@ -229,7 +222,7 @@ def decide_claim(claim: Claim, results, curves: Sequence[tables.ConfigCurve], rn
                                     f"configurations (Y must be one); labels here: {', '.join(c.label for c in cs)}")
             for x in xs:
                 ep = int(min(x.epochs[-1], ys[0].epochs[-1]))
-                pairs.append((ch.expect, x, ys[0], _values(x, ep, measure), _values(ys[0], ep, measure)))
+                pairs.append((ch.expect, x, ys[0], x.measure_at(measure, ep), ys[0].measure_at(measure, ep)))
         what = "AUC" if measure == "auc" else "final"
         tests = stats.decide([(x.label, y.label, fx, fy) for _, x, y, fx, fy in pairs], rng,
                              where=f"{claim.env}, {what}", reps=reps, alpha=ALPHA) if pairs else []
@@ -239,7 +232,7 @@ def decide_claim(claim: Claim, results, curves: Sequence[tables.ConfigCurve], rn
                                f"({t.n_x} vs {t.n_y} seeds)"))
         for group in spreads:
             ep = int(min(c.epochs[-1] for c in group))
-            vals = [_values(c, ep, measure) for c in group]
+            vals = [c.measure_at(measure, ep) for c in group]
             p = float(sps.kruskal(*vals).pvalue) if len({float(v) for a in vals for v in a}) > 1 else 1.0
             meds = ", ".join(f"{c.label.split(' ', 1)[-1]}: {np.median(v):.2f}" for c, v in zip(group, vals))
             out.append(Outcome(claim, what, f"{len(group)} configurations", "", "spread",
@@ -251,7 +244,7 @@ def decide_claim(claim: Claim, results, curves: Sequence[tables.ConfigCurve], rn
     return Decided(claim, verdict(results_, claim.combine), f"{len(out)} checks: {counts}", ran, out)
 
 
-def compute(results) -> list[tuple[str, int, int, float]]:
+def core_hours(results) -> list[tuple[str, int, int, float]]:
     """Per sweep: trials, runs and core-hours of training (each run's last ``time_s``: its learner's
     wall time on one CPU; Ray's start-up and checkpoint writes between epochs are not in it)."""
     df = results.frame
@@ -286,7 +279,7 @@ def markdown(decided: Sequence[Decided], results=None) -> str:
                         f"{o.result} |")
     if results is not None:
         rows += ["", "| sweep | trials | runs | core-hours of training |", "|---|---|---|---|"]
-        rows += [f"| {name} | {t} | {r} | {h:.2f} |" for name, t, r, h in compute(results)]
+        rows += [f"| {name} | {t} | {r} | {h:.2f} |" for name, t, r, h in core_hours(results)]
     return "\n".join(rows) + "\n"
 
 

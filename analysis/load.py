@@ -380,7 +380,7 @@ def _hashable(v: Any) -> Any:
 
 
 def _display_value(v: Any) -> str:
-    if isinstance(v, float) and not isinstance(v, bool):
+    if isinstance(v, float):
         return f"{v:g}"  # 715300000.0 → 7.153e+08, as the CONFIG_COLUMNS factors print
     return "" if v is None else str(v)
 

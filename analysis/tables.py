@@ -92,6 +92,14 @@ class ConfigCurve:
         i = int(np.flatnonzero(self.epochs == epoch)[0])
         return stats.final_score(self.runs[:, : i + 1], self.final_epochs)
 
+    def auc_at(self, epoch: int) -> np.ndarray:
+        """(runs,) each run's AUC over the common epochs up to and including ``epoch``."""
+        return stats.run_auc(self.runs[:, : int(np.flatnonzero(self.epochs == epoch)[0]) + 1])
+
+    def measure_at(self, measure: str, epoch: int) -> np.ndarray:
+        """(runs,) "final" (``final_at``) or "auc" (``auc_at``) with ``epoch`` as the last epoch."""
+        return self.final_at(epoch) if measure == "final" else self.auc_at(epoch)
+
     @property
     def auc_runs(self) -> np.ndarray:
         """(runs,) each run's AUC over the common epochs (the mean of its curve)."""
@@ -209,11 +217,11 @@ def _label(curves: list[ConfigCurve], cols: Sequence[str]) -> None:
     # cher_variants) is named only where a configuration departs from that value.
     usual: dict[tuple, dict[str, str]] = {}
     for (sw, m), vs in varying.items():
-        cs = {id(c): c for c in curves if c.sweep == sw and c.method == m}.values()
-        n = len({(c.env, tuple(fmt_value(c.key[f]) for f in vs)) for c in cs})
+        cs = [c for c in curves if c.sweep == sw and c.method == m]
+        n_configs = len({(c.env, tuple(fmt_value(c.key[f]) for f in vs)) for c in cs})
         for f in vs:
             counts = pd.Series([fmt_value(c.key[f]) for c in cs]).value_counts()
-            if counts.iloc[0] * 2 > len(cs) and n > 2:
+            if counts.iloc[0] * 2 > len(cs) and n_configs > 2:
                 usual.setdefault((sw, m), {})[f] = str(counts.index[0])
     for c in curves:
         fs = [f for f in factor_cols if f in varying[(c.sweep, c.method)]]
@@ -222,8 +230,6 @@ def _label(curves: list[ConfigCurve], cols: Sequence[str]) -> None:
         shown = [f for f in fs if base.get(f) != fmt_value(c.key[f])]
         if fs and not shown:  # the base configuration itself: named by its first factor
             shown = fs[:1]
-        if len(shown) > 1:  # "fixed λ=—" says nothing where another factor names the configuration
-            shown = [f for f in shown if fmt_value(c.key[f]) != DASH] or shown
         # Stop once the factors named so far single the configuration out ("variant=paper" brings
         # its own schedule, proximity, …).
         peers = by[(c.sweep, c.env, c.method)]
@@ -494,12 +500,7 @@ def pairwise(curves: Sequence[ConfigCurve], rng: np.random.Generator, reps: int 
                 data = []
                 for x, y in pairs:
                     ep = int(min(x.epochs[-1], y.epochs[-1]))
-                    if measure == "final":
-                        fx, fy = x.final_at(ep), y.final_at(ep)
-                    else:
-                        ix, iy = (int(np.flatnonzero(c.epochs == ep)[0]) + 1 for c in (x, y))
-                        fx, fy = stats.run_auc(x.runs[:, :ix]), stats.run_auc(y.runs[:, :iy])
-                    data.append((x, y, ep, fx, fy))
+                    data.append((x, y, ep, x.measure_at(measure, ep), y.measure_at(measure, ep)))
                 k = cs[0].final_epochs
                 what = ("final" if k == 1 else f"final (mean of the last {k} epochs)") if measure == "final" else "AUC"
                 tests = stats.decide([(x.label, y.label, fx, fy) for x, y, _, fx, fy in data], rng,

@@ -64,7 +64,7 @@ def parse_seeds(text: str | None) -> int | list[int] | None:
     except ValueError:
         raise ConfigError("--seeds", text, "allowed: a count ≥ 1 (seeds 0..N-1) or a comma list of distinct "
                           "integers ≥ 0", source="command line") from None
-    return parts[0] if len(parts) == 1 and "," not in text else parts
+    return parts[0] if len(parts) == 1 else parts
 
 
 def _init_ray(address: str | None, num_cpus: int | None) -> bool:
