@@ -58,6 +58,9 @@ class ConfigCurve:
     final_epochs: int = 1  # "final" = the mean over each run's last final_epochs common epochs
     metric: str = M.TEST_SUCCESS
     dropped: list[tuple[str, int, int]] = field(default_factory=list)  # (trial_dir, seed, last epoch) left out
+    # Mean share of test goals met at reset (test/met_at_reset), the score of a policy that holds still;
+    # NaN where the runs predate that metric.
+    floor: float = math.nan
     median: np.ndarray = field(init=False)
     q25: np.ndarray = field(init=False)
     q75: np.ndarray = field(init=False)
@@ -176,10 +179,12 @@ def config_curves(df: pd.DataFrame, metric: str = M.TEST_SUCCESS,
         epochs = np.asarray(wide.columns[:n_common], dtype=int)
         last = g.groupby(["trial_dir", "seed"])[M.EPOCH].max().reindex(wide.index)
         planned = int(pd.to_numeric(g["epochs_planned"], errors="coerce").max()) if g["epochs_planned"].notna().any() else int(last.max())
+        met = g[M.TEST_MET_AT_RESET] if M.TEST_MET_AT_RESET in g.columns else pd.Series(dtype=float)
+        floor = float(met.mean()) if met.notna().any() else math.nan
         out.append(ConfigCurve(key=key, label="", factors={}, epochs=epochs, runs=vals[:, :n_common],
                                run_ids=[(str(a), int(b)) for a, b in wide.index], epochs_planned=planned,
                                n_unfinished=int((last < planned).sum()), n_repeated_seeds=n_dup,
-                               final_epochs=int(final_epochs), dropped=dropped, metric=metric))
+                               final_epochs=int(final_epochs), dropped=dropped, metric=metric, floor=floor))
     _label(out, cols)
     out.sort(key=lambda c: (c.sweep, env_rank(c.env), c.env, METHOD_ORDER.get(c.method, 9), c.method,
                             tuple(_sort_value(v) for v in c.factors.values())))
@@ -363,13 +368,18 @@ def failed_runs(df: pd.DataFrame, errored_trials: Iterable[str]) -> list[tuple[s
     return [(str(t), int(sd)) for t, sd in zip(unfinished["trial_dir"], unfinished["seed"])]
 
 
-# A success rate that never reaches this in any configuration of an env: the budget learned nothing there.
+# A success rate that never gets this far above its floor (the share of test goals met at reset, 0 where
+# unknown) in any configuration of an env: the budget learned nothing there.
 NOTHING_LEARNED_BELOW = 0.05
 
 
 def nothing_learned(curves: Sequence[ConfigCurve], below: float = NOTHING_LEARNED_BELOW) -> list[tuple[str, str, str]]:
     """(sweep, env, one line) for every env where every configuration's median curve stays below ``below``
-    at every epoch: this budget cannot compare them, so nothing there is ranked or bolded."""
+    above the floor at every epoch: this budget cannot compare them, so nothing there is ranked or bolded.
+
+    The floor is the share of test goals met at reset (``ConfigCurve.floor``): on HandReach about 0.1,
+    which a policy that holds the hand still scores without having learned to reach.
+    """
     out = []
     by: dict[tuple[str, str], list[ConfigCurve]] = {}
     for c in curves:
@@ -378,8 +388,12 @@ def nothing_learned(curves: Sequence[ConfigCurve], below: float = NOTHING_LEARNE
         if not cs[0].metric.endswith(("success_rate", "success_auc")):
             continue  # a rate in [0, 1] only: 0.05 means nothing for Q values or losses
         peaks = [float(np.nanmax(c.median)) for c in cs if c.runs.shape[1] and not np.isnan(c.median).all()]
-        if peaks and max(peaks) < below:
-            out.append((sw, env, f"{sw}: {env}: every configuration ({len(cs)}) stays below {below:g} (highest median "
+        floors = [c.floor for c in cs if not math.isnan(c.floor)]
+        floor = max(floors) if floors else 0.0
+        if peaks and max(peaks) < floor + below:
+            where = (f"within {below:g} of the {floor:.2f} that test goals met at reset give" if floors
+                     else f"below {below:g}")
+            out.append((sw, env, f"{sw}: {env}: every configuration ({len(cs)}) stays {where} (highest median "
                                  f"{max(peaks):.2f}): this budget cannot compare them; nothing is ranked"))
     return out
 

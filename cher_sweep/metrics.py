@@ -10,6 +10,9 @@ TEST_SUCCESS = "test/success_rate"  # the paper's metric: final-step success of 
 # Rewards learning faster where final scores saturate (FetchReach), e.g. as an Optuna objective.
 TEST_SUCCESS_AUC = "test/success_auc"
 TEST_MEAN_Q = "test/mean_Q"
+# Share of the test episodes whose goal is already met at reset: the score of a policy that holds still
+# (HandReach: about 0.1, its goal is the initial pose with probability 0.1). Policy-independent.
+TEST_MET_AT_RESET = "test/met_at_reset"
 TRAIN_SUCCESS = "train/success_rate"
 ENV_STEPS = "env_steps"  # training env steps so far (test steps excluded)
 TEST_ENV_STEPS = "test_env_steps"

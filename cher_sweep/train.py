@@ -126,12 +126,13 @@ class Learner:
                 raise NonFiniteError(name)
         q_all = torch.cat(q_vals)
 
-        test_success, test_q = [], []
+        test_success, test_q, test_met = [], [], []
         act_test = (lambda o, g: agent.act(o, g, with_q=True, target=cfg.ddpg.test_with_polyak))
         for _ in range(cfg.test_rollouts):
             te = self.test_rollouts.run(act_test, with_q=True)
             test_success.append(te["success"])
             test_q.append(te["mean_q"])
+            test_met.append(self.reward(te["ag"][:, 0], te["g"][:, 0]) == 0)
             self.counters[M.TEST_ENV_STEPS] += cfg.n_envs * self.T
         epoch_s = time.perf_counter() - t0
         self.counters[M.TIME_S] += epoch_s
@@ -144,6 +145,7 @@ class Learner:
             M.TEST_SUCCESS_AUC: self.test_success_sum / self.epoch,
             M.TRAIN_SUCCESS: float(np.mean(train_success)),
             M.TEST_MEAN_Q: float(np.mean(test_q)),
+            M.TEST_MET_AT_RESET: float(np.mean(test_met)),
             **self.counters,
             M.EPOCH_TIME_S: epoch_s,
             M.STEPS_PER_S: cfg.cycles * cfg.n_envs * self.T / epoch_s,
@@ -245,7 +247,8 @@ def run_training(cfg: TrainConfig, report: Report | None = None, restore: dict |
 
 
 def _fmt(res: dict) -> str:
-    return (f"epoch {res[M.EPOCH]:3d}  test {res[M.TEST_SUCCESS]:.3f}  train {res[M.TRAIN_SUCCESS]:.3f}  "
+    return (f"epoch {res[M.EPOCH]:3d}  test {res[M.TEST_SUCCESS]:.3f} (met at reset {res[M.TEST_MET_AT_RESET]:.3f})  "
+            f"train {res[M.TRAIN_SUCCESS]:.3f}  "
             f"env_steps {res[M.ENV_STEPS]:8d}  grad_steps {res[M.GRAD_STEPS]:6d}  "
             f"time {res[M.TIME_S]:7.1f}s  {res[M.STEPS_PER_S]:6.0f} steps/s")
 

@@ -12,6 +12,7 @@ import pytest
 from scipy import stats as sps
 
 from analysis import load_sweeps, stats
+from cher_sweep import metrics as M
 from analysis.__main__ import main
 from analysis.plots import fig_ablation, fig_curves
 from analysis.report import analyse
@@ -110,6 +111,28 @@ def test_nothing_learned_is_one_line_and_nothing_is_ranked(tmp_path, capsys):
     assert out.count("this budget cannot compare them") >= 1
     hand_rows = [ln for ln in out.splitlines() if ln.startswith("| HandReach-v3 |")]
     assert hand_rows and not any("**" in ln for ln in hand_rows)
+
+
+def _hand_at_floor(cfg, seed, epoch):  # the hand env scores its floor (0.10) plus a little; FetchReach learns
+    if cfg["env"].startswith("Hand"):
+        return 0.1 + 0.02 * (seed % 2)
+    return min(1.0, 0.1 * epoch + 0.01 * seed)
+
+
+def test_nothing_learned_counts_from_the_floor_of_goals_met_at_reset(tmp_path):
+    sw = make_sweep(tmp_path / "r", "base", paper_like(("FetchReach-v4", "HandReach-v3"), ("her", "cher")),
+                    epochs=5, curve=_hand_at_floor)
+    df = load_sweeps(sw).frame
+    assert nothing_learned(config_curves(df)) == []  # 0.10 is above 0.05 when the floor is unknown
+    df[M.TEST_MET_AT_RESET] = np.where(df["env"] == "HandReach-v3", 0.1, 0.0)
+    curves = config_curves(df)
+    assert {c.env: c.floor for c in curves} == {"FetchReach-v4": 0.0, "HandReach-v3": pytest.approx(0.1)}
+    flat = nothing_learned(curves)
+    assert [env for _, env, _ in flat] == ["HandReach-v3"]
+    assert "within 0.05 of the 0.10 that test goals met at reset give (highest median 0.10)" in flat[0][2]
+    # A configuration that climbs well above the floor makes the env comparable again.
+    df.loc[(df["env"] == "HandReach-v3") & (df["method"] == "cher"), M.TEST_SUCCESS] += 0.2 * df[M.EPOCH] / 5
+    assert nothing_learned(config_curves(df)) == []
 
 
 def test_every_pair_of_methods_on_final_and_auc_holm_per_family(tmp_path):
