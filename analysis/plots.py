@@ -30,7 +30,7 @@ import numpy as np  # noqa: E402
 
 from cher_sweep import metrics as M  # noqa: E402
 
-from .tables import ConfigCurve, _sort_value  # noqa: E402
+from .tables import FLOOR_SHOWN, ConfigCurve, _sort_value, env_floor  # noqa: E402
 
 METHOD_COLORS = {"ddpg": "#7f7f7f", "her": "#1f77b4", "herebp": "#ff7f0e", "cher": "#d62728"}
 METRIC_LABELS = {M.TEST_SUCCESS: "median test success rate", M.TRAIN_SUCCESS: "median train success rate"}
@@ -84,8 +84,11 @@ def _band(ax, c: ConfigCurve, color, label: str, ls: str = "-", alpha: float = 0
     ax.fill_between(c.epochs, c.q25, c.q75, color=color, alpha=alpha, lw=0)
 
 
-def _style(ax, env: str, metric: str, first: bool) -> None:
+def _style(ax, env: str, metric: str, first: bool, floor: float = math.nan) -> None:
     ax.set_title(env, fontsize=10)
+    if metric == M.TEST_SUCCESS and floor >= FLOOR_SHOWN:
+        # HandReach: a policy that holds still scores this; read the curves against it.
+        ax.axhline(floor, color="grey", lw=0.9, ls="-.", label="goals met at reset")
     ax.set_xlabel("epoch")
     if first:
         ax.set_ylabel(METRIC_LABELS.get(metric, metric))
@@ -132,7 +135,7 @@ def fig_curves(curves: Sequence[ConfigCurve], metric: str = M.TEST_SUCCESS, titl
         for c in (c for c in curves if c.env == env):
             n = f" (n={len(c.runs)})" if len(c.runs) != 5 else ""
             _band(ax, c, colors[c.label], c.label + n if len(envs) == 1 else c.label)
-        _style(ax, env, metric, i == 0)
+        _style(ax, env, metric, i == 0, env_floor(curves, env))
     return _finish_panels(fig, axes, title)
 
 
@@ -164,7 +167,7 @@ def fig_ablation(curves: Sequence[ConfigCurve], metric: str = M.TEST_SUCCESS, me
             _band(ax, c, cmap(j % 20) if tab else cmap(0.05 + 0.85 * j / max(1, len(cs) - 1)), lab, alpha=0.12)
         for c in (c for c in curves if c.env == env and c.method == reference):
             _band(ax, c, "black", c.label, ls="--", alpha=0.06)
-        _style(ax, env, metric, i == 0)
+        _style(ax, env, metric, i == 0, env_floor(curves, env))
     return _finish_panels(fig, axes, title)
 
 

@@ -398,6 +398,27 @@ def nothing_learned(curves: Sequence[ConfigCurve], below: float = NOTHING_LEARNE
     return out
 
 
+# Floors from this share up are worth a line and a line in the figures (HandReach: 0.10; Fetch: 0).
+FLOOR_SHOWN = 0.01
+
+
+def env_floor(curves: Sequence[ConfigCurve], env: str) -> float:
+    """The highest known floor (``ConfigCurve.floor``) among ``env``'s configurations; NaN if none is known."""
+    floors = [c.floor for c in curves if c.env == env and not math.isnan(c.floor)]
+    return max(floors) if floors else math.nan
+
+
+def floor_lines(curves: Sequence[ConfigCurve]) -> list[str]:
+    """One line per (sweep, env) whose floor is at least FLOOR_SHOWN, so a reader does not take it for learning."""
+    out = []
+    for sw, env in dict.fromkeys((c.sweep, c.env) for c in curves):
+        f = env_floor([c for c in curves if c.sweep == sw], env)
+        if f >= FLOOR_SHOWN:
+            out.append(f"{sw}: {env}: {f:.2f} of the test goals are met at reset (test/met_at_reset), so a policy "
+                       f"that holds still scores about {f:.2f}; read success against that floor")
+    return out
+
+
 # --------------------------------------------------------------------------------------
 # statistics tables
 

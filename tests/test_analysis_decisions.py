@@ -17,7 +17,7 @@ from analysis.__main__ import main
 from analysis.plots import fig_ablation, fig_curves
 from analysis.report import analyse
 from analysis.synthetic import TrialSpec, make_sweep, paper_like
-from analysis.tables import config_curves, failed_runs, nothing_learned, pairwise, references, summarize
+from analysis.tables import config_curves, failed_runs, floor_lines, nothing_learned, pairwise, references, summarize
 
 HAND = ("HandReach-v3", "HandManipulateBlockRotateXYZ-v1", "HandManipulateEggFull-v1", "HandManipulatePenRotate-v1")
 
@@ -130,6 +130,11 @@ def test_nothing_learned_counts_from_the_floor_of_goals_met_at_reset(tmp_path):
     flat = nothing_learned(curves)
     assert [env for _, env, _ in flat] == ["HandReach-v3"]
     assert "within 0.05 of the 0.10 that test goals met at reset give (highest median 0.10)" in flat[0][2]
+    assert floor_lines(curves) == ["base: HandReach-v3: 0.10 of the test goals are met at reset (test/met_at_reset), "
+                                   "so a policy that holds still scores about 0.10; read success against that floor"]
+    fig = fig_curves(curves)
+    drawn = {ax.get_title(): [ln.get_label() for ln in ax.get_lines()] for ax in fig.axes if ax.get_title()}
+    assert "goals met at reset" in drawn["HandReach-v3"] and "goals met at reset" not in drawn["FetchReach-v4"]
     # A configuration that climbs well above the floor makes the env comparable again.
     df.loc[(df["env"] == "HandReach-v3") & (df["method"] == "cher"), M.TEST_SUCCESS] += 0.2 * df[M.EPOCH] / 5
     assert nothing_learned(config_curves(df)) == []
