@@ -506,6 +506,24 @@ def flatten(d: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
     return out
 
 
+def parse_sets(sets: list[str], source: str = "--set") -> dict[str, Any]:
+    """['cher.lambda0=0.5', 'epochs=3'] → {'cher.lambda0': 0.5, 'epochs': 3} (flat, dotted); values parsed
+    as YAML. A malformed pair is a ConfigError naming ``source``."""
+    import yaml
+
+    flat: dict[str, Any] = {}
+    for kv in sets:
+        if "=" not in kv:
+            raise ConfigError(kv, kv, "expected KEY=VALUE", source=source)
+        k, v = kv.split("=", 1)
+        k = k.strip()
+        try:
+            flat[k] = yaml.safe_load(v)
+        except yaml.YAMLError:
+            raise ConfigError(k, v, "the value must parse as YAML", source=source) from None
+    return flat
+
+
 def unflatten(d: Mapping[str, Any]) -> dict[str, Any]:
     """{'cher.lambda0': 1} → {'cher': {'lambda0': 1}}; nested dicts pass through."""
     out: dict[str, Any] = {}

@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from .config import ConfigError, TrainConfig, unflatten
+from .config import ConfigError, TrainConfig, parse_sets, unflatten
 from .envs import RewardFn, check_env_id, make_env
 from .seeding import int_seeds
 
@@ -61,21 +61,14 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="a budget key (workers, rollouts_per_worker, test_rollouts), dotted; value parsed as YAML")
     a = p.parse_args(argv)
-    import yaml
-
     d: dict[str, Any] = {"env": a.env, "scale": a.scale}
     if a.epochs is not None:
         d["epochs"] = a.epochs
-    for kv in a.set:
-        if "=" not in kv:
-            print(f"error: --set {kv!r}: expected KEY=VALUE", file=sys.stderr)
-            return 2
-        k, v = kv.split("=", 1)
-        d[k] = yaml.safe_load(v)
     if a.seeds < 1:
         print(f"error: --seeds {a.seeds}: allowed: a count ≥ 1", file=sys.stderr)
         return 2
     try:
+        d.update(parse_sets(a.set))
         base = TrainConfig.from_dict(unflatten(d), source="command line")
         check_env_id(base.env)
     except ConfigError as e:

@@ -53,6 +53,7 @@ import yaml
 
 from . import metrics as M
 from .config import ConfigError, TrainConfig, _deep_merge, flatten, unflatten
+from .config import parse_sets as config_parse_sets
 from .seed_groups import SPREAD_METRICS
 
 
@@ -172,19 +173,11 @@ def _err(key: str, value: Any, allowed: str) -> ConfigError:
 
 
 def parse_sets(sets: list[str]) -> dict[str, Any]:
-    """['cher.lambda0=0.5', 'epochs=3'] → nested dict; values parsed as YAML."""
-    flat: dict[str, Any] = {}
-    for kv in sets:
-        if "=" not in kv:
-            raise ConfigError(kv, kv, "expected KEY=VALUE", source="--set")
-        k, v = kv.split("=", 1)
-        k = k.strip()
-        try:
-            flat[k] = yaml.safe_load(v)
-        except yaml.YAMLError:
-            raise ConfigError(k, v, "the value must parse as YAML", source="--set") from None
+    """['cher.lambda0=0.5', 'epochs=3'] → nested dict; values parsed as YAML; the spec's own keys refused."""
+    flat = config_parse_sets(sets)
+    for k, v in flat.items():
         if k in RESERVED:
-            raise ConfigError(k, flat[k], f"not a --set key; use the spec's `{RESERVED[k]}` "
+            raise ConfigError(k, v, f"not a --set key; use the spec's `{RESERVED[k]}` "
                               + ("or --scale" if k == "scale" else "list"), source="--set")
     return unflatten(flat)
 

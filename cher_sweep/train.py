@@ -21,7 +21,7 @@ import numpy as np
 import torch
 
 from . import metrics as M
-from .config import ConfigError, TrainConfig
+from .config import ConfigError, TrainConfig, parse_sets, unflatten
 from .ddpg import DDPG, NonFiniteError, exploration_actions
 from .envs import RewardFn, env_spec, make_env, rng_state, set_rng_state
 from .replay import ReplayBuffers
@@ -267,21 +267,13 @@ def main(argv: list[str] | None = None) -> int:
                    help="any config key, dotted (e.g. cher.lambda0=0.5); value parsed as YAML")
     p.add_argument("--json", action="store_true", help="one JSON object per epoch")
     a = p.parse_args(argv)
-    import yaml
-
-    from .config import unflatten
     d: dict[str, Any] = {"env": a.env, "method": a.method, "scale": a.scale, "seed": a.seed, "device": a.device}
     for k in ("epochs", "cycles", "workers"):
         if getattr(a, k) is not None:
             d[k] = getattr(a, k)
-    for kv in a.set:
-        if "=" not in kv:
-            print(f"error: --set {kv!r}: expected KEY=VALUE", file=sys.stderr)
-            return 2
-        k, v = kv.split("=", 1)
-        d[k] = yaml.safe_load(v)
     try:
         from .envs import check_env_id
+        d.update(parse_sets(a.set))
         cfg = TrainConfig.from_dict(unflatten(d), source="command line")
         check_env_id(cfg.env)
     except ConfigError as e:

@@ -50,3 +50,5 @@ def test_cli_prints_one_row_per_seed_and_rejects_bad_input(capsys):
     assert main(["--env", "HandRech-v3"]) == 2
     assert "env" in capsys.readouterr().err
     assert main(["--seeds", "0"]) == 2
+    assert main(["--set", "test_rollouts=[1"]) == 2
+    assert "test_rollouts: got '[1'; the value must parse as YAML" in capsys.readouterr().err

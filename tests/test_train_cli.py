@@ -40,3 +40,10 @@ def test_json_lines_carry_every_metric_of_metrics_py():
         assert all(math.isfinite(r[k]) for k in want - CHER_ONLY), r
     assert rows[1][M.ENV_STEPS] == 2 * rows[0][M.ENV_STEPS] == 2 * 1 * 2 * 50
     assert set(M.PRINT_COLUMNS) <= set(rows[0])
+
+
+def test_bad_set_is_one_line_without_traceback():
+    p = subprocess.run([sys.executable, "-m", "cher_sweep.train", "--set", "cher.lambda0=[1"],
+                       capture_output=True, text=True)
+    assert p.returncode == 2 and "Traceback" not in p.stderr
+    assert p.stderr.strip().splitlines()[-1] == "error: --set: cher.lambda0: got '[1'; the value must parse as YAML"
