@@ -74,10 +74,15 @@ def per_step_us(env_id: str, n_steps: int, repeats: int) -> tuple[float, float, 
     return statistics.median(g_us), statistics.median(m_us), statistics.median(p_us)
 
 
+# The budget this bench has always timed (the hand envs' laptop preset before HandReach's was calibrated):
+# keeps its numbers comparable across commits and an epoch a few seconds long.
+OLD_LAPTOP_HAND_REACH = {"epochs": 10, "cycles": 10, "batches": 40, "workers": 2, "test_rollouts": 5}
+
+
 def backend_epochs(repeats: int) -> tuple[float, float]:
     """Median epoch seconds of a laptop HandReach HER run, gymnasium vs mujoco backend, alternating."""
     learners = {b: Learner(TrainConfig.from_dict({"env": "HandReach-v3", "scale": "laptop", "env_backend": b,
-                                                  "epochs": 1 + repeats}))
+                                                  **OLD_LAPTOP_HAND_REACH, "epochs": 1 + repeats}))
                 for b in ("gymnasium", "mujoco")}
     times: dict[str, list[float]] = {b: [] for b in learners}
     for L in learners.values():

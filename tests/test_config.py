@@ -19,10 +19,11 @@ def test_ddpg_method_has_no_relabelling():
     assert TrainConfig.from_dict({"method": "ddpg"}).future_p == 0.0
 
 
+@pytest.mark.parametrize("env", ["HandReach-v3", "HandManipulatePenRotate-v1", "FetchReach-v4"])
 @pytest.mark.parametrize("scale", ["paper", "laptop", "smoke"])
-def test_scale_presets_change_budgets_only(scale):
-    base = TrainConfig.from_dict({"env": "HandReach-v3", "scale": "paper"}).to_dict()
-    other = TrainConfig.from_dict({"env": "HandReach-v3", "scale": scale}).to_dict()
+def test_scale_presets_change_budgets_only(scale, env):
+    base = TrainConfig.from_dict({"env": env, "scale": "paper"}).to_dict()
+    other = TrainConfig.from_dict({"env": env, "scale": scale}).to_dict()
     budget_keys = {k for fam in SCALE_PRESETS[scale].values() for k in fam} | {"scale"}
     changed = {k for k in base if base[k] != other[k]}
     # The per-call η is derived from the budget (cher.eta_form: per_epoch) so that λ's growth per

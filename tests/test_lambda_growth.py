@@ -24,7 +24,8 @@ def _lambdas(cfg: TrainConfig) -> tuple[float, float]:
     through real select() calls in the loop's order (B2, B4)."""
     sel = make_selector(cfg, 50)
     rng = np.random.default_rng(0)
-    c = _cands(rng, 1)  # λ does not depend on the number of workers: one keeps thousands of calls cheap
+    dg = 3 if cfg.env.startswith("Fetch") else 15 if cfg.env.startswith("HandReach") else 7
+    c = _cands(rng, 1, dg=dg)  # λ does not depend on the number of workers: one keeps thousands of calls cheap
     lam = math.nan
     for epoch in (1, 2):
         sel.on_epoch_start(epoch)
@@ -40,11 +41,16 @@ def _lambdas(cfg: TrainConfig) -> tuple[float, float]:
 
 
 # The reset schedule keeps the sawtooth (λ at every epoch's last call); the others, λ epoch to epoch.
+# Envs whose laptop budget has fewer cycles than the paper's (HandReach's laptop budget is the paper's shape).
+SCALED_ENVS = ("FetchReach-v4", "HandManipulatePenRotate-v1")
+
+
+@pytest.mark.parametrize("env", SCALED_ENVS)
 @pytest.mark.parametrize("schedule, which", [("per_call_epoch_reset", 0), ("per_call", 1), ("per_episode", 1)])
-def test_lambda_per_epoch_is_the_same_at_paper_laptop_and_smoke_scale(schedule, which):
+def test_lambda_per_epoch_is_the_same_at_paper_laptop_and_smoke_scale(schedule, which, env):
     got = {}
     for scale in ("paper", "laptop", "smoke"):
-        cfg = TrainConfig.from_dict({"method": "cher", "env": "HandReach-v3", "scale": scale,
+        cfg = TrainConfig.from_dict({"method": "cher", "env": env, "scale": scale,
                                      "cher": {"lambda0": 2.0, "lambda_schedule": schedule}})
         got[scale] = _lambdas(cfg)[which]
         assert cfg.cher.lambda_growth_per_epoch == AUTHORS_LAMBDA_GROWTH_PER_EPOCH
@@ -52,15 +58,17 @@ def test_lambda_per_epoch_is_the_same_at_paper_laptop_and_smoke_scale(schedule, 
     assert got["laptop"] == pytest.approx(got["paper"], rel=1e-12)
     assert got["smoke"] == pytest.approx(got["paper"], rel=1e-12)
     # the per-call form does not survive scaling: that is what the per-epoch form is for
-    per_call = TrainConfig.from_dict({"method": "cher", "env": "HandReach-v3", "scale": "laptop",
+    per_call = TrainConfig.from_dict({"method": "cher", "env": env, "scale": "laptop",
                                       "cher": {"lambda0": 2.0, "lambda_schedule": schedule, "eta_form": "per_call"}})
     assert _lambdas(per_call)[which] < 0.9 * got["paper"]
 
 
-def test_lambda_at_the_last_sampler_call_of_epoch_1_is_the_same_at_paper_and_laptop_scale():
+@pytest.mark.parametrize("env", SCALED_ENVS)
+def test_lambda_at_the_last_sampler_call_of_epoch_1_is_the_same_at_paper_and_laptop_scale(env):
     """The issue's test, for the authors' schedule (the default)."""
-    paper, laptop = (TrainConfig.from_dict({"method": "cher", "env": "HandReach-v3", "scale": s}) for s in
+    paper, laptop = (TrainConfig.from_dict({"method": "cher", "env": env, "scale": s}) for s in
                      ("paper", "laptop"))
+    assert laptop.cycles < paper.cycles
     assert _lambdas(paper)[0] == pytest.approx(_lambdas(laptop)[0], rel=1e-12)
     assert _lambdas(laptop)[0] == pytest.approx(AUTHORS_LAMBDA_GROWTH_PER_EPOCH, rel=1e-12)
 
