@@ -294,9 +294,13 @@ SCALE_PRESETS: dict[str, dict[str, dict[str, Any]]] = {
     # laptop fetch: the calibrated budget (README "Budgets that learn"): 10 cycles in all, where HER's
     # median over 5 seeds is half-way (in [0.2, 0.8]) instead of 1.0, so learning faster shows; 50 test
     # rollouts (100 episodes) per epoch put one epoch's standard error at ≤ 0.05.
+    # laptop hand_reach: the paper's shape for 10 epochs (README "Budgets that learn"). The old budget,
+    # 2 workers x 10 cycles, learned nothing in 57 epochs; here HER's median over 5 seeds is 0.24 after 8 epochs (the first
+    # in [0.2, 0.8], IQR down to 0.19) and 0.28 after 10 (IQR 0.22-0.29), against a floor of 0.10 of test
+    # goals met at reset; 200 test episodes put one epoch's standard error at ≤ 0.035. ≈ 32 core-min.
     "laptop": {
         "fetch": {"epochs": 5, "cycles": 2, "batches": 40, "workers": 1, "test_rollouts": 50},
-        "hand_reach": {"epochs": 10, "cycles": 10, "batches": 40, "workers": 2, "test_rollouts": 5},
+        "hand_reach": {"epochs": 10, "cycles": 50, "batches": 40, "workers": 20, "test_rollouts": 10},
         "hand_manipulate": {"epochs": 10, "cycles": 10, "batches": 40, "workers": 2, "test_rollouts": 5},
     },
     "smoke": {

@@ -11,10 +11,12 @@ PY=${PY:-.venv/bin/python}
 STORAGE=${STORAGE:-$PWD/results/reports}
 
 # row: spec seeds  (rows of issue 12; the spec's name is the sweep's folder)
+# (calibration and fig3: issue 10's HandReach rows, about 32 core-min per trial)
 declare -A SPEC=([fig2a]=fetchreach [lambda0]=fetchreach_lambda0 [fixed_lambda]=fetchreach_fixed_lambda
-                 [eta]=fetchreach_eta [variants]=fetchreach_cher_variants)
-declare -A SEEDS=([fig2a]=20 [lambda0]=10 [fixed_lambda]=10 [eta]=10 [variants]=10)
-ORDER=(fig2a lambda0 fixed_lambda variants eta)
+                 [eta]=fetchreach_eta [variants]=fetchreach_cher_variants [calibration]=handreach_calibration
+                 [fig3]=handreach)
+declare -A SEEDS=([fig2a]=20 [lambda0]=10 [fixed_lambda]=10 [eta]=10 [variants]=10 [calibration]=5 [fig3]=5)
+ORDER=(fig2a lambda0 fixed_lambda variants eta calibration fig3)
 ROWS=("${@:-${ORDER[@]}}")
 
 for row in "${ROWS[@]}"; do
@@ -26,5 +28,8 @@ for row in "${ROWS[@]}"; do
   snaps=(); [ "$row" = fig2a ] && snaps=(--snapshots)   # Fig. 2b/c: CHER's selection
   "$PY" -m analysis.export "$STORAGE/$spec" --to reports/data "${snaps[@]}"
   "$PY" -m analysis "reports/data/$spec" --out reports --quiet
+  if [ "$row" = calibration ]; then   # every epoch read as a budget: README "Budgets that learn"
+    "$PY" -m analysis.calibration "reports/data/$spec" > "reports/$spec/budgets.md"
+  fi
 done
 "$PY" -m analysis.claims reports/data --readme reports/README.md

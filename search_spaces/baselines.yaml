@@ -2,10 +2,8 @@ name: baselines
 description: >
   Fig. 3: DDPG, DDPG+HER, DDPG+HEREBP and DDPG+CHER on the four hand tasks, 5 seeds (80 trials).
   lambda0 = 0 for Block and 1 for the others comes from the env presets (config.ENV_PRESETS).
-  Laptop scale (2 workers, 10 epochs x 10 cycles): about 1 min per HandReach trial and 2 min per
-  Block/Egg/Pen trial (T = 100), about 1.5 h on this 2-core machine; no budget that fits this
-  machine is known to make the hand envs learn (HER stays at 0 test success at laptop scale; README
-  "Budgets that learn"), so expect the analysis to say it cannot compare them. Paper scale
+  At laptop scale HandReach runs the paper's shape for 10 epochs, where HER learns (median 0.28 over 5 seeds, floor 0.10; README "Budgets that learn"), about 32 core-min per trial; Block, Egg and Pen keep 2 workers x 10 epochs x 10 cycles, about 2 min per trial, where no budget that fits this machine is known to make them learn, so expect the analysis to say it cannot compare them there.
+  About 12 core-hours by --dry-run, about 6 h on this 2-core machine. Paper scale
   (20 workers, 50 x 50): about 480 core-hours (--dry-run), a cluster: README "Running on a cluster".
 scale: laptop
 grid:

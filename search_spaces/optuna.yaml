@@ -1,8 +1,9 @@
 name: optuna
 description: >
   Optuna TPE over CHER's lambda0 and lambda's growth per epoch on FetchReach-v4 at the calibrated
-  laptop budget, where HER is half-way to 1.0 (README "Budgets that learn"; no laptop budget is
-  known to make a hand env learn, where TPE would optimise a flat zero). Each suggestion trains 3
+  laptop budget, where HER is half-way to 1.0 (README "Budgets that learn"; HandReach's laptop
+  budget learns but costs about 32 core-min per trial, and Block/Egg/Pen's learn nothing, where TPE
+  would optimise a flat zero). Each suggestion trains 3
   seeds in lockstep inside one trial; the objective and ASHA's pruning use the seed median of
   test/success_auc (the running mean of test success over epochs, so learning sooner counts).
   12 suggestions x 3 seeds: about 2 min per unpruned trial, at most about 15 min on this 2-core

@@ -72,7 +72,7 @@ def test_a_known_answer_is_found(tmp_path):
     auc = {(o.x, o.y): o.result for o in d.outcomes if o.measure == "AUC"}
     assert auc == {("CHER", "HER"): "supported", ("HEREBP", "HER"): "supported", ("HER", "DDPG"): "supported"}
     # The sweeps that are not in the data are said to be so, with the claim's reason.
-    assert by["Fig. 3"].verdict == "cannot tell at this budget" and by["Fig. 3"].why.startswith("not run: HandReach learns nothing")
+    assert by["Fig. 3"].verdict == "cannot tell at this budget" and by["Fig. 3"].why.startswith("not run: " + C.HAND)
     assert by["Fig. 4"].why == "not run: no data"
 
 

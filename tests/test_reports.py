@@ -8,6 +8,7 @@ from pathlib import Path
 import pytest
 
 from analysis import __main__ as analysis_cli
+from analysis import calibration as calibration_cli
 from analysis import claims as C
 from analysis.load import load_sweeps
 
@@ -26,11 +27,22 @@ def test_committed_tables_regenerate_exactly(data, tmp_path):
     # The same command as reports/sweeps.sh, tables only (PNG bytes depend on the font stack).
     assert analysis_cli.main([str(data), "--out", str(tmp_path), "--tables-only", "--quiet"]) == 0
     made = sorted(p.relative_to(tmp_path) for p in tmp_path.rglob("*") if p.suffix in GENERATED)
-    committed = sorted(p.relative_to(REPORTS) for p in (REPORTS / data.name).rglob("*") if p.suffix in GENERATED)
+    committed = sorted(p.relative_to(REPORTS) for p in (REPORTS / data.name).rglob("*")
+                       if p.suffix in GENERATED and p.name != BUDGETS)
     assert made and made == committed
     for rel in made:
         assert (tmp_path / rel).read_text() == (REPORTS / rel).read_text(), f"reports/{rel} differs from its data"
     assert list((REPORTS / data.name).glob("curves.png")), "each sweep's curves are committed as PNG"
+
+
+BUDGETS = "budgets.md"  # analysis.calibration's table (reports/sweeps.sh), where a sweep has one
+
+
+@pytest.mark.parametrize("data", [p for p in SWEEPS if (REPORTS / p.name / BUDGETS).exists()],
+                         ids=lambda p: p.name)
+def test_committed_budget_tables_regenerate_exactly(data, capsys):
+    assert calibration_cli.main([str(data)]) == 0
+    assert capsys.readouterr().out == (REPORTS / data.name / BUDGETS).read_text()
 
 
 def test_claims_block_regenerates_exactly():
