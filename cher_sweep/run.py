@@ -169,9 +169,13 @@ def main(argv: list[str] | None = None) -> int:
         if not TU.can_restore(storage, spec.name):
             print(f"error: {exp}: nothing to resume (no Tune experiment there)", file=sys.stderr)
             return 2
-        if a.set or a.scale or a.seeds:
-            print("note: --resume continues the stored configuration; --set/--scale/--seeds are ignored",
-                  file=sys.stderr)
+        ignored = [flag for flag, given in (("--set", a.set), ("--scale", a.scale), ("--seeds", a.seeds),
+                                             ("--max-concurrent", a.max_concurrent is not None),
+                                             ("--fresh-actors", a.fresh_actors)) if given]
+        if ignored:
+            # Tune restores its TuneConfig and searcher with the run: a trial limit set at the start stays.
+            print(f"note: --resume continues the stored configuration, trial limit and actor reuse; "
+                  f"{'/'.join(ignored)} ignored", file=sys.stderr)
     else:
         try:
             S.prepare_new(exp, overwrite=a.overwrite)

@@ -105,7 +105,7 @@ def test_sigkill_then_resume(tmp_path):
     short_files = {f: (short_dir / f).read_bytes() for f in ("progress.csv", "curves.csv", "provenance.json")}
     assert _epochs(short_dir / "progress.csv") == list(range(1, SHORT + 1))
 
-    p2 = _driver(spec, storage, tmp_path / "resume.log", "--resume")
+    p2 = _driver(spec, storage, tmp_path / "resume.log", "--resume", "--max-concurrent", "1")
     try:
         rc = p2.wait(timeout=300)
     finally:
@@ -116,6 +116,8 @@ def test_sigkill_then_resume(tmp_path):
             end_processes(rec2)
     log = (tmp_path / "resume.log").read_text()
     assert rc == 0, log[-3000:]
+    # Tune keeps the trial limit the sweep started with; the driver says so instead of pretending.
+    assert "trial limit and actor reuse; --max-concurrent ignored" in log
 
     dirs = [d for d in exp.iterdir() if d.is_dir() and (d / "params.json").exists()]
     assert len(dirs) == 2
