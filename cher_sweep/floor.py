@@ -37,7 +37,7 @@ def met_at_reset(cfg: TrainConfig) -> np.ndarray:
     envs = [make_env(cfg.env) for _ in range(cfg.n_envs)]
     for env, s in zip(envs, int_seeds(cfg.seed, "envs", cfg.n_envs)):
         env.reset(seed=s)
-    reward = RewardFn(envs[0], cfg.env, cfg.legacy_pen_reward)
+    reward = RewardFn(envs[0], cfg.env)  # the truth, as train.Learner.goal_met (not Pen's legacy reward)
     out = np.empty(cfg.epochs)
     for e in range(cfg.epochs):
         met = []

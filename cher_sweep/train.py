@@ -63,6 +63,9 @@ class Learner:
         self.agent = DDPG(spec.obs_dim, spec.goal_dim, spec.act_dim, cfg.ddpg, gamma, tgen, cfg.device,
                           cfg.workers)
         self.reward = RewardFn(envs[0], cfg.env, cfg.legacy_pen_reward)
+        # test/met_at_reset asks whether a goal is really met: Pen's legacy batched reward is what the
+        # learner may train on, not the truth (and it indexes row 2, so fails on fewer than 3 envs).
+        self.goal_met = RewardFn(envs[0], cfg.env)
         # Never allocate beyond what the run stores: the paper's runs never fill the buffer (A7).
         self.buffers = ReplayBuffers(cfg.workers, cfg.buffer_size // T, T,
                                      {"o": spec.obs_dim, "ag": spec.goal_dim, "g": spec.goal_dim, "u": spec.act_dim})
@@ -132,7 +135,7 @@ class Learner:
             te = self.test_rollouts.run(act_test, with_q=True)
             test_success.append(te["success"])
             test_q.append(te["mean_q"])
-            test_met.append(self.reward(te["ag"][:, 0], te["g"][:, 0]) == 0)
+            test_met.append(self.goal_met(te["ag"][:, 0], te["g"][:, 0]) == 0)
             self.counters[M.TEST_ENV_STEPS] += cfg.n_envs * self.T
         epoch_s = time.perf_counter() - t0
         self.counters[M.TIME_S] += epoch_s

@@ -52,3 +52,11 @@ def test_cli_prints_one_row_per_seed_and_rejects_bad_input(capsys):
     assert main(["--seeds", "0"]) == 2
     assert main(["--set", "test_rollouts=[1"]) == 2
     assert "test_rollouts: got '[1'; the value must parse as YAML" in capsys.readouterr().err
+
+
+def test_pen_with_the_legacy_reward_reports_the_true_floor_on_few_envs():
+    # Upstream's batched Pen reward indexes row 2: the floor must not go through it (1 worker, 2 envs).
+    cfg = TrainConfig.from_dict({"env": "HandManipulatePenRotate-v1", "scale": "smoke", "epochs": 1, "cycles": 1,
+                                 "batches": 1, "test_rollouts": 2, "legacy_pen_reward": True})
+    got = [h[M.TEST_MET_AT_RESET] for h in run_training(cfg)]
+    np.testing.assert_array_equal(got, met_at_reset(cfg))
