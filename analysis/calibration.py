@@ -29,18 +29,18 @@ from .tables import ConfigCurve, config_curves
 LO, HI = 0.2, 0.8
 
 
-def _per_run_at(df: pd.DataFrame, c: ConfigCurve, column: str, epoch: int) -> np.ndarray:
-    """(runs,) ``column`` of each of ``c``'s runs at ``epoch`` (NaN where missing)."""
-    if column not in df.columns:
+def _per_run_at(rows: pd.DataFrame, c: ConfigCurve, column: str, epoch: int) -> np.ndarray:
+    """(runs,) ``column`` of each of ``c``'s runs at ``epoch`` (NaN where missing); ``rows`` is the frame
+    indexed by (trial_dir, seed, epoch), one row each."""
+    if column not in rows.columns:
         return np.full(len(c.run_ids), np.nan)
-    at = df[df[M.EPOCH] == epoch].set_index(["trial_dir", "seed"])[column]
-    at = at[~at.index.duplicated()]
-    return np.array([float(at.get((t, s), np.nan)) for t, s in c.run_ids])
+    return rows[column].reindex([(t, s, epoch) for t, s in c.run_ids]).to_numpy(float)
 
 
 def budget_table(df: pd.DataFrame, epochs: Sequence[int] | None = None, final_epochs: int = 1,
                  lo: float = LO, hi: float = HI) -> pd.DataFrame:
     """One row per configuration × epoch E (default: every common epoch): the E-epoch budget's score."""
+    by_run = df.drop_duplicates(["trial_dir", "seed", M.EPOCH]).set_index(["trial_dir", "seed", M.EPOCH])
     rows = []
     for c in config_curves(df, M.TEST_SUCCESS, final_epochs=final_epochs):
         for e in (epochs if epochs is not None else c.epochs.tolist()):
@@ -48,12 +48,12 @@ def budget_table(df: pd.DataFrame, epochs: Sequence[int] | None = None, final_ep
                 continue
             final = c.final_at(int(e))
             q25, med, q75 = np.percentile(final, [25, 50, 75])
-            met = [_per_run_at(df, c, M.TEST_MET_AT_RESET, int(k)) for k in c.epochs[c.epochs <= e][-final_epochs:]]
+            met = [_per_run_at(by_run, c, M.TEST_MET_AT_RESET, int(k)) for k in c.epochs[c.epochs <= e][-final_epochs:]]
             floor = float(np.nanmean(met)) if np.isfinite(met).any() else math.nan
-            time_s = _per_run_at(df, c, M.TIME_S, int(e))
+            time_s = _per_run_at(by_run, c, M.TIME_S, int(e))
             rows.append({"sweep": c.sweep, "env": c.env, "label": c.label or c.method, "epoch": int(e),
-                         "env_steps": int(np.nanmedian(_per_run_at(df, c, M.ENV_STEPS, int(e)))),
-                         "grad_steps": int(np.nanmedian(_per_run_at(df, c, M.GRAD_STEPS, int(e)))),
+                         "env_steps": int(np.nanmedian(_per_run_at(by_run, c, M.ENV_STEPS, int(e)))),
+                         "grad_steps": int(np.nanmedian(_per_run_at(by_run, c, M.GRAD_STEPS, int(e)))),
                          "n_runs": len(final), "median": float(med), "q25": float(q25), "q75": float(q75),
                          "floor": floor, "core_min": float(np.nanmedian(time_s)) / 60.0,
                          "in_range": bool(lo <= med <= hi)})

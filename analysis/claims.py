@@ -97,9 +97,9 @@ AUTHORS = pick(method="cher", cher_variant="authors", lambda_schedule="per_call_
                **{"cher.coverage_quirk": True, "cher.graph_k": 1, "cher.proximity": "distance_penalty",
                   "cher.proximity_bandwidth": "graph", "cher.relabel_all": False, "cher.select_normalizer": True,
                   "cher.self_similarity": False})
-HAND = ("HandReach learns at its laptop budget, the paper's shape for 10 epochs (HER median 0.28 over 5 seeds, "
-        "floor 0.10: reports/handreach_calibration); search_spaces/handreach.yaml runs Fig. 3 there, 20 trials of "
-        "about 32 core-min each, and has not been exported yet")
+HAND = ("HandReach learns at its laptop budget, the paper's shape for 10 epochs (HER against its floor of goals met "
+        "at reset: reports/handreach_calibration/budgets.md); search_spaces/handreach.yaml runs Fig. 3 there, "
+        "20 trials, and has not been exported yet")
 
 CLAIMS: tuple[Claim, ...] = (
     Claim("Fig. 2a", "CHER learns faster than HER; HEREBP ≈ HER; DDPG gets there later", "fetchreach",

@@ -173,7 +173,7 @@ def print_tables(a: SweepAnalysis, file=None) -> None:
     if not a.curves:
         return
     print(f"## {a.name}\n", file=file)
-    for line in tables.floor_lines(a.curves) + [ln for _sw, _env, ln in tables.nothing_learned(a.curves)]:
+    for line in tables.env_lines(a.curves):
         print(line + "\n", file=file)
     print(tables.to_markdown(a.summary), file=file)
     if a.factors:
@@ -214,8 +214,7 @@ def write_report(analyses: Sequence[SweepAnalysis], out: Path, metric: str = M.T
         if not a.curves:
             L += ["No results yet.", ""]
             continue
-        L += ["### Final performance", ""] + [line + "\n" for line in tables.floor_lines(a.curves)]
-        L += [line + "\n" for _sw, _e, line in tables.nothing_learned(a.curves)]
+        L += ["### Final performance", ""] + [line + "\n" for line in tables.env_lines(a.curves)]
         L += [tables.to_markdown(a.summary)]
         if a.factors:
             L += ["### Ablation", "", tables.to_markdown(_ablation_rows(a), a.factors, ablation=True)]

@@ -388,10 +388,10 @@ def nothing_learned(curves: Sequence[ConfigCurve], below: float = NOTHING_LEARNE
         if not cs[0].metric.endswith(("success_rate", "success_auc")):
             continue  # a rate in [0, 1] only: 0.05 means nothing for Q values or losses
         peaks = [float(np.nanmax(c.median)) for c in cs if c.runs.shape[1] and not np.isnan(c.median).all()]
-        floors = [c.floor for c in cs if not math.isnan(c.floor)]
-        floor = max(floors) if floors else 0.0
-        if peaks and max(peaks) < floor + below:
-            where = (f"within {below:g} of the {floor:.2f} that test goals met at reset give" if floors
+        floor = env_floor(cs, env)
+        known = not math.isnan(floor)
+        if peaks and max(peaks) < (floor if known else 0.0) + below:
+            where = (f"within {below:g} of the {floor:.2f} that test goals met at reset give" if known
                      else f"below {below:g}")
             out.append((sw, env, f"{sw}: {env}: every configuration ({len(cs)}) stays {where} (highest median "
                                  f"{max(peaks):.2f}): this budget cannot compare them; nothing is ranked"))
@@ -417,6 +417,12 @@ def floor_lines(curves: Sequence[ConfigCurve]) -> list[str]:
             out.append(f"{sw}: {env}: {f:.2f} of the test goals are met at reset (test/met_at_reset), so a policy "
                        f"that holds still scores about {f:.2f}; read success against that floor")
     return out
+
+
+def env_lines(curves: Sequence[ConfigCurve]) -> list[str]:
+    """What a reader must know before the tables: each env's floor (``floor_lines``), then each env where
+    nothing learned (``nothing_learned``)."""
+    return floor_lines(curves) + [line for _sw, _env, line in nothing_learned(curves)]
 
 
 # --------------------------------------------------------------------------------------
