@@ -15,7 +15,7 @@ ARGS ?=
 # No RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER here: cher_sweep.run keeps a local or loopback Ray on
 # 127.0.0.1 itself, and must not for a remote cluster (its driver advertises its real address).
 
-.PHONY: install test test-all test-heavy mutation bench-sb3 smoke sweep ablation tables figures report bench clean
+.PHONY: install lint test test-all test-heavy mutation bench-sb3 smoke sweep ablation tables figures report bench clean
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -26,6 +26,9 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 install: $(STAMP)
+
+lint: $(STAMP)
+	$(VENV)/bin/ruff check .
 
 test: $(STAMP)
 	$(PY) -m pytest -q -m "not slow and not ray and not cluster"
@@ -69,20 +72,8 @@ report: $(STAMP)
 # 2 cores). Results are cached in mutants/ (a rerun only redoes what changed); `mutmut results` lists
 # the survivors and `mutmut show NAME` prints one. MUTATION_JOBS sets the parallel mutant runs.
 MUTATION_JOBS ?= 2
-MUTANTS ?= 'cher_sweep.normalizer.*' \
-  'cher_sweep.ddpg.x_td_target__*' 'cher_sweep.ddpg.x_exploration_actions__*' 'cher_sweep.ddpg.*DDPG?_input__*' \
-  'cher_sweep.ddpg.*DDPG?update__*' 'cher_sweep.ddpg.*DDPG?update_normalizers__*' \
-  'cher_sweep.replay.*ReplayBuffers?store__*' 'cher_sweep.replay.*ReplayBuffers?sample__*' \
-  'cher_sweep.selection.cher.x_rbf__*' 'cher_sweep.selection.cher.x_build_graph__*' \
-  'cher_sweep.selection.cher.x_facility_location__*' 'cher_sweep.selection.cher.x_proximity__*' \
-  'cher_sweep.selection.cher.x_top_k__*' 'cher_sweep.selection.cher.x_cher_select__*' \
-  'cher_sweep.selection.cher.*CherSelector?select__*' \
-  'cher_sweep.selection.energy.x_trajectory_energy__*' 'cher_sweep.selection.energy.*HerebpSelector?scores__*' \
-  'cher_sweep.selection.energy.*HerebpSelector?sample_episodes__*' \
-  'analysis.stats.x_median_iqr__*' 'analysis.stats.x_iqm__*' 'analysis.stats.x_iqm_ci__*' 'analysis.stats.x_auc__*' \
-  'analysis.stats.x_epochs_to_reach__*' 'analysis.stats.x_prob_improvement__*' \
-  'analysis.stats.x__prob_improvement_batched__*' 'analysis.stats.x_prob_improvement_ci__*' \
-  'analysis.stats.x_mann_whitney_p__*' 'analysis.tables.x_summarize__*' 'analysis.tables.x_comparisons__*'
+# The mutant-name patterns live in pyproject.toml's [tool.mutmut] `mutants`; MUTANTS=... overrides them.
+MUTANTS ?= $(shell $(PYTHON) -c 'import shlex, tomllib; print(" ".join(map(shlex.quote, tomllib.load(open("pyproject.toml", "rb"))["tool"]["mutmut"]["mutants"])))')
 mutation: $(STAMP)
 	$(PY) -m pip install -q -e '.[dev,mutation]'
 	nice -n 10 $(VENV)/bin/mutmut run --max-children $(MUTATION_JOBS) $(MUTANTS)
