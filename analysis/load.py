@@ -36,6 +36,7 @@ import numpy as np
 import pandas as pd
 
 from cher_sweep import metrics as M
+from cher_sweep.uri import redact
 
 PROVENANCE_COLUMNS = M.PROVENANCE_COLUMNS
 STRING_COLUMNS = ("sweep", "trial_id", "group_id", "env", "method", "cher_variant", "lambda_schedule", "scale")
@@ -182,7 +183,7 @@ def fetch_storage(uri: str, dest: str | os.PathLike) -> Path:
         fs, root = pafs.FileSystem.from_uri(uri)
         root = root.rstrip("/")
         if fs.get_file_info(root).type != pafs.FileType.Directory:
-            raise AnalysisError(f"{uri}: no such folder")
+            raise AnalysisError(f"{redact(uri)}: no such folder")
         base = Path(dest) / (root.rsplit("/", 1)[-1] or "storage")
         base.mkdir(parents=True, exist_ok=True)
         for info in fs.get_file_info(pafs.FileSelector(root, recursive=True)):
@@ -194,7 +195,7 @@ def fetch_storage(uri: str, dest: str | os.PathLike) -> Path:
             with fs.open_input_stream(info.path) as src:
                 target.write_bytes(src.read())
     except (OSError, ValueError) as e:  # pyarrow's errors: unreachable endpoint, credentials, bad URI
-        raise AnalysisError(f"{uri}: {str(e).strip().splitlines()[0]}") from None
+        raise AnalysisError(redact(f"{uri}: {str(e).strip().splitlines()[0]}")) from None
     return base
 
 

@@ -12,12 +12,17 @@ from __future__ import annotations
 import argparse
 import importlib.util
 import os
+import shlex
 import subprocess
 import sys
 import tempfile
 
 from .config import ConfigError
 from .spec import SpecError, load_spec
+from .uri import has_credentials, join, redact
+
+# 128 + SIGINT: what a shell reports for a command stopped by Ctrl-C.
+EXIT_INTERRUPTED = 130
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -65,6 +70,22 @@ def parse_seeds(text: str | None) -> int | list[int] | None:
         raise ConfigError("--seeds", text, "allowed: a count ≥ 1 (seeds 0..N-1) or a comma list of distinct "
                           "integers ≥ 0", source="command line") from None
     return parts[0] if len(parts) == 1 else parts
+
+
+def resume_command(a: argparse.Namespace) -> str:
+    """The shell line that continues this sweep (a --storage URI with its credentials redacted)."""
+    cmd = ["python", "-m", "cher_sweep.run", a.spec, "--resume"]
+    if a.storage:
+        cmd += ["--storage", redact(a.storage)]
+    if a.address:
+        cmd += ["--address", a.address]
+    return shlex.join(cmd)
+
+
+def interrupted(results) -> bool:
+    """Whether Tuner.fit returned with trials neither finished nor errored: Tune's answer to a first
+    Ctrl-C is to save the experiment state and return, leaving those trials running or pending."""
+    return results.num_terminated + results.num_errors < len(results)
 
 
 def _init_ray(address: str | None, num_cpus: int | None) -> bool:
@@ -162,12 +183,19 @@ def main(argv: list[str] | None = None) -> int:
 
     storage = S.resolve_storage(a.storage)
     exp = S.experiment_path(storage, spec.name)
+    shown = redact(exp)
+    if has_credentials(storage):
+        # Tune opens the storage from the URI itself, on every node, and pickles it into tuner.pkl
+        # and its experiment state: only the console and our own files can leave them out.
+        print(f"warning: --storage {redact(storage)}: credentials in a storage URI are written into Tune's "
+              "state files there (tuner.pkl, experiment_state-*.json); put them in the environment "
+              "(AWS_ACCESS_KEY_ID, AWS_SECRET_ACCESS_KEY) or ~/.aws/credentials instead", file=sys.stderr)
     if a.resume and a.overwrite:
         print("error: --resume and --overwrite exclude each other", file=sys.stderr)
         return 2
     if a.resume:
         if not TU.can_restore(storage, spec.name):
-            print(f"error: {exp}: nothing to resume (no Tune experiment there)", file=sys.stderr)
+            print(f"error: {shown}: nothing to resume (no Tune experiment there)", file=sys.stderr)
             return 2
         ignored = [flag for flag, given in (("--set", a.set), ("--scale", a.scale), ("--seeds", a.seeds),
                                              ("--max-concurrent", a.max_concurrent is not None),
@@ -180,7 +208,7 @@ def main(argv: list[str] | None = None) -> int:
         try:
             S.prepare_new(exp, overwrite=a.overwrite)
         except S.FolderInUse as e:
-            print(f"error: {e}", file=sys.stderr)
+            print(f"error: {redact(str(e))}", file=sys.stderr)
             return 2
     if a.tracker and importlib.util.find_spec(a.tracker) is None:
         hint = "pip install -e '.[tracking]'" if a.tracker == "mlflow" else "pip install wandb"
@@ -197,15 +225,22 @@ def main(argv: list[str] | None = None) -> int:
             tuner = TU.build_tuner(spec, storage, max_concurrent=a.max_concurrent, verbose=a.verbose,
                                    callbacks=callbacks, reuse_actors=not a.fresh_actors)
         results = tuner.fit()
+    except KeyboardInterrupt:  # a second Ctrl-C: Tune skipped its last state snapshot; the one before stands
+        print(f"\ninterrupted: {shown}\ncontinue with: {resume_command(a)}", file=sys.stderr)
+        return EXIT_INTERRUPTED
     finally:
         if started:
             import ray  # noqa: PLC0415
             ray.shutdown()
 
     metric = spec.search.metric if spec.search else "test/success_rate"
+    if interrupted(results):
+        print("\n" + TU.summary(results, metric))
+        print(f"\ninterrupted: {shown}\ncontinue with: {resume_command(a)}", file=sys.stderr)
+        return EXIT_INTERRUPTED
     print()
     print(comparison_table(exp, metric) or TU.summary(results, metric))
-    print(f"\nresults: {exp}")
+    print(f"\nresults: {shown}")
     errors = [r for r in results if r.error is not None]
     diverged = [r for r in results if r.error is None and (r.metrics or {}).get("diverged")]
     for r in diverged:
@@ -217,8 +252,7 @@ def main(argv: list[str] | None = None) -> int:
         r for r in results if r.error is None and r not in diverged
         and (r.metrics or {}).get("epoch", 0) < (r.metrics or {}).get("epochs_planned", 1)]
     if unfinished:
-        print(f"{len(unfinished)} trial(s) did not finish; continue with: python -m cher_sweep.run {a.spec} --resume"
-              + (f" --storage {a.storage}" if a.storage else ""))
+        print(f"{len(unfinished)} trial(s) did not finish; continue with: {resume_command(a)}")
     if spec.search is not None and not errors:
         _write_heldout(spec, results, exp)
     if errors:
@@ -240,11 +274,11 @@ def _write_heldout(spec, results, exp: str) -> None:
     except RuntimeError:
         return  # no trial reported a finite objective
     follow = heldout_spec(spec, best.config["point"])
-    path = f"{exp}/heldout.yaml"
+    path = join(exp, "heldout.yaml")
     S.write_text(path, yaml.safe_dump(follow, sort_keys=False))
     print(f"best: {', '.join(f'{k}={v}' for k, v in best.config['point'].items())} "
           f"({s.metric} {best.metrics.get(s.metric)})\nheld-out check (best vs defaults, seeds {follow['seeds']}): "
-          f"python -m cher_sweep.run {path}")
+          f"python -m cher_sweep.run {shlex.quote(redact(path))}")
 
 
 if __name__ == "__main__":

@@ -13,18 +13,21 @@ from pathlib import Path
 from typing import Any, Mapping
 
 from .spec import SweepSpec
+from .uri import join, split_query
 
 
 def resolve_storage(storage: str | None) -> str:
     """A local path (made absolute; Tune requires it) or a URI Tune accepts (s3://, gs://, file://)."""
     storage = storage or "results"
     if "://" in storage:
-        return storage.rstrip("/")
+        base, query = split_query(storage)
+        return base.rstrip("/") + query
     return str(Path(storage).expanduser().resolve())
 
 
 def experiment_path(storage: str, name: str) -> str:
-    return f"{storage}/{name}"
+    """<storage>/<name>, the name joined on the URI's path, before its query (?endpoint_override=…)."""
+    return join(storage, name)
 
 
 def _fs(uri_or_path: str):
@@ -87,7 +90,7 @@ def sweep_record(spec: SweepSpec) -> dict[str, Any]:
 
 
 def write_sweep_json(spec: SweepSpec, storage: str) -> str:
-    path = experiment_path(storage, spec.name) + "/sweep.json"
+    path = join(experiment_path(storage, spec.name), "sweep.json")
     write_text(path, to_json(sweep_record(spec), indent=2) + "\n")
     return path
 

@@ -112,3 +112,67 @@ def test_make_ablation_passes_storage_through():
     assert r.returncode == 0, r.stderr
     assert "--storage s3://b/p" in r.stdout and "-m analysis s3://b/p/$s" in r.stdout
     assert "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER" not in r.stdout
+
+
+# --------------------------------------------------------------------------------------
+# URIs with a query and with credentials (cher_sweep.uri)
+
+
+@pytest.mark.parametrize("root, want", [
+    ("s3://b/sweeps?endpoint_override=127.0.0.1:5077&scheme=http",
+     "s3://b/sweeps/x/sweep.json?endpoint_override=127.0.0.1:5077&scheme=http"),
+    ("s3://b/sweeps/?region=eu-west-1", "s3://b/sweeps/x/sweep.json?region=eu-west-1"),
+    ("gs://b/p", "gs://b/p/x/sweep.json"),
+    ("/tmp/odd?name", "/tmp/odd?name/x/sweep.json"),  # a local path: '?' is part of a file name
+])
+def test_join_keeps_the_query_after_the_path(root, want):
+    from cher_sweep import storage as S
+    from cher_sweep.uri import join
+    assert join(S.experiment_path(S.resolve_storage(root), "x"), "sweep.json") == want
+
+
+@pytest.mark.parametrize("text, want", [
+    ("s3://KEY:SECRET@bucket/sweeps/x", "s3://***@bucket/sweeps/x"),
+    ("s3://KEY:se/cr+et@bucket/p?scheme=http", "s3://***@bucket/p?scheme=http"),  # an unencoded '/' in the secret
+    ("s3://b/p?access_key=AK&secret_key=SK&session_token=T&scheme=http",
+     "s3://b/p?access_key=***&secret_key=***&session_token=***&scheme=http"),
+    ("error: s3://K:S@b/x already holds a sweep; pass --resume", "error: s3://***@b/x already holds a sweep; pass --resume"),
+    ("s3://bucket/p?endpoint_override=127.0.0.1:5077", "s3://bucket/p?endpoint_override=127.0.0.1:5077"),
+    ("/tmp/me@host/results", "/tmp/me@host/results"),
+])
+def test_redact(text, want):
+    from cher_sweep.uri import has_credentials, redact
+    assert redact(text) == want
+    assert has_credentials(text) == (text != want)
+
+
+def test_resume_command_is_quoted_and_redacted():
+    a = run._parser().parse_args(["my spec.yaml", "--storage", "s3://K:S@b/p?endpoint_override=h:1&scheme=http"])
+    assert run.resume_command(a) == ("python -m cher_sweep.run 'my spec.yaml' --resume "
+                                     "--storage 's3://***@b/p?endpoint_override=h:1&scheme=http'")
+
+
+def test_query_uri_and_credentials_on_s3(tmp_path, s3, capsys):
+    """A storage URI with a query (endpoint and scheme, as pyarrow reads them) and credentials in it:
+    files land under the sweep's path, and neither sweep.json nor the console shows the secret."""
+    from cher_sweep import storage as S
+    from cher_sweep.spec import load_spec
+    port = os.environ["AWS_ENDPOINT_URL"].rsplit(":", 1)[1]
+    uri = f"s3://testing:SECRET123@{BUCKET}/sweeps?endpoint_override=127.0.0.1:{port}&scheme=http"
+    spec_file = tmp_path / "q.yaml"
+    spec_file.write_text("name: q\nscale: smoke\nbase: {env: FetchReach-v4, method: her}\n")
+    spec = load_spec(spec_file)
+    storage = S.resolve_storage(uri)
+    exp = S.experiment_path(storage, "q")
+    S.prepare_new(exp, overwrite=False)
+    S.write_sweep_json(spec, storage)
+    assert s3.get_file_info(f"{BUCKET}/sweeps/q/sweep.json").type == pafs.FileType.File
+    with s3.open_input_stream(f"{BUCKET}/sweeps/q/sweep.json") as f:
+        assert b"SECRET123" not in f.read()
+    assert S.holds_sweep(exp)
+    # The driver refuses the folder (it holds a sweep) before Ray starts, and says so without the secret.
+    rc = run.main([str(spec_file), "--storage", uri])
+    err = capsys.readouterr().err
+    assert rc == 2 and "SECRET123" not in err, err
+    assert f"s3://***@{BUCKET}/sweeps/q?endpoint_override=127.0.0.1:{port}&scheme=http" in err, err
+    assert "credentials in a storage URI" in err
