@@ -17,6 +17,8 @@ from __future__ import annotations
 import dataclasses
 import difflib
 import math
+import re
+import reprlib
 import typing
 from dataclasses import dataclass, field
 from typing import Any, Literal, Mapping
@@ -45,13 +47,58 @@ PAPER_ENVS = (
 )
 
 
+# The most characters of a value (and of a key) that an error message shows.
+ERROR_VALUE_CHARS = 200
+# Seeds are a uint32: what numpy's legacy generators, Optuna's sampler and Tune's loggers all take.
+MAX_SEED = 2**32 - 1
+# A YAML document (a spec, a --set value) may hold this many values once its aliases are expanded,
+# nested this deep: a spec holds a few hundred, ten levels; a "billion laughs" alias bomb, billions.
+MAX_YAML_VALUES = 1_000_000
+MAX_YAML_DEPTH = 100
+
+
+def _cut(text: str, limit: int = ERROR_VALUE_CHARS) -> str:
+    return text if len(text) <= limit else text[: limit - 1] + "…"
+
+
+def _small(value: Any, budget: int) -> bool:
+    """Whether ``value`` holds at most ``budget`` values (containers and scalars), counted with aliases
+    expanded; stops counting at the budget, so a huge or self-referencing value costs no more."""
+    stack, n = [value], 0
+    while stack:
+        v = stack.pop()
+        n += 1
+        if n > budget:
+            return False
+        if isinstance(v, Mapping):
+            stack.extend(v.keys())
+            stack.extend(v.values())
+        elif isinstance(v, (list, tuple, set, frozenset)):
+            stack.extend(v)
+    return True
+
+
+def short_repr(value: Any, limit: int = ERROR_VALUE_CHARS) -> str:
+    """repr(value) for an error message, at most ``limit`` characters, and never built in full for a
+    big value: the repr of a YAML alias bomb (a small graph of shared lists) is exponentially long."""
+    if isinstance(value, str):
+        return _cut(repr(value[: limit + 1]), limit)
+    if _small(value, 500):
+        return _cut(repr(value), limit)
+    r = reprlib.Repr()
+    r.maxlevel, r.maxlist, r.maxtuple, r.maxdict, r.maxset = 3, 6, 6, 6, 6
+    r.maxstring = r.maxother = limit
+    return _cut(r.repr(value), limit)
+
+
 class ConfigError(ValueError):
-    """A user mistake in a configuration: one line, names the dotted key."""
+    """A user mistake in a configuration: one line, names the dotted key; the value shown is cut to
+    ERROR_VALUE_CHARS characters (the whole value stays in ``.value``)."""
 
     def __init__(self, key: str, value: Any, allowed: str, source: str | None = None):
         self.key, self.value, self.allowed, self.source = key, value, allowed, source
         where = f"{source}: " if source else ""
-        super().__init__(f"{where}{key}: got {value!r}; {allowed}")
+        super().__init__(f"{where}{_cut(str(key))}: got {short_repr(value)}; {allowed}")
 
     def with_source(self, source: str) -> "ConfigError":
         return ConfigError(self.key, self.value, self.allowed, source)
@@ -238,8 +285,8 @@ class TrainConfig:
                   "test_rollouts", "buffer_size", "replay_k")
         _in_range(p, self, "random_eps", 0.0, 1.0)
         _in_range(p, self, "noise_eps", 0.0, math.inf)
-        if self.seed < 0:
-            raise ConfigError("seed", self.seed, "allowed: an integer ≥ 0")
+        if not 0 <= self.seed <= MAX_SEED:
+            raise ConfigError("seed", self.seed, f"allowed: an integer in [0, 2**32 - 1 = {MAX_SEED}]")
         if not self.env.startswith(("Fetch", "Hand")):
             raise ConfigError(
                 "env", self.env,
@@ -522,10 +569,75 @@ def parse_sets(sets: list[str], source: str = "--set") -> dict[str, Any]:
         k, v = kv.split("=", 1)
         k = k.strip()
         try:
-            flat[k] = yaml.safe_load(v)
+            flat[k] = load_yaml(v)
         except yaml.YAMLError:
             raise ConfigError(k, v, "the value must parse as YAML", source=source) from None
+        except YAMLTooBig as e:
+            raise ConfigError(k, v, str(e), source=source) from None
     return flat
+
+
+class YAMLTooBig(ValueError):
+    """A YAML document past MAX_YAML_VALUES values (aliases expanded) or MAX_YAML_DEPTH levels."""
+
+
+def _yaml_size(root: Any) -> tuple[int, int]:
+    """(values, depth) of a composed YAML node graph with its aliases expanded, computed on the graph
+    (each node once), so an alias bomb is measured without being built. Raises YAMLTooBig for a
+    recursive alias (a node inside itself)."""
+    import yaml
+
+    def children(node):
+        if isinstance(node, yaml.MappingNode):
+            return [c for kv in node.value for c in kv]
+        return list(node.value) if isinstance(node, yaml.SequenceNode) else []
+
+    size: dict[int, tuple[int, int]] = {}
+    open_: set[int] = set()
+    stack = [(root, False)]
+    while stack:
+        node, closing = stack.pop()
+        if closing:
+            kids = [size[id(c)] for c in children(node)]
+            size[id(node)] = (1 + sum(n for n, _ in kids), 1 + max((d for _, d in kids), default=0))
+            open_.discard(id(node))
+        elif id(node) in open_:
+            raise YAMLTooBig("a recursive YAML alias (a node inside itself); allowed: none")
+        elif id(node) not in size:
+            open_.add(id(node))
+            stack.append((node, True))
+            stack.extend((c, False) for c in children(node))
+    return size[id(root)]
+
+
+def load_yaml(text: str) -> Any:
+    """yaml.safe_load, refusing (YAMLTooBig) a document past MAX_YAML_VALUES values with its aliases
+    expanded or MAX_YAML_DEPTH levels deep, before it is built. Raises yaml.YAMLError for invalid YAML."""
+    import yaml
+    # PyYAML's scanner takes time quadratic in the flow nesting ([[[[…: a minute for 20,000 levels):
+    # count the brackets first. Brackets inside quoted strings count too, which only errs on the safe side.
+    depth = 0
+    for m in re.finditer(r"[\[\]{}]", text):
+        depth += 1 if m.group() in "[{" else -1
+        if depth > MAX_YAML_DEPTH:
+            raise YAMLTooBig(f"brackets nested more than {MAX_YAML_DEPTH} levels deep; "
+                             f"allowed: at most {MAX_YAML_DEPTH} levels")
+    loader = yaml.SafeLoader(text)
+    try:
+        try:
+            node = loader.get_single_node()
+        except RecursionError:  # PyYAML composes nested collections recursively
+            raise YAMLTooBig(f"nested too deeply for the YAML parser; allowed: at most {MAX_YAML_DEPTH} levels") from None
+        if node is None:
+            return None
+        values, depth = _yaml_size(node)
+        if depth > MAX_YAML_DEPTH:
+            raise YAMLTooBig(f"nested {depth} levels deep; allowed: at most {MAX_YAML_DEPTH} levels")
+        if values > MAX_YAML_VALUES:
+            raise YAMLTooBig(f"{values:,} values with its YAML aliases expanded; allowed: at most {MAX_YAML_VALUES:,}")
+        return loader.construct_document(node)
+    finally:
+        loader.dispose()
 
 
 def unflatten(d: Mapping[str, Any]) -> dict[str, Any]:

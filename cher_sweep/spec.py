@@ -52,7 +52,8 @@ from typing import Any, Mapping
 import yaml
 
 from . import metrics as M
-from .config import ConfigError, TrainConfig, _deep_merge, flatten, unflatten
+from .config import (MAX_SEED, ConfigError, TrainConfig, YAMLTooBig, _deep_merge, flatten, load_yaml,
+                     unflatten)
 from .config import parse_sets as config_parse_sets
 from .seed_groups import SPREAD_METRICS
 
@@ -77,6 +78,12 @@ SPREAD_NAMES = tuple(f"seed_{b}/{m}" for m in SPREAD_METRICS for b in ("min", "m
 TUNE_RESULT_KEYS = ("training_iteration", "time_total_s", "time_this_iter_s", "time_since_restore",
                     "iterations_since_restore", "timesteps_total", "timesteps_since_restore", "episodes_total")
 STOP_KEYS = METRIC_NAMES + SPREAD_NAMES + TUNE_RESULT_KEYS
+# The most trials a spec may expand to (grid points × seeds, or a search's num_samples): generous
+# (the paper's largest sweep is a few hundred), and small enough that listing them costs seconds.
+MAX_TRIALS = 100_000
+_TRIALS_ALLOWED = f"allowed: at most {MAX_TRIALS:,} trials (cher_sweep.spec.MAX_TRIALS)"
+_SEEDS_ALLOWED = f"allowed: a list of integers ≥ 0 and ≤ 2**32 - 1, or a count ≥ 1 and ≤ {MAX_TRIALS:,}"
+
 # A train-config section that only its method reads: another method's copy changes nothing about a run.
 METHOD_SECTIONS = ("cher", "herebp")
 
@@ -186,7 +193,9 @@ def _read_yaml(path: Path) -> Any:
     if not path.is_file():
         raise SpecError(f"{path}: no such file")
     try:
-        return yaml.safe_load(path.read_text())
+        return load_yaml(path.read_text())
+    except YAMLTooBig as e:
+        raise SpecError(f"{path}: {e}") from None
     except yaml.YAMLError as e:
         mark = getattr(e, "problem_mark", None)
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
@@ -242,12 +251,23 @@ def _int(key: str, v: Any, lo: int) -> int:
     return v
 
 
+def _frozen(v: Any) -> Any:
+    """A hashable stand-in for a YAML value that is equal where the values are equal (1 == 1.0)."""
+    if isinstance(v, Mapping):
+        return frozenset((k, _frozen(x)) for k, x in v.items())
+    if isinstance(v, list):
+        return tuple(_frozen(x) for x in v)
+    return v
+
+
 def _grid_points(grid: Any) -> list[dict[str, Any]]:
     blocks = grid if isinstance(grid, list) else [grid]
     if isinstance(grid, list) and not grid:
         raise _err("grid", grid, "allowed: a mapping of dotted keys to non-empty lists, or a list of such "
                    "mappings (omit grid for a single configuration)")
     points: list[dict[str, Any]] = []
+    seen: set[frozenset] = set()
+    total = 0
     for i, block in enumerate(blocks):
         where = f"grid[{i}]" if isinstance(grid, list) else "grid"
         block = _check_mapping(where, block, "a mapping of dotted keys to non-empty lists")
@@ -261,9 +281,14 @@ def _grid_points(grid: Any) -> list[dict[str, Any]]:
             if not isinstance(vals, list) or not vals:
                 raise _err(f"{where}.{k}", vals, "allowed: a non-empty list of values")
         keys = list(flat)
+        total += math.prod(len(flat[k]) for k in keys)  # counted before the product is built
+        if total > MAX_TRIALS:
+            raise _err(where, f"{total:,} grid points", _TRIALS_ALLOWED)
         for combo in itertools.product(*(flat[k] for k in keys)):
             p = dict(zip(keys, combo))
-            if p not in points:  # a union may repeat a point (e.g. the default in each block)
+            key = frozenset((k, _frozen(v)) for k, v in p.items())
+            if key not in seen:  # a union may repeat a point (e.g. the default in each block)
+                seen.add(key)
                 points.append(p)
     return points
 
@@ -285,6 +310,8 @@ def _search(raw: Any, seeds: list[int] | None) -> tuple[SearchSpec, list[int]]:
     if mode not in ("max", "min"):
         raise _err("search.mode", mode, "allowed: max | min")
     num_samples = _int("search.num_samples", s.get("num_samples", 10), 1)
+    if num_samples > MAX_TRIALS:
+        raise _err("search.num_samples", num_samples, _TRIALS_ALLOWED)
     default_spt = len(seeds) if seeds else 1
     spt = _int("search.seeds_per_trial", s.get("seeds_per_trial", default_spt), 1)
     if seeds is None:
@@ -297,13 +324,15 @@ def _search(raw: Any, seeds: list[int] | None) -> tuple[SearchSpec, list[int]]:
     grace = _int("search.grace_period", s.get("grace_period", 1), 1)
     rf = _int("search.reduction_factor", s.get("reduction_factor", 2), 2)
     seed = _int("search.seed", s.get("seed", 0), 0)
+    if seed > MAX_SEED:
+        raise _err("search.seed", seed, "allowed: an integer in [0, 2**32 - 1]")
     mc = s.get("max_concurrent")
     max_concurrent = None if mc is None else _int("search.max_concurrent", mc, 1)
     searched = seeds[:spt]
     ho = s.get("heldout_seeds", [x for x in seeds if x not in searched])
-    if not (isinstance(ho, list) and all(isinstance(x, int) and not isinstance(x, bool) and x >= 0 for x in ho)
-            and len(set(ho)) == len(ho)):
-        raise _err("search.heldout_seeds", ho, "allowed: a list of distinct integers ≥ 0")
+    if not (isinstance(ho, list) and all(isinstance(x, int) and not isinstance(x, bool) and 0 <= x <= MAX_SEED
+                                         for x in ho) and len(set(ho)) == len(ho) and len(ho) <= MAX_TRIALS):
+        raise _err("search.heldout_seeds", ho, f"allowed: at most {MAX_TRIALS:,} distinct integers in [0, 2**32 - 1]")
     if set(ho) & set(searched):
         raise _err("search.heldout_seeds", ho, f"allowed: seeds the search does not train (it trains {searched})")
     space_raw = s.get("space")
@@ -331,6 +360,8 @@ def _search(raw: Any, seeds: list[int] | None) -> tuple[SearchSpec, list[int]]:
             continue
         if t == "int":
             lo, hi = (_int(f"{key}.{b}", dom.get(b), -(2**62)) for b in ("low", "high"))
+            if hi > 2**62:
+                raise _err(f"{key}.high", hi, "allowed: an integer ≤ 2**62")
             if lo > hi:
                 raise _err(f"{key}.low", lo, f"allowed: low ≤ high (high = {hi})")
         else:
@@ -402,16 +433,16 @@ def _load(raw: Any, src: str, scale_arg: str | None, overrides: dict[str, Any]) 
     if seeds_raw is None:
         seeds = None
     elif isinstance(seeds_raw, int) and not isinstance(seeds_raw, bool):
-        if seeds_raw < 1:
-            raise _err("seeds", seeds_raw, "allowed: a list of integers ≥ 0, or a count ≥ 1")
+        if not 1 <= seeds_raw <= MAX_TRIALS:  # before range() builds the list
+            raise _err("seeds", seeds_raw, _SEEDS_ALLOWED)
         seeds = list(range(seeds_raw))
-    elif (isinstance(seeds_raw, list) and seeds_raw
-          and all(isinstance(s, int) and not isinstance(s, bool) and s >= 0 for s in seeds_raw)):
+    elif (isinstance(seeds_raw, list) and 0 < len(seeds_raw) <= MAX_TRIALS
+          and all(isinstance(s, int) and not isinstance(s, bool) and 0 <= s <= MAX_SEED for s in seeds_raw)):
         if len(set(seeds_raw)) != len(seeds_raw):
             raise _err("seeds", seeds_raw, "allowed: distinct seeds")
         seeds = list(seeds_raw)
     else:
-        raise _err("seeds", seeds_raw, "allowed: a list of integers ≥ 0, or a count ≥ 1")
+        raise _err("seeds", seeds_raw, _SEEDS_ALLOWED)
 
     res = _check_mapping("resources", d.get("resources") or {"cpu": 1})
     for k in res:
@@ -443,6 +474,9 @@ def _load(raw: Any, src: str, scale_arg: str | None, overrides: dict[str, Any]) 
     else:
         points = _grid_points(d["grid"]) if "grid" in d else [{}]
         seeds = seeds if seeds is not None else [0]
+        if len(points) * len(seeds) > MAX_TRIALS:  # before every point is validated
+            raise _err("seeds" if len(points) == 1 else "grid", f"{len(points):,} grid points × {len(seeds):,} seeds",
+                       _TRIALS_ALLOWED)
 
     # Every training config the sweep can build, validated before Ray starts.
     layers_common = [("", "--set", flatten(overrides))]

@@ -200,3 +200,100 @@ def test_dry_run_cli(capsys, tmp_path):
     assert run.main([str(p), "--dry-run", "--set", "epochs=1"]) == 0
     out = capsys.readouterr().out
     assert "2 trials" in out and "core-hours" in out and "measured here" in out
+
+
+# ---- inputs that would exhaust memory or the stack: one line each, fast ----------------------
+
+def _laughs(levels: int, top: str = "bomb") -> str:
+    """A "billion laughs" spec: 9 ** levels strings from a few hundred bytes of anchors and aliases."""
+    lines = ['- &l0 ["lol","lol","lol","lol","lol","lol","lol","lol","lol"]']
+    lines += [f"- &l{i} [" + ",".join([f"*l{i - 1}"] * 9) + "]" for i in range(1, levels)]
+    return f"name: t\n{top}:\n" + "".join(f"  {line}\n" for line in lines)
+
+
+def _fast_error(capsys, argv: list[str], limit_s: float = 0.5) -> str:
+    import time
+    t0 = time.perf_counter()
+    line = cli_error(capsys, argv)
+    assert time.perf_counter() - t0 < limit_s, line
+    return line
+
+
+def test_billion_laughs_refused_at_load(tmp_path, capsys):
+    p = tmp_path / "bomb.yaml"
+    p.write_text(_laughs(9))  # 9 ** 9 ≈ 387 million strings once expanded
+    assert p.stat().st_size < 600
+    line = _fast_error(capsys, [str(p), "--dry-run"])
+    assert line == (f"error: {p}: 490,329,059 values with its YAML aliases expanded; "
+                    "allowed: at most 1,000,000"), line
+    line = _fast_error(capsys, [str(write(tmp_path, GOOD)), "--dry-run", "--set",
+                                "x=[&a0 [1,1,1,1,1,1,1,1,1,1], " + ", ".join(
+                                    f"&a{i} [" + ",".join([f"*a{i - 1}"] * 10) + "]" for i in range(1, 7)) + "]"])
+    assert line.startswith("error: --set: x: got '[&a0 [1,1,") and "allowed: at most 1,000,000" in line, line
+
+
+def test_error_message_shows_a_bounded_value(tmp_path, capsys):
+    # 9 ** 6 ≈ 531,000 values: under the load limit, and its repr would run to megabytes.
+    p = tmp_path / "big.yaml"
+    p.write_text(_laughs(6, top="gird"))
+    line = _fast_error(capsys, [str(p), "--dry-run"], limit_s=2.0)
+    assert line.startswith(f"error: {p}: gird: got [['lol', ") and "unknown key (did you mean 'grid'?)" in line, line
+    assert len(line) < 400
+
+
+def test_short_repr_is_bounded():
+    from cher_sweep.config import ERROR_VALUE_CHARS, short_repr
+    loop: list = [1]
+    loop.append(loop)
+    assert short_repr(loop).startswith("[1, [1, ") and len(short_repr(loop)) < 40
+    assert short_repr({"a": 1}) == "{'a': 1}"  # small values read as repr() does
+    assert len(short_repr("x" * 10**7)) == ERROR_VALUE_CHARS
+    wide = [list(range(1000))] * 1000
+    assert len(short_repr(wide)) <= ERROR_VALUE_CHARS and short_repr(wide).startswith("[[0, 1, 2")
+
+
+@pytest.mark.parametrize("text, expected", [
+    ("name: t\nbase: " + "[" * 20000 + "\n", "brackets nested more than 100 levels deep; allowed: at most 100 levels"),
+    ("name: t\nbase:\n  " + "- " * 20000 + "x\n", "nested too deeply for the YAML parser; allowed: at most 100 levels"),
+    ("name: t\nbase: &a [*a]\n", "a recursive YAML alias (a node inside itself); allowed: none"),
+], ids=["flow", "block", "recursive"])
+def test_deep_nesting_is_one_line(tmp_path, capsys, text, expected):
+    p = tmp_path / "deep.yaml"
+    p.write_text(text)
+    assert _fast_error(capsys, [str(p), "--dry-run"], limit_s=2.0) == f"error: {p}: {expected}"
+
+
+@pytest.mark.parametrize("seeds, expected", [
+    ("300000000", ("error: command line: --seeds: got 300000000; allowed: a list of integers ≥ 0 and ≤ 2**32 - 1, "
+                   "or a count ≥ 1 and ≤ 100,000")),
+    (f"{2**70},{2**71}", f"error: command line: --seeds: got [{2**70}, {2**71}]; allowed: a list of integers ≥ 0"),
+    ("4294967296", "error: command line: --seeds: got 4294967296; allowed:"),  # one number is a count
+])
+def test_seeds_are_bounded(tmp_path, capsys, seeds, expected):
+    line = _fast_error(capsys, [str(write(tmp_path, GOOD)), "--seeds", seeds, "--dry-run"])
+    assert line.startswith(expected), line
+
+
+def test_seed_lists_stay_in_uint32(tmp_path):
+    load_spec(write(tmp_path, GOOD + f"seeds: [0, {2**32 - 1}]\n"))
+    with pytest.raises(ConfigError, match=r"^.*seeds: got \[0, 4294967296\]"):
+        load_spec(write(tmp_path, GOOD + f"seeds: [0, {2**32}]\n"))
+    from cher_sweep.config import TrainConfig
+    with pytest.raises(ConfigError, match=r"seed: got 4294967296; allowed: an integer in \[0, 2\*\*32 - 1"):
+        TrainConfig.from_dict({"seed": 2**32})
+
+
+def test_trial_count_is_bounded(tmp_path, capsys):
+    # 10 ** 6 grid points: refused before the product is built.
+    wide = "name: t\nscale: smoke\ngrid:\n" + "".join(f"  k{i}: [{', '.join(map(str, range(10)))}]\n" for i in range(6))
+    line = _fast_error(capsys, [str(write(tmp_path, wide)), "--dry-run"])
+    assert line.endswith("grid: got '1,000,000 grid points'; allowed: at most 100,000 trials "
+                         "(cher_sweep.spec.MAX_TRIALS)"), line
+    # 100 points × 2,000 seeds: refused before any point is validated.
+    line = _fast_error(capsys, [str(write(tmp_path, GOOD.replace("[her, cher]", str(list(range(1, 101)))).replace(
+        "method:", "epochs:"))), "--seeds", "2000", "--dry-run"])
+    assert line.endswith("grid: got '100 grid points × 2,000 seeds'; allowed: at most 100,000 trials "
+                         "(cher_sweep.spec.MAX_TRIALS)"), line
+    line = _fast_error(capsys, [str(write(tmp_path, "name: t\nsearch: {num_samples: 1000000, space: "
+                                                    "{cher.lambda0: {type: uniform, low: 0, high: 1}}}\n")), "--dry-run"])
+    assert "search.num_samples: got 1000000; allowed: at most 100,000 trials" in line, line
