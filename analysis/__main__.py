@@ -19,7 +19,7 @@ FORMATS = ("md", "csv", "tex")
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m analysis", description=__doc__.splitlines()[0].split("  ")[0])
+    p = argparse.ArgumentParser(allow_abbrev=False, prog="python -m analysis", description=__doc__.splitlines()[0].split("  ")[0])
     p.add_argument("sweeps", nargs="*", help="Tune experiment folders (results/<sweep>), or a storage folder of them")
     p.add_argument("--out", default="results/analysis",
                    help="output folder (default: results/analysis; reports/ holds the committed results)")

@@ -95,7 +95,7 @@ def verdicts(t: pd.DataFrame, lo: float = LO, hi: float = HI) -> list[str]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m analysis.calibration", description=__doc__.splitlines()[0])
+    p = argparse.ArgumentParser(allow_abbrev=False, prog="python -m analysis.calibration", description=__doc__.splitlines()[0])
     p.add_argument("sweeps", nargs="+", help="sweep folders (or a folder of them)")
     p.add_argument("--epochs", help="comma list of epochs to tabulate (default: every epoch)")
     p.add_argument("--final-epochs", type=int, default=1, help="'final' = the mean over this many epochs up to E")

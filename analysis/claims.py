@@ -292,7 +292,7 @@ def splice(readme: str, block: str) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m analysis.claims", description=__doc__.splitlines()[0])
+    p = argparse.ArgumentParser(allow_abbrev=False, prog="python -m analysis.claims", description=__doc__.splitlines()[0])
     p.add_argument("data", nargs="+", help="exported sweep folders, or a folder of them (reports/data)")
     p.add_argument("--readme", default=None, help="write between the claims markers of this file (else stdout)")
     p.add_argument("--bootstrap", type=int, default=2000, help="bootstrap replicates (default 2000)")

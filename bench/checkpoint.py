@@ -57,7 +57,7 @@ def synthetic_epoch(learner: Learner, rng: np.random.Generator) -> int:
 
 
 def main() -> int:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p = argparse.ArgumentParser(allow_abbrev=False, description=__doc__.splitlines()[0])
     p.add_argument("--epochs", type=int, default=6)
     p.add_argument("--capacity", type=int, default=None, help="episodes per worker (default: the paper's 10,000)")
     a = p.parse_args()

@@ -19,7 +19,7 @@ from cher_sweep.train import run_training
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser()
+    ap = argparse.ArgumentParser(allow_abbrev=False)
     ap.add_argument("--env", default="FetchReach-v4")
     ap.add_argument("--methods", nargs="+", default=["her", "ddpg"])
     ap.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2, 3, 4])

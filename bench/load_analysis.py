@@ -27,7 +27,7 @@ ENVS = ("FetchReach-v4", "HandReach-v3", "HandManipulateBlockRotateXYZ-v1", "Han
 
 
 def main() -> None:
-    p = argparse.ArgumentParser()
+    p = argparse.ArgumentParser(allow_abbrev=False)
     p.add_argument("--trials", type=int, default=1000)
     p.add_argument("--epochs", type=int, default=50)
     p.add_argument("--dir", default=None, help="where to write the sweep (default: a temp dir, removed after)")

@@ -37,7 +37,7 @@ def sweep(spec: Path, storage: str, fresh: bool) -> float:
 
 
 def main() -> None:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p = argparse.ArgumentParser(allow_abbrev=False, description=__doc__.splitlines()[0])
     p.add_argument("--trials", type=int, default=12)
     p.add_argument("--epochs", type=int, default=2)
     p.add_argument("--cycles", type=int, default=2)

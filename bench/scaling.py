@@ -81,7 +81,7 @@ def tune_pair(cfg_dict: dict, workdir: Path) -> float:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser()
+    ap = argparse.ArgumentParser(allow_abbrev=False)
     ap.add_argument("--env", default="FetchReach-v4")
     ap.add_argument("--method", default="her")
     ap.add_argument("--epochs", type=int, default=2)

@@ -49,7 +49,7 @@ def median_ms(f, reps: int) -> float:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(allow_abbrev=False, description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="fewer repetitions, skip (a) above |B| = 128")
     args = ap.parse_args()
     rng = np.random.default_rng(0)

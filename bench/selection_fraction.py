@@ -27,7 +27,7 @@ from cher_sweep.train import run_training
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(allow_abbrev=False, description=__doc__.splitlines()[0])
     ap.add_argument("--env", default="HandReach-v3")
     ap.add_argument("--method", default="cher", help="cher, cher@paper, herebp, her")
     ap.add_argument("--workers", type=int, default=20)

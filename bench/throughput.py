@@ -120,7 +120,7 @@ def updates_alone(learner: Learner, n_updates: int) -> float:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser()
+    ap = argparse.ArgumentParser(allow_abbrev=False)
     ap.add_argument("--cycles", type=int, default=5)
     ap.add_argument("--test-rollouts", type=int, default=2)
     ap.add_argument("--repeats", type=int, default=3)

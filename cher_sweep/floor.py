@@ -27,6 +27,10 @@ from .config import ConfigError, TrainConfig, parse_sets, unflatten
 from .envs import RewardFn, check_env_id, make_env
 from .seeding import int_seeds
 
+# Each seed resets every test env once per test episode of its whole run: a mistyped count
+# (--seeds 1000000) would run for days, where a floor needs a few dozen seeds at most.
+MAX_SEEDS = 1_000
+
 
 def met_at_reset(cfg: TrainConfig) -> np.ndarray:
     """(epochs,) per epoch, the share of ``cfg``'s test episodes whose desired goal is met at reset.
@@ -53,7 +57,7 @@ def met_at_reset(cfg: TrainConfig) -> np.ndarray:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m cher_sweep.floor", description=__doc__.splitlines()[0])
+    p = argparse.ArgumentParser(allow_abbrev=False, prog="python -m cher_sweep.floor", description=__doc__.splitlines()[0])
     p.add_argument("--env", default="HandReach-v3")
     p.add_argument("--scale", default="paper", help="paper | laptop | smoke (budget presets)")
     p.add_argument("--epochs", type=int)
@@ -64,8 +68,9 @@ def main(argv: list[str] | None = None) -> int:
     d: dict[str, Any] = {"env": a.env, "scale": a.scale}
     if a.epochs is not None:
         d["epochs"] = a.epochs
-    if a.seeds < 1:
-        print(f"error: --seeds {a.seeds}: allowed: a count ≥ 1", file=sys.stderr)
+    if not 1 <= a.seeds <= MAX_SEEDS:
+        print(f"error: command line: --seeds: got {a.seeds}; allowed: a count ≥ 1 and ≤ {MAX_SEEDS:,} "
+              "(cher_sweep.floor.MAX_SEEDS)", file=sys.stderr)
         return 2
     try:
         d.update(parse_sets(a.set))

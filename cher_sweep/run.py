@@ -26,7 +26,7 @@ EXIT_INTERRUPTED = 130
 
 
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python -m cher_sweep.run", description=__doc__.splitlines()[0])
+    p = argparse.ArgumentParser(allow_abbrev=False, prog="python -m cher_sweep.run", description=__doc__.splitlines()[0])
     p.add_argument("spec", help="a sweep spec, e.g. search_spaces/lambda0.yaml")
     p.add_argument("--scale", help="paper | laptop | smoke (budget presets; default: the spec's scale)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",

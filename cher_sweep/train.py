@@ -9,7 +9,6 @@ Runs without Ray. The sweep layer wraps it; ``python -m cher_sweep.train`` runs 
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import os
 import sys
@@ -29,6 +28,7 @@ from .rollout import Rollouts
 from .stepping import make_stepper
 from .seeding import generator, int_seeds
 from .selection import make_selector
+from .storage import to_json
 
 # report(metrics, state): state() builds the whole-run state dict on demand, so a
 # reporter that does not checkpoint this epoch pays nothing for it.
@@ -257,7 +257,7 @@ def _fmt(res: dict) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m cher_sweep.train", description=__doc__.splitlines()[0])
+    p = argparse.ArgumentParser(allow_abbrev=False, prog="python -m cher_sweep.train", description=__doc__.splitlines()[0])
     p.add_argument("--env", default="FetchReach-v4")
     p.add_argument("--method", default="her", help="ddpg | her | cher | herebp")
     p.add_argument("--scale", default="paper", help="paper | laptop | smoke (budget presets)")
@@ -284,7 +284,8 @@ def main(argv: list[str] | None = None) -> int:
         return 2
 
     def report(res, _state):
-        print(json.dumps(res) if a.json else _fmt(res), flush=True)
+        # As the sweep files write it: λ = ∞ as "inf", NaN as null (strict JSON; json.dumps writes Infinity).
+        print(to_json(res) if a.json else _fmt(res), flush=True)
 
     try:
         run_training(cfg, report)

@@ -60,3 +60,9 @@ def test_pen_with_the_legacy_reward_reports_the_true_floor_on_few_envs():
                                  "batches": 1, "test_rollouts": 2, "legacy_pen_reward": True})
     got = [h[M.TEST_MET_AT_RESET] for h in run_training(cfg)]
     np.testing.assert_array_equal(got, met_at_reset(cfg))
+
+
+def test_cli_bounds_the_seed_count(capsys):
+    assert main(["--seeds", str(10**9)]) == 2
+    assert capsys.readouterr().err.strip() == ("error: command line: --seeds: got 1000000000; allowed: a count ≥ 1 "
+                                               "and ≤ 1,000 (cher_sweep.floor.MAX_SEEDS)")

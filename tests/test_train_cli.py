@@ -47,3 +47,18 @@ def test_bad_set_is_one_line_without_traceback():
                        capture_output=True, text=True)
     assert p.returncode == 2 and "Traceback" not in p.stderr
     assert p.stderr.strip().splitlines()[-1] == "error: --set: cher.lambda0: got '[1'; the value must parse as YAML"
+
+
+def _refuse(name: str):
+    raise ValueError(f"non-standard JSON constant {name}")
+
+
+def test_json_is_strict_with_lambda_infinite():
+    """λ = ∞ (proximity-only ranking) is written "inf", as in the sweep files; json.dumps would write
+    Infinity, which strict readers (jq, JavaScript) refuse."""
+    out = subprocess.run([sys.executable, "-m", "cher_sweep.train", "--method", "cher", "--scale", "smoke",
+                          "--epochs", "1", "--cycles", "1", "--set", "cher.lambda_schedule=fixed",
+                          "--set", "cher.fixed_lambda=.inf", "--json"],
+                         capture_output=True, text=True, check=True).stdout
+    rows = [json.loads(line, parse_constant=_refuse) for line in out.strip().splitlines()]
+    assert len(rows) == 1 and rows[0][M.LAMBDA] == "inf"

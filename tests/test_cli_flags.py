@@ -1,0 +1,69 @@
+"""Every command-line interface refuses abbreviated flags (argparse's allow_abbrev): `floor --seed 5`
+must not run as `--seeds 5`. The CLIs are found by scanning the source for ArgumentParser, so a new
+one is checked too; each is run as __main__ up to its parse_args, which hands over its parser."""
+
+from __future__ import annotations
+
+import argparse
+import runpy
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+# analysis/export.py: issue 19's items 1-4 are changed there on another branch, which sets
+# allow_abbrev=False; drop this entry once both are merged.
+PENDING = {"analysis/export.py"}
+CLIS = sorted(str(p.relative_to(ROOT)) for d in ("cher_sweep", "analysis", "bench") for p in (ROOT / d).rglob("*.py")
+              if "ArgumentParser(" in p.read_text() and str(p.relative_to(ROOT)) not in PENDING)
+
+
+class _Parsed(Exception):
+    def __init__(self, parser: argparse.ArgumentParser):
+        self.parser = parser
+
+
+def _parser_of(path: str, monkeypatch) -> argparse.ArgumentParser:
+    def hand_over(self, args=None, namespace=None):
+        raise _Parsed(self)
+
+    monkeypatch.setattr(argparse.ArgumentParser, "parse_args", hand_over)
+    monkeypatch.setattr(sys, "path", [str(ROOT / Path(path).parent), *sys.path])  # bench scripts add to it
+    monkeypatch.setattr(sys, "argv", [path])
+    with pytest.raises(_Parsed) as got:
+        if path.startswith("bench/"):
+            runpy.run_path(str(ROOT / path), run_name="__main__")
+        else:
+            module = path[:-3].replace("/", ".").removesuffix(".__main__")
+            runpy.run_module(module, run_name="__main__", alter_sys=False)
+    return got.value.parser
+
+
+def _abbreviation(parser: argparse.ArgumentParser) -> str:
+    """The shortest unambiguous prefix of one of the parser's long flags that is not itself a flag."""
+    flags = [s for a in parser._actions for s in a.option_strings if s.startswith("--") and s != "--help"]
+    for flag in sorted(flags, key=len, reverse=True):
+        for n in range(3, len(flag)):
+            prefix = flag[:n]
+            if prefix not in flags and [f for f in flags if f.startswith(prefix)] == [flag]:
+                return prefix
+    pytest.skip("no long flag to abbreviate")
+
+
+def test_every_cli_is_found():
+    assert {"cher_sweep/run.py", "cher_sweep/train.py", "cher_sweep/floor.py", "analysis/__main__.py",
+            "analysis/claims.py", "bench/throughput.py"} <= set(CLIS)
+
+
+@pytest.mark.filterwarnings("ignore:.*found in sys.modules:RuntimeWarning")  # runpy on an imported module
+@pytest.mark.parametrize("path", CLIS)
+def test_cli_refuses_an_abbreviated_flag(path, monkeypatch):
+    parser = _parser_of(path, monkeypatch)
+    abbrev = _abbreviation(parser)
+    # Positionals get a stand-in value, so that only the flag can make the parse fail.
+    positionals = [str(a.choices[0]) if a.choices else "x" for a in parser._actions
+                   if not a.option_strings and a.nargs not in ("?", "*")]
+    assert not parser.allow_abbrev
+    _ns, extra = parser.parse_known_args([*positionals, abbrev])
+    assert extra == [abbrev], f"{path}: {abbrev} was taken as a flag"
