@@ -114,7 +114,10 @@ def tracker_callback(tracker: str, spec: SweepSpec, uri: str | None = None):
                                     tags={"scale": spec.scale, "spec_file": spec.spec_file})
     if tracker == "wandb":
         from ray.air.integrations.wandb import WandbLoggerCallback  # noqa: PLC0415
-        return WandbLoggerCallback(project=uri or spec.name, group=spec.name)
+        # Its loggers are Ray actors, in processes a cluster may have started before this driver set
+        # WANDB_MODE / WANDB_DIR: hand them over as wandb.init's own arguments.
+        kw = {k: os.environ[v] for k, v in (("mode", "WANDB_MODE"), ("dir", "WANDB_DIR")) if os.environ.get(v)}
+        return WandbLoggerCallback(project=uri or spec.name, group=spec.name, **kw)
     raise ValueError(f"tracker {tracker!r}; allowed: {' | '.join(TRACKERS)}")
 
 

@@ -304,3 +304,48 @@ def test_mlflow_tracker_offline(ray_start_2_cpus, tmp_path, monkeypatch):
     (d,) = trial_dirs(tmp_path / "results/tracked")
     assert [h.value for h in history] == [float(x[M.TEST_SUCCESS]) for x in rows(d / "curves.csv")]
     assert r.data.params.get("sweep") == "tracked"
+
+
+def _wandb_records(path: Path):
+    """The records of an offline W&B run file (run-<id>.wandb): W&B's LevelDB-style log of
+    wandb_internal_pb2.Record messages, 32 KiB blocks of 7-byte-headed chunks (what `wandb sync` reads)."""
+    from wandb.proto import wandb_internal_pb2 as pb
+    data = path.read_bytes()
+    assert data[:4] == b":W&B", path
+    pos, block, buf = 7, 32768, b""
+    while pos + 7 <= len(data):
+        if block - pos % block < 7:  # a block's tail too short for a header is padding
+            pos += block - pos % block
+            continue
+        n, kind = int.from_bytes(data[pos + 4:pos + 6], "little"), data[pos + 6]
+        buf += data[pos + 7:pos + 7 + n]
+        pos += 7 + n
+        if kind in (1, 4):  # FULL, or the LAST chunk of a record
+            r = pb.Record()
+            r.ParseFromString(buf)
+            yield r
+            buf = b""
+
+
+def test_wandb_tracker_offline(ray_start_2_cpus, tmp_path, monkeypatch, capsys):
+    """--tracker wandb with WANDB_MODE=offline: one offline run per trial, its history the trial's curve.
+    Ray started before the variables were set, as on a cluster: the driver hands them to its loggers."""
+    pytest.importorskip("wandb")
+    for k, v in {"WANDB_MODE": "offline", "WANDB_DIR": str(tmp_path), "WANDB_SILENT": "true"}.items():
+        monkeypatch.setenv(k, v)
+    spec_file = tmp_path / "tracked.yaml"
+    spec_file.write_text("name: tracked\nscale: smoke\n"
+                         "base: {env: FetchReach-v4, method: her, epochs: 2, cycles: 1, batches: 2, test_rollouts: 1}\n")
+    assert run.main([str(spec_file), "--storage", str(tmp_path / "results"), "--tracker", "wandb", "--verbose", "0"]) == 0
+    capsys.readouterr()
+    (run_file,) = tmp_path.glob("wandb/offline-run-*/run-*.wandb")
+    records = list(_wandb_records(run_file))
+    (r_run,) = [r.run for r in records if r.WhichOneof("record_type") == "run"]
+    assert (r_run.project, r_run.run_group) == ("tracked", "tracked")
+    # Tune's results are nested dicts ("test": {"success_rate": …}): W&B keeps the path as nested_key.
+    history = {int(r.history.step.num): {i.key or "/".join(i.nested_key): json.loads(i.value_json)
+                                         for i in r.history.item}
+               for r in records if r.WhichOneof("record_type") == "history"}
+    assert sorted(history) == [1, 2], history
+    (d,) = trial_dirs(tmp_path / "results/tracked")
+    assert [history[e][M.TEST_SUCCESS] for e in (1, 2)] == [float(x[M.TEST_SUCCESS]) for x in rows(d / "curves.csv")]
