@@ -13,6 +13,7 @@ import argparse
 import importlib.util
 import os
 import shlex
+import signal
 import subprocess
 import sys
 import tempfile
@@ -82,10 +83,33 @@ def resume_command(a: argparse.Namespace) -> str:
     return shlex.join(cmd)
 
 
-def interrupted(results) -> bool:
-    """Whether Tuner.fit returned with trials neither finished nor errored: Tune's answer to a first
-    Ctrl-C is to save the experiment state and return, leaving those trials running or pending."""
-    return results.num_terminated + results.num_errors < len(results)
+class SigintWatch:
+    """``seen``: whether a SIGINT arrived inside the block. Tune's own handler takes a first Ctrl-C:
+    it saves the experiment state, marks the running trials terminated and returns as if done (its
+    state file still lists them as running, so --resume continues them). So the driver watches
+    Python's signal wakeup fd, which every handled signal reaches, whoever's handler runs."""
+
+    def __enter__(self) -> "SigintWatch":
+        self.seen = False
+        self._r, self._w = os.pipe()
+        os.set_blocking(self._r, False)
+        os.set_blocking(self._w, False)
+        try:
+            self._old = signal.set_wakeup_fd(self._w, warn_on_full_buffer=False)
+        except ValueError:  # not the main thread: nothing to watch (nor does Tune catch SIGINT there)
+            self._old = None
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self._old is not None:
+            signal.set_wakeup_fd(self._old)
+        try:
+            while data := os.read(self._r, 4096):
+                self.seen = self.seen or signal.SIGINT in data
+        except BlockingIOError:
+            pass
+        os.close(self._r)
+        os.close(self._w)
 
 
 def _init_ray(address: str | None, num_cpus: int | None) -> bool:
@@ -224,7 +248,8 @@ def main(argv: list[str] | None = None) -> int:
             S.write_sweep_json(spec, storage)
             tuner = TU.build_tuner(spec, storage, max_concurrent=a.max_concurrent, verbose=a.verbose,
                                    callbacks=callbacks, reuse_actors=not a.fresh_actors)
-        results = tuner.fit()
+        with SigintWatch() as sigint:
+            results = tuner.fit()
     except KeyboardInterrupt:  # a second Ctrl-C: Tune skipped its last state snapshot; the one before stands
         print(f"\ninterrupted: {shown}\ncontinue with: {resume_command(a)}", file=sys.stderr)
         return EXIT_INTERRUPTED
@@ -234,7 +259,7 @@ def main(argv: list[str] | None = None) -> int:
             ray.shutdown()
 
     metric = spec.search.metric if spec.search else "test/success_rate"
-    if interrupted(results):
+    if sigint.seen:
         print("\n" + TU.summary(results, metric))
         print(f"\ninterrupted: {shown}\ncontinue with: {resume_command(a)}", file=sys.stderr)
         return EXIT_INTERRUPTED

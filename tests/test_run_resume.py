@@ -152,3 +152,39 @@ def test_sigkill_then_resume(tmp_path):
     for f, content in short_files.items():
         assert (short_dir / f).read_bytes() == content, f
     assert _snapshot(exp) == {SHORT: ("TERMINATED", SHORT), LONG: ("TERMINATED", LONG)}
+
+
+def test_ctrl_c_exits_130_with_the_resume_command(tmp_path):
+    """SIGINT (Ctrl-C) mid-sweep: Tune stops gracefully and returns as if done; the driver exits 130
+    (not 0) and prints the command that continues the sweep, which then has something to resume."""
+    spec = tmp_path / "stopme.yaml"
+    spec.write_text(textwrap.dedent(f"""
+        name: stopme
+        scale: smoke
+        base: {{env: FetchReach-v4, method: her, cycles: 1, batches: 2, test_rollouts: 1}}
+        grid: {{epochs: [{LONG}]}}
+    """))
+    storage = tmp_path / "results"
+    log = tmp_path / "stop.log"
+    p = _driver(spec, storage, log)
+    recorded: dict[int, int] = {}
+    try:
+        deadline = time.time() + 180
+        while not (snap := _snapshot(storage / "stopme")) or snap[LONG][1] < 1:
+            assert p.poll() is None, log.read_text()[-3000:]
+            assert time.time() < deadline, f"the trial never reported an epoch: {snap}"
+            time.sleep(0.2)
+        recorded = process_tree(p.pid)
+        os.kill(p.pid, signal.SIGINT)
+        rc = p.wait(timeout=120)
+    finally:
+        if p.poll() is None:
+            recorded = recorded or process_tree(p.pid)
+            p.kill()
+            p.wait(timeout=30)
+        end_processes(recorded)
+    out = log.read_text()
+    assert rc == 130, out[-3000:]
+    assert f"continue with: python -m cher_sweep.run {spec} --resume --storage {storage}" in out, out[-3000:]
+    status, epoch = _snapshot(storage / "stopme")[LONG]
+    assert status != "TERMINATED" and 1 <= epoch < LONG, (status, epoch)

@@ -297,3 +297,16 @@ def test_trial_count_is_bounded(tmp_path, capsys):
     line = _fast_error(capsys, [str(write(tmp_path, "name: t\nsearch: {num_samples: 1000000, space: "
                                                     "{cher.lambda0: {type: uniform, low: 0, high: 1}}}\n")), "--dry-run"])
     assert "search.num_samples: got 1000000; allowed: at most 100,000 trials" in line, line
+
+
+def test_sigint_watch_sees_a_signal_whoever_handles_it():
+    import signal
+    old = signal.signal(signal.SIGINT, lambda *_: None)  # as Tune's handler: it swallows the first Ctrl-C
+    try:
+        with run.SigintWatch() as quiet:
+            pass
+        with run.SigintWatch() as hit:
+            signal.raise_signal(signal.SIGINT)
+    finally:
+        signal.signal(signal.SIGINT, old)
+    assert (quiet.seen, hit.seen) == (False, True)
