@@ -212,7 +212,7 @@ def main(argv: list[str] | None = None) -> int:
         # Tune opens the storage from the URI itself, on every node, and pickles it into tuner.pkl
         # and its experiment state: only the console and our own files can leave them out.
         print(f"warning: --storage {redact(storage)}: credentials in a storage URI are written into Tune's "
-              "state files there (tuner.pkl, experiment_state-*.json); put them in the environment "
+              "state files there (tuner.pkl, basic-variant-state-*.json, experiment_state-*.json); put them in the environment "
               "(AWS_ACCESS_KEY_ID, AWS_SECRET_ACCESS_KEY) or ~/.aws/credentials instead", file=sys.stderr)
     if a.resume and a.overwrite:
         print("error: --resume and --overwrite exclude each other", file=sys.stderr)
