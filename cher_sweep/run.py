@@ -27,7 +27,8 @@ EXIT_INTERRUPTED = 130
 
 
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(allow_abbrev=False, prog="python -m cher_sweep.run", description=__doc__.splitlines()[0])
+    p = argparse.ArgumentParser(allow_abbrev=False, prog="python -m cher_sweep.run",
+                                description=__doc__.splitlines()[0])
     p.add_argument("spec", help="a sweep spec, e.g. search_spaces/lambda0.yaml")
     p.add_argument("--scale", help="paper | laptop | smoke (budget presets; default: the spec's scale)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
@@ -209,11 +210,12 @@ def main(argv: list[str] | None = None) -> int:
     exp = S.experiment_path(storage, spec.name)
     shown = redact(exp)
     if has_credentials(storage):
-        # Tune opens the storage from the URI itself, on every node, and pickles it into tuner.pkl
-        # and its experiment state: only the console and our own files can leave them out.
+        # Tune opens the storage from the URI itself, on every node, and writes it into its state
+        # files: only the console and our own files can leave the credentials out.
         print(f"warning: --storage {redact(storage)}: credentials in a storage URI are written into Tune's "
-              "state files there (tuner.pkl, basic-variant-state-*.json, experiment_state-*.json); put them in the environment "
-              "(AWS_ACCESS_KEY_ID, AWS_SECRET_ACCESS_KEY) or ~/.aws/credentials instead", file=sys.stderr)
+              "state files there (tuner.pkl, basic-variant-state-*.json, experiment_state-*.json); put them "
+              "in the environment (AWS_ACCESS_KEY_ID, AWS_SECRET_ACCESS_KEY) or ~/.aws/credentials instead",
+              file=sys.stderr)
     if a.resume and a.overwrite:
         print("error: --resume and --overwrite exclude each other", file=sys.stderr)
         return 2
