@@ -12,16 +12,23 @@ from __future__ import annotations
 import argparse
 import importlib.util
 import os
+import shlex
+import signal
 import subprocess
 import sys
 import tempfile
 
 from .config import ConfigError
 from .spec import SpecError, load_spec
+from .uri import has_credentials, join, redact
+
+# 128 + SIGINT: what a shell reports for a command stopped by Ctrl-C.
+EXIT_INTERRUPTED = 130
 
 
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python -m cher_sweep.run", description=__doc__.splitlines()[0])
+    p = argparse.ArgumentParser(allow_abbrev=False, prog="python -m cher_sweep.run",
+                                description=__doc__.splitlines()[0])
     p.add_argument("spec", help="a sweep spec, e.g. search_spaces/lambda0.yaml")
     p.add_argument("--scale", help="paper | laptop | smoke (budget presets; default: the spec's scale)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
@@ -65,6 +72,45 @@ def parse_seeds(text: str | None) -> int | list[int] | None:
         raise ConfigError("--seeds", text, "allowed: a count ≥ 1 (seeds 0..N-1) or a comma list of distinct "
                           "integers ≥ 0", source="command line") from None
     return parts[0] if len(parts) == 1 else parts
+
+
+def resume_command(a: argparse.Namespace) -> str:
+    """The shell line that continues this sweep (a --storage URI with its credentials redacted)."""
+    cmd = ["python", "-m", "cher_sweep.run", a.spec, "--resume"]
+    if a.storage:
+        cmd += ["--storage", redact(a.storage)]
+    if a.address:
+        cmd += ["--address", a.address]
+    return shlex.join(cmd)
+
+
+class SigintWatch:
+    """``seen``: whether a SIGINT arrived inside the block. Tune's own handler takes a first Ctrl-C:
+    it saves the experiment state, marks the running trials terminated and returns as if done (its
+    state file still lists them as running, so --resume continues them). So the driver watches
+    Python's signal wakeup fd, which every handled signal reaches, whoever's handler runs."""
+
+    def __enter__(self) -> "SigintWatch":
+        self.seen = False
+        self._r, self._w = os.pipe()
+        os.set_blocking(self._r, False)
+        os.set_blocking(self._w, False)
+        try:
+            self._old = signal.set_wakeup_fd(self._w, warn_on_full_buffer=False)
+        except ValueError:  # not the main thread: nothing to watch (nor does Tune catch SIGINT there)
+            self._old = None
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self._old is not None:
+            signal.set_wakeup_fd(self._old)
+        try:
+            while data := os.read(self._r, 4096):
+                self.seen = self.seen or signal.SIGINT in data
+        except BlockingIOError:
+            pass
+        os.close(self._r)
+        os.close(self._w)
 
 
 def _init_ray(address: str | None, num_cpus: int | None) -> bool:
@@ -162,12 +208,20 @@ def main(argv: list[str] | None = None) -> int:
 
     storage = S.resolve_storage(a.storage)
     exp = S.experiment_path(storage, spec.name)
+    shown = redact(exp)
+    if has_credentials(storage):
+        # Tune opens the storage from the URI itself, on every node, and writes it into its state
+        # files: only the console and our own files can leave the credentials out.
+        print(f"warning: --storage {redact(storage)}: credentials in a storage URI are written into Tune's "
+              "state files there (tuner.pkl, basic-variant-state-*.json, experiment_state-*.json); put them "
+              "in the environment (AWS_ACCESS_KEY_ID, AWS_SECRET_ACCESS_KEY) or ~/.aws/credentials instead",
+              file=sys.stderr)
     if a.resume and a.overwrite:
         print("error: --resume and --overwrite exclude each other", file=sys.stderr)
         return 2
     if a.resume:
         if not TU.can_restore(storage, spec.name):
-            print(f"error: {exp}: nothing to resume (no Tune experiment there)", file=sys.stderr)
+            print(f"error: {shown}: nothing to resume (no Tune experiment there)", file=sys.stderr)
             return 2
         ignored = [flag for flag, given in (("--set", a.set), ("--scale", a.scale), ("--seeds", a.seeds),
                                              ("--max-concurrent", a.max_concurrent is not None),
@@ -180,7 +234,7 @@ def main(argv: list[str] | None = None) -> int:
         try:
             S.prepare_new(exp, overwrite=a.overwrite)
         except S.FolderInUse as e:
-            print(f"error: {e}", file=sys.stderr)
+            print(f"error: {redact(str(e))}", file=sys.stderr)
             return 2
     if a.tracker and importlib.util.find_spec(a.tracker) is None:
         hint = "pip install -e '.[tracking]'" if a.tracker == "mlflow" else "pip install wandb"
@@ -196,16 +250,24 @@ def main(argv: list[str] | None = None) -> int:
             S.write_sweep_json(spec, storage)
             tuner = TU.build_tuner(spec, storage, max_concurrent=a.max_concurrent, verbose=a.verbose,
                                    callbacks=callbacks, reuse_actors=not a.fresh_actors)
-        results = tuner.fit()
+        with SigintWatch() as sigint:
+            results = tuner.fit()
+    except KeyboardInterrupt:  # a second Ctrl-C: Tune skipped its last state snapshot; the one before stands
+        print(f"\ninterrupted: {shown}\ncontinue with: {resume_command(a)}", file=sys.stderr)
+        return EXIT_INTERRUPTED
     finally:
         if started:
             import ray  # noqa: PLC0415
             ray.shutdown()
 
     metric = spec.search.metric if spec.search else "test/success_rate"
+    if sigint.seen:
+        print("\n" + TU.summary(results, metric))
+        print(f"\ninterrupted: {shown}\ncontinue with: {resume_command(a)}", file=sys.stderr)
+        return EXIT_INTERRUPTED
     print()
     print(comparison_table(exp, metric) or TU.summary(results, metric))
-    print(f"\nresults: {exp}")
+    print(f"\nresults: {shown}")
     errors = [r for r in results if r.error is not None]
     diverged = [r for r in results if r.error is None and (r.metrics or {}).get("diverged")]
     for r in diverged:
@@ -217,8 +279,7 @@ def main(argv: list[str] | None = None) -> int:
         r for r in results if r.error is None and r not in diverged
         and (r.metrics or {}).get("epoch", 0) < (r.metrics or {}).get("epochs_planned", 1)]
     if unfinished:
-        print(f"{len(unfinished)} trial(s) did not finish; continue with: python -m cher_sweep.run {a.spec} --resume"
-              + (f" --storage {a.storage}" if a.storage else ""))
+        print(f"{len(unfinished)} trial(s) did not finish; continue with: {resume_command(a)}")
     if spec.search is not None and not errors:
         _write_heldout(spec, results, exp)
     if errors:
@@ -240,11 +301,11 @@ def _write_heldout(spec, results, exp: str) -> None:
     except RuntimeError:
         return  # no trial reported a finite objective
     follow = heldout_spec(spec, best.config["point"])
-    path = f"{exp}/heldout.yaml"
+    path = join(exp, "heldout.yaml")
     S.write_text(path, yaml.safe_dump(follow, sort_keys=False))
     print(f"best: {', '.join(f'{k}={v}' for k, v in best.config['point'].items())} "
           f"({s.metric} {best.metrics.get(s.metric)})\nheld-out check (best vs defaults, seeds {follow['seeds']}): "
-          f"python -m cher_sweep.run {path}")
+          f"python -m cher_sweep.run {shlex.quote(redact(path))}")
 
 
 if __name__ == "__main__":
