@@ -30,7 +30,8 @@ import shutil
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Iterable, Sequence
+from types import MappingProxyType
+from typing import Any, Iterable, Mapping, Sequence
 
 import numpy as np
 import pandas as pd
@@ -56,6 +57,45 @@ _CONFIG_KEYS_COVERED = {
 
 
 _METHOD_SECTIONS = ("cher", "herebp")  # train-config sections that only their method reads
+
+
+@dataclass(frozen=True)
+class Bound:
+    """What a curves.csv column may hold. An empty cell is "not measured" unless ``required``."""
+
+    low: float = -math.inf
+    high: float = math.inf
+    integer: bool = False
+    inf_ok: bool = False  # +inf is a value (λ = ∞: proximity-only ranking), not an overflow
+    required: bool = False  # every row of a run has it: the learner reports it every epoch
+
+    def allowed(self) -> str:
+        kind = "an integer" if self.integer else "a number"
+        if self.low == 0.0 and self.high == 1.0:
+            return "a rate in [0, 1]"
+        rng = f" ≥ {self.low:g}" if self.high == math.inf else f" in [{self.low:g}, {self.high:g}]"
+        return kind + ("" if self.low == -math.inf and self.high == math.inf else rng) + (
+            ", or inf" if self.inf_ok else "")
+
+
+_RATE = Bound(0.0, 1.0)
+_COUNT = Bound(0.0)
+# The columns with bounds (cher_sweep.metrics): rates lie in [0, 1], counts and times are ≥ 0, and the
+# learner raises on a non-finite value (the run diverges: no row), so ±inf and NaN where required
+# are impossible. Every other numeric column must be finite when present.
+BOUNDS: Mapping[str, Bound] = MappingProxyType({
+    M.EPOCH: Bound(1.0, integer=True, required=True),
+    M.SEED: Bound(0.0, integer=True, required=True),
+    "workers": Bound(1.0, integer=True, required=True),
+    "epochs_planned": Bound(1.0, integer=True, required=True),
+    "lambda0": Bound(0.0), "eta": Bound(0.0), "fixed_lambda": Bound(0.0, inf_ok=True),
+    M.TEST_SUCCESS: Bound(0.0, 1.0, required=True), M.TEST_SUCCESS_AUC: _RATE, M.TEST_MET_AT_RESET: _RATE,
+    M.TRAIN_SUCCESS: _RATE,
+    M.ENV_STEPS: _COUNT, M.TEST_ENV_STEPS: _COUNT, M.GRAD_STEPS: _COUNT, M.EPISODES: _COUNT, M.TIME_S: _COUNT,
+    M.EPOCH_TIME_S: _COUNT, M.STEPS_PER_S: _COUNT, M.SELECT_TIME_S: _COUNT, M.REGENERATED: _COUNT,
+    M.LOSS_Q: _COUNT, M.STATS_O_STD: _COUNT, M.STATS_G_STD: _COUNT,
+    M.LAMBDA: Bound(0.0, inf_ok=True),
+})
 
 
 class AnalysisError(Exception):
@@ -273,6 +313,24 @@ def _read_json(path: Path) -> dict[str, Any]:
         return {}
 
 
+def _read_provenance(path: Path) -> dict[str, Any]:
+    """provenance.json, which says what configuration a trial's runs are: unreadable is an error, not {}
+    (an empty record would pool the trial with configurations it differs from). The trainable writes it
+    whole (write, then rename), so a running sweep never shows a half-written one."""
+    try:
+        with open(path) as f:
+            d = _inf_back(json.load(f))
+    except (OSError, UnicodeDecodeError) as e:
+        raise AnalysisError(f"{path}: cannot read it ({e.__class__.__name__}: {e})") from None
+    except ValueError as e:
+        raise AnalysisError(f"{path}: not valid JSON ({e}); it records the trial's configuration, so its "
+                            f"runs cannot be analysed without it (restore it from the sweep's storage)") from None
+    if not isinstance(d, dict) or not isinstance(d.get("train_configs"), dict):
+        raise AnalysisError(f"{path}: not a provenance record (expected a JSON object with a train_configs object, "
+                            f"got {type(d).__name__}{'' if not isinstance(d, dict) else ' with keys ' + ', '.join(sorted(d)[:6])})")
+    return d
+
+
 def _load_one(path: Path) -> tuple[Sweep, pd.DataFrame]:
     meta = _read_json(path / "sweep.json")
     files, no_curves, errored, prov = [], [], [], {}
@@ -293,9 +351,15 @@ def _load_one(path: Path) -> tuple[Sweep, pd.DataFrame]:
             errored.append(e.name)
         pj = os.path.join(e.path, "provenance.json")
         if os.path.exists(pj):
-            prov[e.path] = _read_json(Path(pj))
+            prov[e.path] = _read_provenance(Path(pj))
     files.sort()
     df = _read_curve_files(files)
+    # A trial writes provenance.json before its first epoch, so rows without one are a damaged copy.
+    for tdir in sorted(set(df["trial_dir"]) - set(prov)) if len(df) else ():
+        seeds = ", ".join(sorted({str(x) for x in df.loc[df["trial_dir"] == tdir, "seed"]}))
+        raise AnalysisError(f"{os.path.join(tdir, 'provenance.json')}: missing, but its curves.csv has "
+                            f"{int((df['trial_dir'] == tdir).sum())} rows (seed {seeds}); without it the trial's "
+                            f"configuration is unknown (restore it, or move the trial folder out of the sweep)")
     name = str(meta.get("name") or path.name)
     if "sweep" not in df.columns or df["sweep"].isna().all():
         df["sweep"] = name
@@ -305,23 +369,137 @@ def _load_one(path: Path) -> tuple[Sweep, pd.DataFrame]:
     return sweep, df
 
 
+def _row_place(df: pd.DataFrame, i: Any) -> tuple[str, str]:
+    """(the curves.csv of row i, "at epoch E (seed S)") for an error message."""
+    ep, seed = (df.at[i, c] if c in df.columns else None for c in (M.EPOCH, M.SEED))
+    at = "" if ep is None or pd.isna(ep) else f" at epoch {_fmt_cell(ep)}"
+    if seed is not None and not pd.isna(seed):
+        at += f" (seed {_fmt_cell(seed)})"
+    return os.path.join(str(df.at[i, "trial_dir"]), "curves.csv"), at
+
+
+def _fmt_cell(v: Any) -> str:
+    if isinstance(v, (float, np.floating)):
+        return "NaN (empty)" if math.isnan(v) else f"{v:g}"
+    return str(v)
+
+
+def _numeric(df: pd.DataFrame, col: str) -> pd.Series:
+    """df[col] as floats; a cell that is not a number is an error naming its file, epoch and value."""
+    raw = df[col]
+    if pd.api.types.is_numeric_dtype(raw) or pd.api.types.is_bool_dtype(raw):
+        return raw.astype(float)
+    v = pd.to_numeric(raw, errors="coerce")
+    bad = v.isna() & raw.notna() & (raw.astype(str).str.strip() != "")
+    if bad.any():
+        i = bad.idxmax()
+        f, at = _row_place(df, i)
+        raise AnalysisError(f"{f}: {col} = {raw[i]!r}{at} is not a number")
+    return v.astype(float)
+
+
+def check_values(df: pd.DataFrame) -> None:
+    """Refuse impossible values (``BOUNDS``): raises AnalysisError naming the file, column, epoch, seed
+    and value of the first one. df: the rows as read, numeric columns already floats."""
+    for col in df.columns:
+        if col in STRING_COLUMNS or col == "trial_dir" or not pd.api.types.is_float_dtype(df[col]):
+            continue
+        b = BOUNDS.get(col, Bound())
+        v = df[col].to_numpy(float)
+        nan = np.isnan(v)
+        with np.errstate(invalid="ignore"):
+            bad = (b.required & nan) | (np.isinf(v) & ~(b.inf_ok & (v > 0))) | (v < b.low) | (v > b.high)
+            if b.integer:
+                bad |= np.isfinite(v) & (v != np.floor(v))
+        if bad.any():
+            i = df.index[int(np.argmax(bad))]
+            f, at = _row_place(df, i)
+            if nan[int(np.argmax(bad))]:
+                raise AnalysisError(f"{f}: {col} is empty{at}; every epoch of a run reports it ({b.allowed()})")
+            raise AnalysisError(f"{f}: {col} = {_fmt_cell(df.at[i, col])}{at} is impossible; allowed: {b.allowed()}")
+    past = df[M.EPOCH] > df["epochs_planned"]
+    if past.any():
+        i = past.idxmax()
+        f, at = _row_place(df, i)
+        raise AnalysisError(f"{f}: {M.EPOCH} = {df.at[i, M.EPOCH]:g}{at} is past epochs_planned = "
+                            f"{df.at[i, 'epochs_planned']:g}")
+
+
 def _normalise(df: pd.DataFrame) -> pd.DataFrame:
     for c in PROVENANCE_COLUMNS:
         if c not in df.columns:
             df[c] = np.nan
+    # A blank line (every cell empty) is nothing; a row with values and no epoch is refused below.
+    df = df[df.drop(columns=["trial_dir"]).notna().any(axis=1)].copy()
     for c in STRING_COLUMNS:
         df[c] = df[c].astype(object).where(df[c].notna(), "")
         df[c] = df[c].astype(str)
-    for c in FLOAT_COLUMNS:
-        df[c] = pd.to_numeric(df[c], errors="coerce").astype(float)
+    for c in df.columns:
+        if c not in STRING_COLUMNS and c != "trial_dir":
+            df[c] = _numeric(df, c)
+    check_values(df)
     for c in INT_COLUMNS:
         if c in df.columns:
-            v = pd.to_numeric(df[c], errors="coerce")
+            v = df[c]
             df[c] = v.astype("Int64") if v.isna().any() else v.astype(np.int64)
-    df = df[df[M.EPOCH].notna()]
     # A restored trial may append an epoch again: the last row wins.
     df = df.drop_duplicates(subset=["trial_dir", "seed", M.EPOCH], keep="last")
     return df
+
+
+# curves.csv columns that provenance.json records too: top level (once per trial) and per seed
+# (train_configs[seed], a dotted path; cher.* only for CHER runs, fixed_lambda only with a fixed schedule).
+_PROV_TOP = ("env", "method", "cher_variant", "scale", "workers")
+_PROV_SEED = (("env", "env"), ("method", "method"), ("scale", "scale"), ("workers", "workers"),
+              ("epochs_planned", "epochs"), ("cher_variant", "cher.variant"), ("lambda0", "cher.lambda0"),
+              ("eta", "cher.eta"), ("lambda_schedule", "cher.lambda_schedule"), ("fixed_lambda", "cher.fixed_lambda"))
+
+
+def _same(a: Any, b: Any) -> bool:
+    if b is None or (isinstance(b, str) and b == ""):
+        return a is None or (isinstance(a, str) and a == "") or (isinstance(a, float) and math.isnan(a))
+    if isinstance(b, bool) or isinstance(a, bool):
+        return str(a) == str(b)
+    if isinstance(b, (int, float)) and not isinstance(a, str):
+        try:
+            return math.isclose(float(a), float(b), rel_tol=1e-9) or float(a) == float(b)
+        except (TypeError, ValueError):
+            return False
+    return str(a) == str(b)
+
+
+def _shown(v: Any) -> str:
+    return "''" if v is None or (isinstance(v, str) and v == "") else _fmt_cell(v)
+
+
+def check_provenance(s: Sweep, df: pd.DataFrame) -> None:
+    """Every run's provenance columns in curves.csv agree with its trial's provenance.json, and every seed
+    in curves.csv is one it lists: else AnalysisError naming the file, column, epoch, seed and both values.
+    df: this sweep's normalised rows."""
+    cols = [c for c, _ in _PROV_SEED]
+    firsts = df.drop_duplicates(subset=["trial_dir", M.SEED] + cols)
+    for r in firsts.to_dict("records"):
+        tdir = r["trial_dir"]
+        p = s.provenance[tdir]
+        pj = os.path.join(tdir, "provenance.json")
+        curves = os.path.join(tdir, "curves.csv")
+        cfg = p["train_configs"].get(str(r[M.SEED]))
+        if not isinstance(cfg, dict):
+            raise AnalysisError(f"{curves}: seed {r[M.SEED]} at epoch {r[M.EPOCH]} is not "
+                                f"a seed of {pj} (its train_configs: {', '.join(sorted(p['train_configs'])) or 'none'})")
+        checks = [(c, p[c], c) for c in _PROV_TOP if c in p]
+        flat = _flatten(cfg)
+        for col, key in _PROV_SEED:
+            if key.startswith("cher.") and cfg.get("method") != "cher":
+                continue
+            if col == "fixed_lambda" and flat.get("cher.lambda_schedule") != "fixed":
+                continue
+            if key in flat:
+                checks.append((col, flat[key], f"train_configs.{r[M.SEED]}.{key}"))
+        for col, want, key in checks:
+            if not _same(r[col], want):
+                raise AnalysisError(f"{curves}: {col} = {_shown(r[col])} at epoch {r[M.EPOCH]} (seed {r[M.SEED]}), "
+                                    f"but {pj} has {key} = {_shown(want)}")
 
 
 def _extra_config_columns(sweeps: list[Sweep], df: pd.DataFrame) -> pd.DataFrame | None:
@@ -414,6 +592,9 @@ def load_sweeps(paths: Sequence[str | os.PathLike] | str | os.PathLike, cache: s
                                 f"none with a curves.csv")
         raise AnalysisError(f"{', '.join(map(str, paths))}: no results yet (no trial has a curves.csv)")
     df = _normalise(pd.concat(frames, ignore_index=True, sort=False))
+    for s in sweeps:
+        if s.provenance:
+            check_provenance(s, df[df["trial_dir"].isin(s.provenance.keys())])
     extra = _extra_config_columns(sweeps, df)
     extra_cols: list[str] = []
     if extra is not None:
