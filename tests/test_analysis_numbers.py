@@ -262,13 +262,15 @@ def test_best_is_marked_to_the_shown_precision_and_epoch_labels_survive_gaps(tmp
     """Two configurations whose final medians print the same (0.50) are both best; an epoch every
     run skipped keeps the epoch numbers (epochs to 0.5 is the epoch label, not the column index)."""
     def c(cfg, seed, epoch):
-        if epoch == 2:
-            return math.nan  # no run reported epoch 2
         return 0.0 if epoch == 1 else (0.501 if cfg["lambda0"] == 0.0 else 0.504)
 
     trials = [TrialSpec(method="cher", seeds=(s,), cher={"lambda0": v}) for v in (0.0, 1.0) for s in range(5)]
     sweep = make_sweep(tmp_path / "results", "ties", trials + [TrialSpec(method="her", seeds=(s,)) for s in range(5)],
                        epochs=3, curve=lambda cfg, s, e: 0.0 if cfg["method"] == "her" else c(cfg, s, e))
+    for f in sweep.glob("*/curves.csv"):  # no run reported epoch 2 (an empty rate in a row is refused)
+        head, *rows = f.read_text().splitlines(keepends=True)
+        ep = head.split(",").index("epoch")
+        f.write_text(head + "".join(r for r in rows if r.split(",")[ep] != "2"))
     out = tmp_path / "reports"
     assert main([str(sweep), "--out", str(out), "--tables-only", "--quiet", "--bootstrap", "50"]) == 0
     csv = pd.read_csv(out / "ties" / "main.csv")
