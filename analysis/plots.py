@@ -157,7 +157,7 @@ def fig_ablation(curves: Sequence[ConfigCurve], metric: str = M.TEST_SUCCESS, me
         # Fig. 5: with fixed-λ values ablated, the method's curriculum runs are a reference, drawn black dotted.
         if any(c.key.get("lambda_schedule") == "fixed" for c in cs):
             for c in (c for c in cs if c.key.get("lambda_schedule") not in ("fixed", "")):
-                _band(ax, c, "black", f"{c.label.split(' ')[0]} (curriculum)", ls=":", alpha=0.06)
+                _band(ax, c, "black", c.label, ls=":", alpha=0.06)  # "CHER (curriculum)"
             cs = [c for c in cs if c.key.get("lambda_schedule") == "fixed"]
         # An ordered sweep of one factor reads as a ramp; many unordered switches need distinct hues.
         tab = len(cs) > 6

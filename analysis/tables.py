@@ -16,6 +16,7 @@ best configuration per env (highest final median; ties all marked) is bold in Ma
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -24,12 +25,13 @@ from typing import Any, Iterable, Sequence
 import numpy as np
 import pandas as pd
 
+from cher_sweep import config as C
 from cher_sweep import metrics as M
 
 from . import stats
 
 METHOD_ORDER = {"ddpg": 0, "her": 1, "herebp": 2, "cher": 3}
-# The paper's env order (cher_sweep.config.PAPER_ENVS; not imported: analysis stays light).
+# The paper's env order (cher_sweep.config.PAPER_ENVS), by prefix: other versions of an env sort with it.
 ENV_ORDER = {e: i for i, e in enumerate(("FetchReach", "HandReach", "HandManipulateBlock", "HandManipulateEgg",
                                          "HandManipulatePen"))}
 METHOD_NAMES = {"ddpg": "DDPG", "her": "HER", "herebp": "HEREBP", "cher": "CHER"}
@@ -38,6 +40,7 @@ FACTOR_NAMES = {"cher_variant": "variant", "lambda_schedule": "schedule", "lambd
                 "cher.lambda_growth_per_epoch": "λ growth/epoch"}
 FACTOR_TEX = {"lambda0": r"$\lambda_0$", "eta": r"$\eta$", "fixed_lambda": r"fixed $\lambda$"}
 MIN_SEEDS = 5
+CURRICULUM = "(curriculum)"  # CHER with a λ schedule where fixed-λ values are ablated (Fig. 5's reference)
 THRESHOLDS = (0.5, 0.9)
 DASH = "—"
 
@@ -191,6 +194,28 @@ def config_curves(df: pd.DataFrame, metric: str = M.TEST_SUCCESS,
     return out
 
 
+def _cher_defaults() -> dict[str, Any]:
+    """The default CHER (``cher_sweep.config.CherConfig()``) as factor column → value: a configuration is
+    named by the factors where it departs from it, so the base CHER reads "CHER" in every sweep. η and
+    its per-epoch growth are derived from the budget; the growth compares within rounding (a spec
+    writes the authors' 1.2274)."""
+    base = {f.name: f.default for f in dataclasses.fields(C.CherConfig)}
+    out: dict[str, Any] = {f"cher.{k}": v for k, v in base.items() if k != "eta"}
+    out.update({"cher_variant": base["variant"], "lambda_schedule": base["lambda_schedule"],
+                "lambda0": base["lambda0"], "fixed_lambda": math.nan})  # fixed_lambda: empty unless fixed
+    return out
+
+
+def _is_default(value: Any, default: Any) -> bool:
+    a, b = fmt_value(value), fmt_value(default)
+    if a == b:
+        return True
+    try:
+        return math.isclose(float(a), float(b), rel_tol=1e-4)
+    except ValueError:
+        return False
+
+
 def _label(curves: list[ConfigCurve], cols: Sequence[str]) -> None:
     # η last: under the per-epoch form it follows from the budget and the switches before it (λ's
     # growth per epoch, the sampler calls that cher.select_normalizer adds), so it labels a
@@ -228,13 +253,17 @@ def _label(curves: list[ConfigCurve], cols: Sequence[str]) -> None:
             counts = pd.Series([fmt_value(c.key[f]) for c in cs]).value_counts()
             if counts.iloc[0] * 2 > len(cs) and n_configs > 2:
                 usual.setdefault((sw, m), {})[f] = str(counts.index[0])
+    defaults = _cher_defaults()
     for c in curves:
         fs = [f for f in factor_cols if f in varying[(c.sweep, c.method)]]
         c.factors = {f: c.key[f] for f in fs}
         base = usual.get((c.sweep, c.method), {})
-        shown = [f for f in fs if base.get(f) != fmt_value(c.key[f])]
-        if fs and not shown:  # the base configuration itself: named by its first factor
+        known = defaults if c.method == "cher" else {}
+        shown = [f for f in fs if not (_is_default(c.key[f], known[f]) if f in known else base.get(f) == fmt_value(c.key[f]))]
+        if fs and not shown and not all(f in known for f in fs):  # the base of a factor with no known default
             shown = fs[:1]
+        if "fixed_lambda" in shown and c.key.get("lambda_schedule") == "fixed":
+            shown = [f for f in shown if f != "lambda_schedule"]  # "fixed λ=0.1" says the schedule is fixed
         # Stop once the factors named so far single the configuration out ("variant=paper" brings
         # its own schedule, proximity, …).
         peers = by[(c.sweep, c.env, c.method)]
@@ -245,6 +274,9 @@ def _label(curves: list[ConfigCurve], cols: Sequence[str]) -> None:
         name = METHOD_NAMES.get(c.method, c.method)
         c.label = name + ("" if not shown else " " + ", ".join(
             f"{FACTOR_NAMES.get(f, f.split('.')[-1])}={fmt_value(c.key[f])}" for f in shown))
+        if c.key.get("lambda_schedule") not in ("fixed", "") and any(
+                o.key.get("lambda_schedule") == "fixed" for o in peers):
+            c.label += f" {CURRICULUM}"
 
 
 def env_rank(env: str) -> int:

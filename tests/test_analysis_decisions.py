@@ -165,7 +165,7 @@ def test_fixed_lambda_ablation_compares_each_value_with_her_and_the_curriculum(t
     sw = make_sweep(tmp_path / "r", "fixed_lambda", trials, epochs=6)
     curves = config_curves(load_sweeps(sw).frame)
     refs, vals = references(curves)
-    assert sorted(c.label for c in refs) == ["CHER schedule=per_call_epoch_reset", "HER"]  # no "fixed λ=—"
+    assert sorted(c.label for c in refs) == ["CHER (curriculum)", "HER"]  # no "fixed λ=—"
     assert len(vals) == 3
     pw, _ = pairwise(curves, np.random.default_rng(0), reps=200)
     fam = pw[pw["measure"] == "final"]

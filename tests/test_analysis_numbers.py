@@ -34,7 +34,7 @@ FINALS = {
 EPOCH2 = {(E1, "her", None): 0.3, (E1, "cher", 1.0): 0.6, (E1, "cher", 0.0): 0.1,
           (E2, "her", None): 0.5, (E2, "cher", 1.0): 0.2, (E2, "cher", 0.0): 0.0}
 PERM = [3, 0, 4, 1, 2]  # seeds do not come in sorted order
-LABEL = {"her": "HER", 1.0: "CHER λ0=1", 0.0: "CHER λ0=0"}
+LABEL = {"her": "HER", 1.0: "CHER", 0.0: "CHER λ0=0"}  # λ0 = 1 is the default CHER
 
 
 def curve(cfg, seed, epoch):
@@ -146,8 +146,8 @@ def test_main_table_numbers(written):
         assert m["n seeds"] == "5"
     # the best configuration per env, by final median, is marked
     best = csv[csv["best"]]
-    assert sorted(zip(best["env"], best["label"])) == [(E1, "CHER λ0=1"), (E2, "HER")]
-    assert find(md, env=E1, method="CHER λ0=1")["final median (IQR)"].startswith("**0.50**")
+    assert sorted(zip(best["env"], best["label"])) == [(E1, "CHER"), (E2, "HER")]
+    assert find(md, env=E1, method="CHER")["final median (IQR)"].startswith("**0.50**")
     assert "**" not in find(md, env=E1, method="HER")["final median (IQR)"]
     tex = (written / "main.tex").read_text()
     her_line = next(ln for ln in tex.splitlines() if ln.startswith("FetchReach-v4 & HER"))
@@ -221,10 +221,10 @@ def test_comparisons_numbers_and_direction(written):
     assert bool(st["separated"]) and st["hi"] < 0.5
     assert st["statement"].startswith(f"{E2}: HER beats CHER λ0=0 (5 vs 5 seeds)")
     assert "P(CHER λ0=0 > HER) = 0.00" in st["statement"]
-    agg = csv[(csv["env"] == "all (2 envs)") & (csv["x"] == "CHER λ0=1")].iloc[0]
+    agg = csv[(csv["env"] == "all (2 envs)") & (csv["x"] == "CHER")].iloc[0]
     assert agg["statement"].startswith("all 2 envs: ") and "10 vs 10 runs over 2 envs" in agg["statement"]
-    close = csv[(csv["env"] == E1) & (csv["x"] == "CHER λ0=1")].iloc[0]
-    assert not bool(close["separated"]) and "cannot separate CHER λ0=1 from HER" in close["statement"]
+    close = csv[(csv["env"] == E1) & (csv["x"] == "CHER")].iloc[0]
+    assert not bool(close["separated"]) and "cannot separate CHER from HER" in close["statement"]
     listed = (written / "stats.md").read_text()
     assert f"- {st['statement']}" in listed and f"- {close['statement']}" in listed
 

@@ -106,7 +106,7 @@ def test_ablation_figure_one_line_per_value(lam):
     fig = fig_ablation(curves)
     assert len(fig.axes) == 2
     labels = [ln.get_label() for ln in fig.axes[0].get_lines()]
-    assert labels == ["λ0=0", "λ0=0.5", "λ0=1", "λ0=2", "HER"]
+    assert labels == ["λ0=0", "λ0=0.5", "CHER", "λ0=2", "HER"]  # λ0 = 1: the default CHER, named as everywhere
     plt.close(fig)
 
 

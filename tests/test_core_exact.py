@@ -277,10 +277,11 @@ def test_a_configuration_without_a_common_epoch_gets_an_empty_row(tmp_path):
     from analysis.synthetic import TrialSpec, make_sweep
     from analysis.tables import config_curves, summarize
 
-    def curve(cfg, seed, epoch):
-        return math.nan if (seed == 0 and epoch == 1) else 0.5  # seed 0 never reported epoch 1
-
-    sw = make_sweep(tmp_path, "gap", [TrialSpec(method="her", seeds=(s,)) for s in range(3)], epochs=2, curve=curve)
+    sw = make_sweep(tmp_path, "gap", [TrialSpec(method="her", seeds=(s,)) for s in range(3)], epochs=2,
+                    curve=lambda cfg, seed, epoch: 0.5)
+    (f,) = [f for f in sw.glob("*/curves.csv") if ",her,,,,,,0," in f.read_text()]
+    head, first, *rest = f.read_text().splitlines(keepends=True)
+    f.write_text(head + "".join(rest))  # seed 0 never reported epoch 1 (an empty rate in a row is refused)
     s = summarize(config_curves(load_sweeps(sw).frame)).iloc[0]
     assert s["n_seeds"] == 3 and s["final_epoch"] == 0
     assert math.isnan(s["final_median"]) and math.isnan(s["auc"]) and math.isnan(s["best_median"])
