@@ -3,7 +3,7 @@
 * ``plot_curves`` — learning curves, median line and IQR band over seeds, one panel per env
   (Fig. 2a, Fig. 3);
 * ``plot_ablation`` — one line per value of the swept CHER setting (λ0: Fig. 4, fixed λ: Fig. 5,
-  η, variants), the references in black: HER dashed and, for fixed λ, the curriculum CHER dotted;
+  η, variants), the references in black: HER dashed and, for fixed λ, CHER (curriculum) dotted;
   one panel per env (four envs: 2 × 2);
 * ``plot_selection`` — the selection scatter of Fig. 2b/c: candidate goals grey, selected red,
   desired green, an early and a late epoch side by side.

@@ -89,8 +89,9 @@ def stats_text(a: SweepAnalysis) -> str:
     parts = [tables.stats_markdown(a.iqm, a.comparisons)]
     runs = tables.runs_markdown(a.summary)
     if runs:
-        parts.append("Per run, over seeds (95 % bootstrap CIs): AUC = the mean of a run's test curve; epochs to 0.9 = "
-                     "its first epoch at ≥ 0.9 (never = not within the budget).\n\n" + runs)
+        parts.append("Per run, over seeds (95 % bootstrap CIs): AUC = the mean of a run's test curve (mean AUC: its mean "
+                     "over seeds; not the tables' AUC of median); epochs to 0.9 = its first epoch at ≥ 0.9 (never = not "
+                     "within the budget).\n\n" + runs)
     if len(a.pairwise) or a.decisions:
         k = a.final_epochs
         parts.append(f"Decisions, on final ({'the last epoch' if k == 1 else f'the mean of the last {k} epochs'}) and "
@@ -126,7 +127,8 @@ def write_tables(a: SweepAnalysis, out: Path, formats: Sequence[str]) -> None:
 def _metric_caption(a: SweepAnalysis) -> str:
     k = a.final_epochs
     fin = "final-epoch" if k == 1 else f"final (mean of each run's last {k} epochs)"
-    return f"{fin} median over seeds (IQR = 25th–75th percentile); AUC = mean of the median curve"
+    return (f"{fin} median over seeds (IQR = 25th–75th percentile); AUC of median = mean of the median curve "
+            "(not a run's AUC, the mean of its own curve, which the decisions compare)")
 
 
 def write_figures(a: SweepAnalysis, out: Path, metric: str = M.TEST_SUCCESS) -> None:
@@ -140,7 +142,7 @@ def write_figures(a: SweepAnalysis, out: Path, metric: str = M.TEST_SUCCESS) -> 
         a.files["ablation_fig"] = plots.plot_ablation(
             a.curves, d / "ablation", metric,
             title=f"{a.name}: CHER by {_factor_words(a.factors)} "
-                  f"(references black: HER dashed{', curriculum CHER dotted' if _has_curriculum_ref(a) else ''})")
+                  f"(references black: HER dashed{', CHER (curriculum) dotted' if _has_curriculum_ref(a) else ''})")
     # Selection scatter: the first CHER run per env that saved snapshots, its first and last epoch.
     done: set[str] = set()
     cher = a.frame[a.frame["method"] == "cher"]
@@ -191,7 +193,7 @@ def write_report(analyses: Sequence[SweepAnalysis], out: Path, metric: str = M.T
     out.mkdir(parents=True, exist_ok=True)
     path = out / "report.md"
     L = ["# Sweep report", "", f"Metric: `{metric}`. Tables: median over seeds at the final epoch every seed "
-         "reached, IQR = 25th–75th percentile, AUC = area under the median curve / number of epochs, epochs to "
+         "reached, IQR = 25th–75th percentile, AUC of median = area under the median curve / number of epochs, epochs to "
          "0.5 / 0.9 of the median curve (— never). Best per env in bold. Statistics on final-epoch scores: IQM "
          "with a stratified bootstrap 95 % CI; P(X > Y) = P(X > Y) + ½ P(X = Y) over seed pairs with a bootstrap "
          "CI, and a two-sided Mann–Whitney U test.", ""]

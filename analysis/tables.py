@@ -4,8 +4,9 @@ Columns of a summary (one row per configuration = env × method × whatever else
 
 * ``final_median`` [``final_q25``, ``final_q75``]: the metric at the final epoch, median and IQR over seeds;
 * ``best_median`` / ``best_epoch``: the highest point of the median curve and where it is;
-* ``auc``: the area under the median curve divided by the number of epochs (``stats.auc``), in [0, 1]
-  for success rates;
+* ``auc_of_median`` ("AUC of median"): the area under the median curve divided by the number of epochs
+  (``stats.auc``), in [0, 1] for success rates. Not a run's AUC (the mean of its own curve), which the
+  decisions and claims compare and whose mean over seeds is ``run_auc_mean`` ("mean AUC");
 * ``epochs_to_0.5`` / ``epochs_to_0.9``: the first epoch where the median curve reaches it (— if never);
 * ``n_seeds``, and ``note`` for fewer than 5 seeds or unfinished runs.
 
@@ -16,22 +17,21 @@ best configuration per env (highest final median; ties all marked) is bold in Ma
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Iterable, Sequence
+from types import MappingProxyType
+from typing import Any, Iterable, Mapping, Sequence
 
 import numpy as np
 import pandas as pd
 
-from cher_sweep import config as C
 from cher_sweep import metrics as M
 
 from . import stats
 
 METHOD_ORDER = {"ddpg": 0, "her": 1, "herebp": 2, "cher": 3}
-# The paper's env order (cher_sweep.config.PAPER_ENVS), by prefix: other versions of an env sort with it.
+# The paper's env order (cher_sweep.config.PAPER_ENVS; not imported: analysis stays light).
 ENV_ORDER = {e: i for i, e in enumerate(("FetchReach", "HandReach", "HandManipulateBlock", "HandManipulateEgg",
                                          "HandManipulatePen"))}
 METHOD_NAMES = {"ddpg": "DDPG", "her": "HER", "herebp": "HEREBP", "cher": "CHER"}
@@ -194,19 +194,28 @@ def config_curves(df: pd.DataFrame, metric: str = M.TEST_SUCCESS,
     return out
 
 
+# The default CHER, cher_sweep.config.CherConfig() less η (derived from the budget; not imported:
+# analysis stays light; tests/test_analysis_labels.py checks they agree). A configuration is named by the
+# factors where it departs from it, so the base CHER reads "CHER" in every sweep.
+CHER_DEFAULTS: Mapping[str, Any] = MappingProxyType({
+    "variant": "authors", "candidates": 128, "selected": 64, "m": 3, "lambda0": 1.0, "eta_form": "per_epoch",
+    "lambda_growth_per_epoch": math.exp(2049 * math.log1p(1e-4)),  # the authors' η at 2 050 calls per epoch
+    "lambda_schedule": "per_call_epoch_reset", "fixed_lambda": 1.0, "graph_k": 1, "self_similarity": False,
+    "proximity": "distance_penalty", "proximity_bandwidth": "graph", "relabel_all": False, "coverage_quirk": True,
+    "goal_slice": "auto", "select_normalizer": True,
+})
+
+
 def _cher_defaults() -> dict[str, Any]:
-    """The default CHER (``cher_sweep.config.CherConfig()``) as factor column → value: a configuration is
-    named by the factors where it departs from it, so the base CHER reads "CHER" in every sweep. η and
-    its per-epoch growth are derived from the budget; the growth compares within rounding (a spec
-    writes the authors' 1.2274)."""
-    base = {f.name: f.default for f in dataclasses.fields(C.CherConfig)}
-    out: dict[str, Any] = {f"cher.{k}": v for k, v in base.items() if k != "eta"}
-    out.update({"cher_variant": base["variant"], "lambda_schedule": base["lambda_schedule"],
-                "lambda0": base["lambda0"], "fixed_lambda": math.nan})  # fixed_lambda: empty unless fixed
+    """``CHER_DEFAULTS`` as factor column → value: the provenance columns and the dotted config keys."""
+    out: dict[str, Any] = {f"cher.{k}": v for k, v in CHER_DEFAULTS.items()}
+    out.update({"cher_variant": CHER_DEFAULTS["variant"], "lambda_schedule": CHER_DEFAULTS["lambda_schedule"],
+                "lambda0": CHER_DEFAULTS["lambda0"], "fixed_lambda": math.nan})  # fixed_lambda: empty unless fixed
     return out
 
 
 def _is_default(value: Any, default: Any) -> bool:
+    """Equal as displayed, or as numbers within rounding (a spec writes the authors' growth as 1.2274)."""
     a, b = fmt_value(value), fmt_value(default)
     if a == b:
         return True
@@ -313,7 +322,7 @@ def summarize(curves: Sequence[ConfigCurve], rng: np.random.Generator | None = N
             "final_median": float(fm[0]), "final_q25": float(f25[0]), "final_q75": float(f75[0]),
             "best_median": float(c.median[best_i]) if best_i is not None else np.nan,
             "best_epoch": int(c.epochs[best_i]) if best_i is not None else None,
-            "auc": stats.auc(c.median) if has else np.nan,
+            "auc_of_median": stats.auc(c.median) if has else np.nan,
         })
         for t in THRESHOLDS:
             row[f"epochs_to_{t:g}"] = stats.epochs_to_reach(c.median, t, c.epochs) if has else None
@@ -605,10 +614,10 @@ def pairwise_markdown(pw: pd.DataFrame, lines: Sequence[str]) -> str:
 
 
 def runs_markdown(summary: pd.DataFrame) -> str:
-    """Per-run statistics over seeds: AUC (mean, 95 % bootstrap CI) and epochs to 0.9 (median, CI)."""
+    """Per-run statistics over seeds: mean AUC (95 % bootstrap CI) and epochs to 0.9 (median, CI)."""
     if not len(summary) or "run_auc_mean" not in summary:
         return ""
-    out = ["| env | configuration | run AUC, mean (95 % CI) | epochs to 0.9, median (95 % CI) | reached 0.9 |",
+    out = ["| env | configuration | mean AUC (95 % CI) | epochs to 0.9, median (95 % CI) | reached 0.9 |",
            "|---|---|---|---|---|"]
 
     def ep(v):
@@ -643,7 +652,7 @@ def display_table(summary: pd.DataFrame, factors: Sequence[str] = (), ablation: 
                   tex: bool = False) -> tuple[list[str], list[list[str]], list[bool]]:
     """(header, rows of cells, bold flags) shared by the Markdown and LaTeX renderers."""
     fac_head = [FACTOR_TEX.get(f, FACTOR_NAMES.get(f, f)) if tex else FACTOR_NAMES.get(f, f) for f in factors]
-    head = ["env", "method", *fac_head, "final median (IQR)", "best median (epoch)", "AUC",
+    head = ["env", "method", *fac_head, "final median (IQR)", "best median (epoch)", "AUC of median",
             "epochs to 0.5", "epochs to 0.9", "n seeds", "note"]
     rows, bold = [], []
     for _, d in summary.iterrows():
@@ -657,7 +666,7 @@ def display_table(summary: pd.DataFrame, factors: Sequence[str] = (), ablation: 
         iqr = f"{_num(d['final_q25'])}–{_num(d['final_q75'])}" if not tex else f"{_num(d['final_q25'])}--{_num(d['final_q75'])}"
         best_ep = "" if d["best_epoch"] is pd.NA or d["best_epoch"] is None else f" ({int(d['best_epoch'])})"
         cells = [d["env"], method, *fac, (_num(d["final_median"]), f" ({iqr})"),
-                 _num(d["best_median"]) + best_ep, _num(d["auc"]), _num(d["epochs_to_0.5"]), _num(d["epochs_to_0.9"]),
+                 _num(d["best_median"]) + best_ep, _num(d["auc_of_median"]), _num(d["epochs_to_0.5"]), _num(d["epochs_to_0.9"]),
                  str(d["n_seeds"]), d["note"]]
         rows.append(cells)
         bold.append(bool(d.get("best", False)))

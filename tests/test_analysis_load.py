@@ -44,7 +44,7 @@ def test_tidy_frame_columns_and_hand_computed_summary(tmp_path):
     assert (s.loc["her", "final_q25"], s.loc["her", "final_q75"]) == pytest.approx((0.3, 0.5))
     # Median curve 0.3 + 0.01·e: best at epoch 10, AUC = mean over e = 1..10 = 0.355.
     assert s.loc["her", "best_median"] == pytest.approx(0.4) and s.loc["her", "best_epoch"] == 10
-    assert s.loc["her", "auc"] == pytest.approx(0.355)
+    assert s.loc["her", "auc_of_median"] == pytest.approx(0.355)
     assert pd.isna(s.loc["her", "epochs_to_0.5"])  # 0.3 + 0.01·e never reaches 0.5
     # CHER: 0.6 + 0.01·e reaches 0.5 at epoch 1, never 0.9 (max 0.7).
     assert s.loc["cher", "epochs_to_0.5"] == 1 and pd.isna(s.loc["cher", "epochs_to_0.9"])

@@ -136,13 +136,13 @@ def test_main_table_numbers(written):
         assert r["final_epoch"] == 3 and r["n_seeds"] == 5
         assert (r["final_median"], r["final_q25"], r["final_q75"]) == pytest.approx((med, q25, q75)), key
         assert r["best_median"] == pytest.approx(best) and r["best_epoch"] == best_ep, key
-        assert r["auc"] == pytest.approx(auc), key
+        assert r["auc_of_median"] == pytest.approx(auc), key
         assert (None if pd.isna(r["epochs_to_0.5"]) else int(r["epochs_to_0.5"])) == to05, key
         assert pd.isna(r["epochs_to_0.9"]), key
         m = find(md, env=env, method=label(key))
         assert nums(m["final median (IQR)"]) == pytest.approx([med, q25, q75], abs=0.005)
         assert nums(m["best median (epoch)"]) == pytest.approx([best, best_ep], abs=0.005)
-        assert nums(m["AUC"]) == pytest.approx([auc], abs=0.005)
+        assert nums(m["AUC of median"]) == pytest.approx([auc], abs=0.005)
         assert m["n seeds"] == "5"
     # the best configuration per env, by final median, is marked
     best = csv[csv["best"]]
@@ -240,7 +240,7 @@ def test_final_means_the_last_epoch_every_seed_reached(tmp_path):
     her = csv[csv["method"] == "her"].iloc[0]
     cher = csv[csv["method"] == "cher"].iloc[0]
     assert her["final_epoch"] == 2 and her["final_median"] == pytest.approx(0.3)
-    assert her["best_median"] == pytest.approx(0.3) and her["auc"] == pytest.approx(0.15)
+    assert her["best_median"] == pytest.approx(0.3) and her["auc_of_median"] == pytest.approx(0.15)
     assert "1/5 unfinished (epoch 2/3)" in her["note"]
     assert cher["final_epoch"] == 3 and cher["final_median"] == pytest.approx(0.5)
     comps = pd.read_csv(out / "running" / "comparisons.csv")
@@ -320,7 +320,7 @@ def test_a_one_epoch_sweep_has_its_numbers(tmp_path):
     out = tmp_path / "reports"
     assert main([str(sweep), "--out", str(out), "--tables-only", "--quiet", "--bootstrap", "50"]) == 0
     r = pd.read_csv(out / "short" / "main.csv").iloc[0]
-    assert r["final_epoch"] == 1 and r["final_median"] == pytest.approx(0.2) and r["auc"] == pytest.approx(0.2)
+    assert r["final_epoch"] == 1 and r["final_median"] == pytest.approx(0.2) and r["auc_of_median"] == pytest.approx(0.2)
 
 
 def test_an_env_without_the_baseline_does_not_end_the_comparisons(tmp_path):

@@ -33,7 +33,7 @@ def lam(tmp_path):
 def test_markdown_and_latex_mark_the_best(fetch):
     s = summarize(config_curves(load_sweeps(fetch).frame))
     md = to_markdown(s)
-    assert md.splitlines()[0].startswith("| env | method | final median (IQR) | best median (epoch) | AUC")
+    assert md.splitlines()[0].startswith("| env | method | final median (IQR) | best median (epoch) | AUC of median")
     assert len(md.strip().splitlines()) == 2 + 4
     best = s[s["best"]]
     assert len(best) >= 1 and f"**{best['final_median'].iloc[0]:.2f}**" in md
@@ -59,7 +59,7 @@ def test_cli_writes_tables_figures_and_report(fetch, lam, tmp_path, capsys):
     abl = pd.read_csv(out / "lambda0" / "ablation.csv")
     assert sorted(abl["lambda0"].dropna().unique()) == [0.0, 0.5, 1.0, 2.0] and set(abl["method"]) == {"her", "cher"}
     main_csv = pd.read_csv(out / "fetchreach" / "main.csv")
-    assert {"final_median", "final_q25", "final_q75", "best_median", "auc", "epochs_to_0.5", "epochs_to_0.9",
+    assert {"final_median", "final_q25", "final_q75", "best_median", "auc_of_median", "epochs_to_0.5", "epochs_to_0.9",
             "n_seeds", "best"} <= set(main_csv.columns)
     report = (out / "report.md").read_text()
     assert "## fetchreach" in report and "## lambda0" in report and "scale: **laptop**" in report

@@ -284,7 +284,7 @@ def test_a_configuration_without_a_common_epoch_gets_an_empty_row(tmp_path):
     f.write_text(head + "".join(rest))  # seed 0 never reported epoch 1 (an empty rate in a row is refused)
     s = summarize(config_curves(load_sweeps(sw).frame)).iloc[0]
     assert s["n_seeds"] == 3 and s["final_epoch"] == 0
-    assert math.isnan(s["final_median"]) and math.isnan(s["auc"]) and math.isnan(s["best_median"])
+    assert math.isnan(s["final_median"]) and math.isnan(s["auc_of_median"]) and math.isnan(s["best_median"])
 
 
 def test_prob_improvement_ci_checks_tasks_and_honours_alpha():
