@@ -476,9 +476,10 @@ def check_provenance(s: Sweep, df: pd.DataFrame) -> None:
     """Every run's provenance columns in curves.csv agree with its trial's provenance.json, and every seed
     in curves.csv is one it lists: else AnalysisError naming the file, column, epoch, seed and both values.
     df: this sweep's normalised rows."""
-    cols = [c for c, _ in _PROV_SEED]
-    firsts = df.drop_duplicates(subset=["trial_dir", M.SEED] + cols)
-    for r in firsts.to_dict("records"):
+    cols = list(dict.fromkeys(["trial_dir", M.SEED] + [c for c, _ in _PROV_SEED]))
+    firsts = df.drop_duplicates(subset=cols)[cols + [M.EPOCH]]
+    for vals in zip(*(firsts[c].tolist() for c in firsts.columns)):
+        r = dict(zip(firsts.columns, vals))
         tdir = r["trial_dir"]
         p = s.provenance[tdir]
         pj = os.path.join(tdir, "provenance.json")
@@ -488,14 +489,15 @@ def check_provenance(s: Sweep, df: pd.DataFrame) -> None:
             raise AnalysisError(f"{curves}: seed {r[M.SEED]} at epoch {r[M.EPOCH]} is not "
                                 f"a seed of {pj} (its train_configs: {', '.join(sorted(p['train_configs'])) or 'none'})")
         checks = [(c, p[c], c) for c in _PROV_TOP if c in p]
-        flat = _flatten(cfg)
+        cher = cfg.get("cher") if isinstance(cfg.get("cher"), dict) else {}
         for col, key in _PROV_SEED:
-            if key.startswith("cher.") and cfg.get("method") != "cher":
+            section, _, name = key.rpartition(".")
+            if section == "cher" and (cfg.get("method") != "cher" or
+                                      (col == "fixed_lambda" and cher.get("lambda_schedule") != "fixed")):
                 continue
-            if col == "fixed_lambda" and flat.get("cher.lambda_schedule") != "fixed":
-                continue
-            if key in flat:
-                checks.append((col, flat[key], f"train_configs.{r[M.SEED]}.{key}"))
+            where = cher if section == "cher" else cfg
+            if name in where:
+                checks.append((col, where[name], f"train_configs.{r[M.SEED]}.{key}"))
         for col, want, key in checks:
             if not _same(r[col], want):
                 raise AnalysisError(f"{curves}: {col} = {_shown(r[col])} at epoch {r[M.EPOCH]} (seed {r[M.SEED]}), "
