@@ -141,8 +141,8 @@ def write_figures(a: SweepAnalysis, out: Path, metric: str = M.TEST_SUCCESS) -> 
     if a.factors:
         a.files["ablation_fig"] = plots.plot_ablation(
             a.curves, d / "ablation", metric,
-            title=f"{a.name}: CHER by {_factor_words(a.factors)} "
-                  f"(references black: HER dashed{', CHER (curriculum) dotted' if _has_curriculum_ref(a) else ''})")
+            title=f"{a.name}: CHER by {_factor_words(a.factors)} ({_default_words(a)}references black: HER dashed"
+                  f"{', CHER (curriculum) dotted' if _has_curriculum_ref(a) else ''})")
     # Selection scatter: the first CHER run per env that saved snapshots, its first and last epoch.
     done: set[str] = set()
     cher = a.frame[a.frame["method"] == "cher"]
@@ -163,6 +163,16 @@ def _factor_words(factors: Sequence[str]) -> str:
     if len(factors) > 3:  # cher_variants: one switch at a time; the legend names each
         return "configuration"
     return ", ".join(tables.FACTOR_NAMES.get(f, f) for f in factors)
+
+
+def _default_words(a: SweepAnalysis) -> str:
+    """"CHER: λ0=1; ": what the default CHER's line stands for, where its legend names no value."""
+    for c in a.curves:
+        if c.method == "cher" and c.label in ("CHER", f"CHER {tables.CURRICULUM}") and c.factors:
+            fs = [f for f in a.factors if f in c.factors and f != "fixed_lambda"][:1 if len(a.factors) > 3 else None]
+            vals = ", ".join(f"{tables.FACTOR_NAMES.get(f, f.split('.')[-1])}={tables.fmt_value(c.key[f])}" for f in fs)
+            return f"{c.label}: {vals}; " if vals else ""
+    return ""
 
 
 def _has_curriculum_ref(a: SweepAnalysis) -> bool:
