@@ -34,7 +34,7 @@ FINALS = {
 EPOCH2 = {(E1, "her", None): 0.3, (E1, "cher", 1.0): 0.6, (E1, "cher", 0.0): 0.1,
           (E2, "her", None): 0.5, (E2, "cher", 1.0): 0.2, (E2, "cher", 0.0): 0.0}
 PERM = [3, 0, 4, 1, 2]  # seeds do not come in sorted order
-LABEL = {"her": "HER", 1.0: "CHER λ0=1", 0.0: "CHER λ0=0"}
+LABEL = {"her": "HER", 1.0: "CHER", 0.0: "CHER λ0=0"}  # λ0 = 1 is the default CHER
 
 
 def curve(cfg, seed, epoch):
@@ -136,18 +136,18 @@ def test_main_table_numbers(written):
         assert r["final_epoch"] == 3 and r["n_seeds"] == 5
         assert (r["final_median"], r["final_q25"], r["final_q75"]) == pytest.approx((med, q25, q75)), key
         assert r["best_median"] == pytest.approx(best) and r["best_epoch"] == best_ep, key
-        assert r["auc"] == pytest.approx(auc), key
+        assert r["auc_of_median"] == pytest.approx(auc), key
         assert (None if pd.isna(r["epochs_to_0.5"]) else int(r["epochs_to_0.5"])) == to05, key
         assert pd.isna(r["epochs_to_0.9"]), key
         m = find(md, env=env, method=label(key))
         assert nums(m["final median (IQR)"]) == pytest.approx([med, q25, q75], abs=0.005)
         assert nums(m["best median (epoch)"]) == pytest.approx([best, best_ep], abs=0.005)
-        assert nums(m["AUC"]) == pytest.approx([auc], abs=0.005)
+        assert nums(m["AUC of median"]) == pytest.approx([auc], abs=0.005)
         assert m["n seeds"] == "5"
     # the best configuration per env, by final median, is marked
     best = csv[csv["best"]]
-    assert sorted(zip(best["env"], best["label"])) == [(E1, "CHER λ0=1"), (E2, "HER")]
-    assert find(md, env=E1, method="CHER λ0=1")["final median (IQR)"].startswith("**0.50**")
+    assert sorted(zip(best["env"], best["label"])) == [(E1, "CHER"), (E2, "HER")]
+    assert find(md, env=E1, method="CHER")["final median (IQR)"].startswith("**0.50**")
     assert "**" not in find(md, env=E1, method="HER")["final median (IQR)"]
     tex = (written / "main.tex").read_text()
     her_line = next(ln for ln in tex.splitlines() if ln.startswith("FetchReach-v4 & HER"))
@@ -221,10 +221,10 @@ def test_comparisons_numbers_and_direction(written):
     assert bool(st["separated"]) and st["hi"] < 0.5
     assert st["statement"].startswith(f"{E2}: HER beats CHER λ0=0 (5 vs 5 seeds)")
     assert "P(CHER λ0=0 > HER) = 0.00" in st["statement"]
-    agg = csv[(csv["env"] == "all (2 envs)") & (csv["x"] == "CHER λ0=1")].iloc[0]
+    agg = csv[(csv["env"] == "all (2 envs)") & (csv["x"] == "CHER")].iloc[0]
     assert agg["statement"].startswith("all 2 envs: ") and "10 vs 10 runs over 2 envs" in agg["statement"]
-    close = csv[(csv["env"] == E1) & (csv["x"] == "CHER λ0=1")].iloc[0]
-    assert not bool(close["separated"]) and "cannot separate CHER λ0=1 from HER" in close["statement"]
+    close = csv[(csv["env"] == E1) & (csv["x"] == "CHER")].iloc[0]
+    assert not bool(close["separated"]) and "cannot separate CHER from HER" in close["statement"]
     listed = (written / "stats.md").read_text()
     assert f"- {st['statement']}" in listed and f"- {close['statement']}" in listed
 
@@ -240,7 +240,7 @@ def test_final_means_the_last_epoch_every_seed_reached(tmp_path):
     her = csv[csv["method"] == "her"].iloc[0]
     cher = csv[csv["method"] == "cher"].iloc[0]
     assert her["final_epoch"] == 2 and her["final_median"] == pytest.approx(0.3)
-    assert her["best_median"] == pytest.approx(0.3) and her["auc"] == pytest.approx(0.15)
+    assert her["best_median"] == pytest.approx(0.3) and her["auc_of_median"] == pytest.approx(0.15)
     assert "1/5 unfinished (epoch 2/3)" in her["note"]
     assert cher["final_epoch"] == 3 and cher["final_median"] == pytest.approx(0.5)
     comps = pd.read_csv(out / "running" / "comparisons.csv")
@@ -262,13 +262,15 @@ def test_best_is_marked_to_the_shown_precision_and_epoch_labels_survive_gaps(tmp
     """Two configurations whose final medians print the same (0.50) are both best; an epoch every
     run skipped keeps the epoch numbers (epochs to 0.5 is the epoch label, not the column index)."""
     def c(cfg, seed, epoch):
-        if epoch == 2:
-            return math.nan  # no run reported epoch 2
         return 0.0 if epoch == 1 else (0.501 if cfg["lambda0"] == 0.0 else 0.504)
 
     trials = [TrialSpec(method="cher", seeds=(s,), cher={"lambda0": v}) for v in (0.0, 1.0) for s in range(5)]
     sweep = make_sweep(tmp_path / "results", "ties", trials + [TrialSpec(method="her", seeds=(s,)) for s in range(5)],
                        epochs=3, curve=lambda cfg, s, e: 0.0 if cfg["method"] == "her" else c(cfg, s, e))
+    for f in sweep.glob("*/curves.csv"):  # no run reported epoch 2 (an empty rate in a row is refused)
+        head, *rows = f.read_text().splitlines(keepends=True)
+        ep = head.split(",").index("epoch")
+        f.write_text(head + "".join(r for r in rows if r.split(",")[ep] != "2"))
     out = tmp_path / "reports"
     assert main([str(sweep), "--out", str(out), "--tables-only", "--quiet", "--bootstrap", "50"]) == 0
     csv = pd.read_csv(out / "ties" / "main.csv")
@@ -318,7 +320,7 @@ def test_a_one_epoch_sweep_has_its_numbers(tmp_path):
     out = tmp_path / "reports"
     assert main([str(sweep), "--out", str(out), "--tables-only", "--quiet", "--bootstrap", "50"]) == 0
     r = pd.read_csv(out / "short" / "main.csv").iloc[0]
-    assert r["final_epoch"] == 1 and r["final_median"] == pytest.approx(0.2) and r["auc"] == pytest.approx(0.2)
+    assert r["final_epoch"] == 1 and r["final_median"] == pytest.approx(0.2) and r["auc_of_median"] == pytest.approx(0.2)
 
 
 def test_an_env_without_the_baseline_does_not_end_the_comparisons(tmp_path):
