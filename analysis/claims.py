@@ -2,35 +2,48 @@
 
 Each claim of the paper (``CLAIMS``) names the sweep that tests it and the checks it makes: pairs of
 configurations with the direction the paper states (">": X is better, "≈": alike, "≤": X is no
-better), or a spread over several configurations. A check is decided per measure on the runs of
-``DATA_DIR/<sweep>`` (what ``analysis.export`` wrote): AUC (the mean of a run's test curve: learning
-speed) and final success (the last epoch), with P(X > Y) and its bootstrap CI and an exact /
-permutation Mann–Whitney p, Holm-adjusted over the claim's checks of that measure (``stats.decide``).
+better), or a spread over several configurations. A pair's numbers are its row of the sweep's own
+decisions (``tables.pairwise``, the same family, Holm p and "separated" as ``reports/<sweep>/stats.md``
+and ``pairwise.csv``): per measure, AUC (the mean of a run's test curve: learning speed) and final
+success (the last epoch), P(X > Y) with its BCa bootstrap CI and an exact / permutation Mann–Whitney p,
+Holm-adjusted over the sweep's family of that env and measure (each configuration against its
+references: ``tables.references``).
 
 Outcome of a check (``outcome``), with LARGE = 0.71, Vargha and Delaney's "large" effect on P(X > Y):
 
 * ">": *supported* when separated in that direction; *contradicted* when separated the other way;
-  *not supported* when not separated and the CI's upper end is below LARGE (the seeds rule out a
-  large gain); otherwise *cannot tell*.
+  *no large gain* when not separated and the CI's upper end is below LARGE (the seeds rule out a large
+  gain, not a small one); otherwise *cannot tell*.
 * "≈": *supported* when not separated and the CI lies within (1 − LARGE, LARGE); *not supported*
-  when separated; otherwise *cannot tell*.
+  when separated; otherwise *cannot tell*. Where the seeds are too few for any CI to fit inside
+  (``stats.equivalence_possible``), the table says so, with the seeds that "alike" would need.
 * "≤": *contradicted* when X is separated as better; *supported* when the CI's upper end is below
   LARGE; otherwise *cannot tell*.
 * spread: *supported* when a Kruskal–Wallis test over the configurations gives p < 0.05;
-  otherwise *cannot tell*.
+  otherwise *cannot tell* (no test here shows the absence of a spread).
 
-A claim (``verdict``) is *supported* when every outcome is (``combine = "any"``: at least one is and
-none is contradicted), *not supported* when one is contradicted or not supported (``"any"``: when
-every one is), and otherwise *cannot tell at this budget*. Where every configuration stays below
-``tables.NOTHING_LEARNED_BELOW``, or the sweep was not run, the claim cannot be told either.
+An outcome that flips when a CI end or the Holm p moves by twice its Monte-Carlo error (bootstrap and
+permutation resampling: ``stats.PairStats``) is *borderline* and counts as *cannot tell*.
+
+A claim (``verdict``) combines its checks by its own ``rule``, as the paper states it, in three-valued
+logic: a check holds (on every pair it expands to and every measure) or fails (supported / contradicted,
+not supported, no large gain) or is open (cannot tell, borderline); ``All``: holds when every part holds,
+fails when one fails; ``Any``: holds when one part holds, fails when every part fails; otherwise
+*cannot tell at this budget*. Where every configuration stays below ``tables.NOTHING_LEARNED_BELOW``,
+or the sweep was not run, the claim cannot be told either. For each open check the table gives the
+seeds per arm that would decide it (80 % power at the observed effect and its Holm level:
+``stats.noether_seeds``; for "≈" ``stats.equivalence_seeds``) and their core-hours at the runs' own
+``time_s``.
 
 The Markdown goes between the ``<!-- claims:begin -->`` / ``<!-- claims:end -->`` markers of
-``--readme`` (or to stdout), so every number in it is regenerated from the committed data.
+``--readme`` (or to stdout), with one forest plot per claim beside it (``claims/<claim>.png``), so
+every number in it is regenerated from the committed data.
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import re
 import sys
 from dataclasses import dataclass, field
@@ -38,6 +51,7 @@ from pathlib import Path
 from typing import Any, Literal, Sequence
 
 import numpy as np
+import pandas as pd
 from scipy import stats as sps
 
 from cher_sweep import metrics as M
@@ -80,6 +94,23 @@ class Check:
 
 
 @dataclass(frozen=True)
+class Rule:
+    """How a claim's checks combine: ``op`` over parts, each the index of a check in ``Claim.checks`` or a
+    nested rule (three-valued: see the module docstring)."""
+
+    op: Literal["all", "any"]
+    parts: tuple["int | Rule", ...]
+
+
+def All(*parts: "int | Rule") -> Rule:
+    return Rule("all", parts)
+
+
+def Any_(*parts: "int | Rule") -> Rule:
+    return Rule("any", parts)
+
+
+@dataclass(frozen=True)
 class Claim:
     figure: str
     text: str
@@ -87,12 +118,17 @@ class Claim:
     env: str
     checks: tuple[Check, ...]
     measures: tuple[Measure, ...] = ("auc", "final")
-    combine: Literal["all", "any"] = "all"
+    rule: Rule | None = None  # None: every check (All)
     not_run: str = ""  # why, when the sweep is not in the data
+
+    @property
+    def the_rule(self) -> Rule:
+        return self.rule if self.rule is not None else All(*range(len(self.checks)))
 
 
 HER, DDPG, HEREBP, CHER = pick(method="her"), pick(method="ddpg"), pick(method="herebp"), pick(method="cher")
 FIXED = pick(method="cher", lambda_schedule="fixed")
+CURRICULUM = pick(method="cher", lambda_schedule="per_call_epoch_reset")
 AUTHORS = pick(method="cher", cher_variant="authors", lambda_schedule="per_call_epoch_reset",
                **{"cher.coverage_quirk": True, "cher.graph_k": 1, "cher.proximity": "distance_penalty",
                   "cher.proximity_bandwidth": "graph", "cher.relabel_all": False, "cher.select_normalizer": True,
@@ -110,15 +146,18 @@ CLAIMS: tuple[Claim, ...] = (
     Claim("Fig. 4", "λ0 = 0 degrades performance, and too large a λ0 (10) does not help", "fetchreach_lambda0",
           "FetchReach-v4", (Check(pick(method="cher", lambda0=1.0), pick(method="cher", lambda0=0.0), ">"),
                             Check(pick(method="cher", lambda0=10.0), pick(method="cher", lambda0=1.0), "≤"))),
+    # "varies" AND "some fixed λ is worse than the curriculum": the spread, and any one of the five
     Claim("Fig. 5", "a fixed λ varies in performance, and some fixed λ is worse than the curriculum",
           "fetchreach_fixed_lambda", "FetchReach-v4",
           (Check(FIXED, None, "spread"),
-           *(Check(pick(method="cher", lambda_schedule="per_call_epoch_reset"),
-                   pick(method="cher", lambda_schedule="fixed", fixed_lambda=v), ">")
-             for v in (0.0, 0.1, 1.0, 10.0, float("inf")))), combine="any"),
+           *(Check(CURRICULUM, pick(method="cher", lambda_schedule="fixed", fixed_lambda=v), ">")
+             for v in (0.0, 0.1, 1.0, 10.0, float("inf")))), rule=All(0, Any_(1, 2, 3, 4, 5))),
     Claim("B5", "the authors' code and the paper's equations perform alike (each deviation alone, and all)",
           "fetchreach_cher_variants", "FetchReach-v4", (Check(Pick(others_than=AUTHORS), AUTHORS, "≈"),)),
 )
+
+HOLDS, FAILS, OPEN = "supported", "not supported", "cannot tell at this budget"
+FAILED = frozenset({"contradicted", "not supported", "no large gain"})
 
 
 @dataclass
@@ -128,8 +167,15 @@ class Outcome:
     x: str
     y: str
     expect: str
-    result: str  # supported | contradicted | not supported | cannot tell
+    result: str  # supported | contradicted | not supported | no large gain | cannot tell | borderline (…)
     numbers: str
+    check: int = 0  # index in claim.checks
+    p_improve: float = math.nan
+    lo: float = math.nan
+    hi: float = math.nan
+    p_holm: float = math.nan
+    separated: bool = False
+    needs: str = ""  # the seeds an open check would need, and their cost
 
 
 @dataclass
@@ -141,38 +187,83 @@ class Decided:
     outcomes: list[Outcome] = field(default_factory=list)
 
 
-def outcome(expect: str, t: stats.PairTest) -> str:
-    better = t.p_improve > 0.5
+def _outcome(expect: str, p: float, lo: float, hi: float, p_holm: float, alpha: float = ALPHA) -> str:
+    separated = (lo > 0.5 or hi < 0.5) and p_holm < alpha
+    better = p > 0.5
     if expect == ">":
-        if t.separated:
+        if separated:
             return "supported" if better else "contradicted"
-        return "not supported" if t.hi < LARGE else "cannot tell"
+        return "no large gain" if hi < LARGE else "cannot tell"
     if expect == "≈":
-        if t.separated:
+        if separated:
             return "not supported"
-        return "supported" if (t.lo > 1 - LARGE and t.hi < LARGE) else "cannot tell"
+        return "supported" if (lo > 1 - LARGE and hi < LARGE) else "cannot tell"
     if expect == "≤":
-        if t.separated and better:
+        if separated and better:
             return "contradicted"
-        return "supported" if t.hi < LARGE else "cannot tell"
+        return "supported" if hi < LARGE else "cannot tell"
     raise ValueError(expect)
 
 
-def verdict(results: Sequence[str], combine: str) -> str:
-    if not results:
-        return "cannot tell at this budget"
-    bad = {"contradicted", "not supported"}
-    if combine == "any":
-        if any(r == "supported" for r in results) and "contradicted" not in results:
-            return "supported"
-        if all(r in bad for r in results):
-            return "not supported"
-        return "cannot tell at this budget"
-    if all(r == "supported" for r in results):
-        return "supported"
-    if any(r in bad for r in results):
-        return "not supported"
-    return "cannot tell at this budget"
+def outcome(expect: str, t: stats.PairTest, alpha: float = ALPHA) -> str:
+    """The check's outcome; "borderline (a / b)" where moving a CI end or the Holm p by twice its
+    Monte-Carlo error gives another one."""
+    base = _outcome(expect, t.p_improve, t.lo, t.hi, t.p_holm, alpha)
+    seen = {base}
+    for dl in (-2, 0, 2):
+        for dh in (-2, 0, 2):
+            for dp in (-2, 0, 2):
+                seen.add(_outcome(expect, t.p_improve, t.lo + dl * t.lo_mcse, t.hi + dh * t.hi_mcse,
+                                  t.p_holm + dp * t.p_holm_mcse, alpha))
+    if len(seen) > 1:
+        return f"borderline ({' / '.join(sorted(seen, key=lambda r: r != base))})"
+    return base
+
+
+def _truth(result: str) -> str:
+    if result == "supported":
+        return HOLDS
+    return FAILS if result in FAILED else OPEN
+
+
+def combine(op: str, values: Sequence[str]) -> str:
+    """Three-valued AND / OR over HOLDS / FAILS / OPEN (Kleene): "all" holds when every value holds and fails
+    when one fails; "any" holds when one holds and fails when every one fails; otherwise open."""
+    if not values:
+        return OPEN
+    if op == "all":
+        return HOLDS if all(v == HOLDS for v in values) else FAILS if FAILS in values else OPEN
+    if op == "any":
+        return HOLDS if HOLDS in values else FAILS if all(v == FAILS for v in values) else OPEN
+    raise ValueError(op)
+
+
+def verdict(claim: Claim, outcomes: Sequence[Outcome]) -> str:
+    """The claim's verdict from its checks' outcomes by ``claim.the_rule``; a check expanding to several
+    pairs or measures holds only on all of them."""
+    per_check = {i: combine("all", [_truth(o.result) for o in outcomes if o.check == i])
+                 for i in range(len(claim.checks))}
+
+    def ev(r: "int | Rule") -> str:
+        return per_check[r] if isinstance(r, int) else combine(r.op, [ev(p) for p in r.parts])
+
+    return ev(claim.the_rule)
+
+
+def _check_words(claim: Claim, i: int) -> str:
+    ch = claim.checks[i]
+    if ch.expect == "spread":
+        return "spread"
+    return f"check {i + 1} ({ch.expect})"
+
+
+def rule_text(claim: Claim, r: "Rule | int | None" = None) -> str:
+    """"all of: spread, any of: check 2 (>), …"."""
+    r = claim.the_rule if r is None else r
+    if isinstance(r, int):
+        return _check_words(claim, r)
+    inner = ", ".join(rule_text(claim, p) for p in r.parts)
+    return f"{r.op} of ({inner})" if len(r.parts) > 1 else inner
 
 
 def what_ran(results, sweep: str, env: str, curves: Sequence[tables.ConfigCurve]) -> str:
@@ -196,52 +287,87 @@ def what_ran(results, sweep: str, env: str, curves: Sequence[tables.ConfigCurve]
             + (f"; CHER variant {', '.join(variants)}" if variants else ""))
 
 
-def decide_claim(claim: Claim, results, curves: Sequence[tables.ConfigCurve], rng: np.random.Generator,
-                 reps: int) -> Decided:
+def _row(pw: pd.DataFrame, env: str, measure: str, x: str, y: str) -> tuple[stats.PairTest, bool]:
+    """The sweep's test of (x, y) as a PairTest oriented X against Y, and whether the sweep lists it as (y, x)."""
+    d = pw[(pw["env"] == env) & (pw["measure"] == measure)]
+    for flip, (a, b) in ((False, (x, y)), (True, (y, x))):
+        hit = d[(d["x"] == a) & (d["y"] == b)]
+        if len(hit):
+            r = hit.iloc[0]
+            p, lo, hi, lo_se, hi_se = (float(r[k]) for k in ("p_improve", "lo", "hi", "lo_mcse", "hi_mcse"))
+            if flip:  # P(Y > X) = 1 − P(X > Y), ties counting ½ either way; the CI turns over with it
+                p, lo, hi, lo_se, hi_se = 1 - p, 1 - hi, 1 - lo, hi_se, lo_se
+            return stats.PairTest(x, y, int(r["n_y" if flip else "n_x"]), int(r["n_x" if flip else "n_y"]), p, lo,
+                                  hi, float(r["mann_whitney_p"]), str(r["p_method"]), float(r["p_holm"]),
+                                  bool(r["separated"]), str(r["statement"]), lo_se, hi_se, float(r["p_holm_mcse"]),
+                                  float(r["holm_level"]), int(r["family_size"])), flip
+    raise AnalysisError(f"{x} vs {y} ({env}, {measure}) is not among the sweep's tests, which are each configuration "
+                        f"against its references (tables.references)")
+
+
+def _needs(expect: str, t: stats.PairTest, result: str, x: tables.ConfigCurve, y: tables.ConfigCurve) -> str:
+    """What an open check would need: the seeds per arm and their core-hours."""
+    if expect == "≈":
+        n = stats.equivalence_seeds(t.p_improve, 0.5 - (1 - LARGE))
+        alike = (f"alike needs ≈ {int(n)} seeds per arm (≈ {tables.hours_words(tables.core_hours_for(x, y, n))} "
+                 f"more core-hours)" if math.isfinite(n) else
+                 "the observed P is outside (0.29, 0.71): more seeds would not show them alike")
+        if not stats.equivalence_possible(t.n_x, t.n_y, 0.5 - (1 - LARGE)):
+            return (f"at {t.n_x} vs {t.n_y} seeds no CI fits inside (0.29, 0.71): only not supported or cannot tell "
+                    f"are possible; {alike}")
+        return alike if result == "cannot tell" or result.startswith("borderline") else ""
+    if result == "cannot tell" or result.startswith("borderline"):
+        n = stats.noether_seeds(t.p_improve, t.holm_level)
+        return tables.seeds_words(n, tables.core_hours_for(x, y, n))
+    return ""
+
+
+def _fmt_numbers(t: stats.PairTest) -> str:
+    return (f"P(X > Y) = {t.p_improve:.2f} [{t.lo:.2f}, {t.hi:.2f}], Holm p = {t.p_holm:.3f} over {t.family_size} "
+            f"({t.n_x} vs {t.n_y} seeds)")
+
+
+def decide_claim(claim: Claim, results, sweep_tests: dict[str, tuple[list, pd.DataFrame]]) -> Decided:
     names = {s.name for s in results.sweeps}
     if claim.sweep not in names:
-        return Decided(claim, "cannot tell at this budget", f"not run: {claim.not_run or 'no data'}")
-    cs = [c for c in curves if c.sweep == claim.sweep and c.env == claim.env and c.runs.shape[1]]
+        return Decided(claim, OPEN, f"not run: {claim.not_run or 'no data'}")
+    curves, pw = sweep_tests[claim.sweep]
+    cs = [c for c in curves if c.env == claim.env and c.runs.shape[1]]
     if not cs:
-        return Decided(claim, "cannot tell at this budget", f"no runs of {claim.env} in {claim.sweep}")
+        return Decided(claim, OPEN, f"no runs of {claim.env} in {claim.sweep}")
     ran = what_ran(results, claim.sweep, claim.env, cs)
     flat = [line for sw, env, line in tables.nothing_learned(cs) if sw == claim.sweep and env == claim.env]
     if flat:
-        return Decided(claim, "cannot tell at this budget", flat[0], ran)
+        return Decided(claim, OPEN, flat[0], ran)
     out: list[Outcome] = []
     for measure in claim.measures:
-        pairs, spreads = [], []
-        for ch in claim.checks:
+        what = "AUC" if measure == "auc" else "final"
+        for i, ch in enumerate(claim.checks):
             xs = ch.x.select(cs)
             if ch.expect == "spread":
-                spreads.append(xs)
+                ep = int(min(c.epochs[-1] for c in xs))
+                vals = [c.measure_at(measure, ep) for c in xs]
+                p = float(sps.kruskal(*vals).pvalue) if len({float(v) for a in vals for v in a}) > 1 else 1.0
+                meds = ", ".join(f"{c.label.split(' ', 1)[-1]}: {np.median(v):.2f}" for c, v in zip(xs, vals))
+                out.append(Outcome(claim, what, f"{len(xs)} configurations", "", "spread",
+                                   "supported" if p < ALPHA else "cannot tell",
+                                   f"Kruskal–Wallis p = {p:.3g}; medians {meds}", i))
                 continue
             ys = ch.y.select(cs) if ch.y is not None else []
             if len(ys) != 1 or not xs:
                 raise AnalysisError(f"{claim.sweep}: {claim.figure}: a check picks {len(xs)} X and {len(ys)} Y "
                                     f"configurations (Y must be one); labels here: {', '.join(c.label for c in cs)}")
             for x in xs:
-                ep = int(min(x.epochs[-1], ys[0].epochs[-1]))
-                pairs.append((ch.expect, x, ys[0], x.measure_at(measure, ep), ys[0].measure_at(measure, ep)))
-        what = "AUC" if measure == "auc" else "final"
-        tests = stats.decide([(x.label, y.label, fx, fy) for _, x, y, fx, fy in pairs], rng,
-                             where=f"{claim.env}, {what}", reps=reps, alpha=ALPHA) if pairs else []
-        for (expect, x, y, _, _), t in zip(pairs, tests):
-            out.append(Outcome(claim, what, x.label, y.label, expect, outcome(expect, t),
-                               f"P(X > Y) = {t.p_improve:.2f} [{t.lo:.2f}, {t.hi:.2f}], Holm p = {t.p_holm:.3f} "
-                               f"({t.n_x} vs {t.n_y} seeds)"))
-        for group in spreads:
-            ep = int(min(c.epochs[-1] for c in group))
-            vals = [c.measure_at(measure, ep) for c in group]
-            p = float(sps.kruskal(*vals).pvalue) if len({float(v) for a in vals for v in a}) > 1 else 1.0
-            meds = ", ".join(f"{c.label.split(' ', 1)[-1]}: {np.median(v):.2f}" for c, v in zip(group, vals))
-            out.append(Outcome(claim, what, f"{len(group)} configurations", "", "spread",
-                               "supported" if p < ALPHA else "cannot tell",
-                               f"Kruskal–Wallis p = {p:.3g}; medians {meds}"))
-    results_ = [o.result for o in out]
-    counts = ", ".join(f"{results_.count(r)} {r}" for r in ("supported", "contradicted", "not supported", "cannot tell")
-                       if results_.count(r))
-    return Decided(claim, verdict(results_, claim.combine), f"{len(out)} checks: {counts}", ran, out)
+                t, _ = _row(pw, claim.env, measure, x.label, ys[0].label)
+                res = outcome(ch.expect, t)
+                out.append(Outcome(claim, what, x.label, ys[0].label, ch.expect, res, _fmt_numbers(t), i,
+                                   t.p_improve, t.lo, t.hi, t.p_holm, t.separated, _needs(ch.expect, t, res, x, ys[0])))
+    rs = [o.result for o in out]
+    kinds = ("supported", "contradicted", "not supported", "no large gain", "cannot tell")
+    counts = [f"{rs.count(r)} {r}" for r in kinds if rs.count(r)]
+    n_border = sum(r.startswith("borderline") for r in rs)
+    counts += [f"{n_border} borderline"] if n_border else []
+    return Decided(claim, verdict(claim, out), f"{rule_text(claim)}; {len(out)} outcomes: {', '.join(counts)}", ran, out)
 
 
 def core_hours(results) -> list[tuple[str, int, int, float]]:
@@ -256,31 +382,66 @@ def core_hours(results) -> list[tuple[str, int, int, float]]:
     return out
 
 
-def decide_all(data: Sequence[str | Path], reps: int = 2000, claims: Sequence[Claim] = CLAIMS) -> list[Decided]:
-    return decide_results(load_sweeps(data), reps, claims)
+def decide_all(data: Sequence[str | Path], reps: int = stats.BOOT_RESAMPLES, claims: Sequence[Claim] = CLAIMS,
+               seed: int = 0) -> list[Decided]:
+    return decide_results(load_sweeps(data), reps, claims, seed)
 
 
-def decide_results(results, reps: int = 2000, claims: Sequence[Claim] = CLAIMS) -> list[Decided]:
-    curves = tables.config_curves(results.frame, M.TEST_SUCCESS, results.config_columns)
-    rng = np.random.default_rng(0)
-    # One child stream per claim: adding a sweep or a claim leaves the others' numbers as they were.
-    return [decide_claim(c, results, curves, r, reps) for c, r in zip(claims, rng.spawn(len(claims)))]
+def decide_results(results, reps: int = stats.BOOT_RESAMPLES, claims: Sequence[Claim] = CLAIMS,
+                   seed: int = 0) -> list[Decided]:
+    """Each claim on its sweep's own tests (``tables.pairwise`` with the same seed and resamples as
+    ``python -m analysis``), computed once per sweep."""
+    from .report import sweep_curves
+
+    wanted = {c.sweep for c in claims}
+    tests = {}
+    for s in results.sweeps:
+        if s.name in wanted:
+            cs = sweep_curves(results, s)
+            tests[s.name] = (cs, tables.pairwise(cs, seed, reps=reps, alpha=ALPHA)[0])
+    return [decide_claim(c, results, tests) for c in claims]
+
+
+def slug(claim: Claim) -> str:
+    """"Fig. 2a" → "fig_2a": the forest plot's file name."""
+    return re.sub(r"[^a-z0-9]+", "_", claim.figure.lower()).strip("_")
+
+
+FOREST_DIR = "claims"
 
 
 def markdown(decided: Sequence[Decided], results=None) -> str:
-    rows = ["| claim | what we ran | verdict | why |", "|---|---|---|---|"]
+    rows = ["| claim | what we ran | verdict | rule; why |", "|---|---|---|---|"]
     for d in decided:
         rows.append(f"| {d.claim.figure}: {d.claim.text} | {d.ran or '—'} | **{d.verdict}** | {d.why} |")
-    rows += ["", "| claim | measure | X | Y | expected | P(X > Y) [95 % CI], Holm p | outcome |",
-             "|---|---|---|---|---|---|---|"]
+    rows += ["", "| claim | measure | X | Y | expected | P(X > Y) [95 % CI], Holm p | outcome | to decide it |",
+             "|---|---|---|---|---|---|---|---|"]
     for d in decided:
         for o in d.outcomes:
             rows.append(f"| {d.claim.figure} | {o.measure} | {o.x} | {o.y or '—'} | {o.expect} | {o.numbers} | "
-                        f"{o.result} |")
+                        f"{o.result} | {o.needs or '—'} |")
+    plotted = [d for d in decided if any(o.expect != "spread" for o in d.outcomes)]
+    if plotted:
+        rows += ["", "Forest plots (P(X > Y) and its 95 % CI per check and measure): "
+                 + ", ".join(f"[{d.claim.figure}]({FOREST_DIR}/{slug(d.claim)}.png)" for d in plotted) + "."]
     if results is not None:
         rows += ["", "| sweep | trials | runs | core-hours of training |", "|---|---|---|---|"]
         rows += [f"| {name} | {t} | {r} | {h:.2f} |" for name, t, r, h in core_hours(results)]
     return "\n".join(rows) + "\n"
+
+
+def write_forest_plots(decided: Sequence[Decided], out_dir: Path) -> list[Path]:
+    """One PNG per claim with pairwise checks (``plots.plot_forest``) under out_dir."""
+    from . import plots
+
+    written = []
+    for d in decided:
+        rows = [o for o in d.outcomes if o.expect != "spread"]
+        if rows:
+            written.append(plots.plot_forest(
+                [(f"{o.x} vs {o.y} ({o.expect})", o.measure, o.p_improve, o.lo, o.hi, o.result) for o in rows],
+                out_dir / f"{slug(d.claim)}.png", f"{d.claim.figure}: {d.claim.text} — {d.verdict}", LARGE))
+    return written
 
 
 def splice(readme: str, block: str) -> str:
@@ -295,16 +456,24 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m analysis.claims", description=__doc__.splitlines()[0])
     p.add_argument("data", nargs="+", help="exported sweep folders, or a folder of them (reports/data)")
     p.add_argument("--readme", default=None, help="write between the claims markers of this file (else stdout)")
-    p.add_argument("--bootstrap", type=int, default=2000, help="bootstrap replicates (default 2000)")
+    p.add_argument("--bootstrap", type=int, default=stats.BOOT_RESAMPLES,
+                   help=f"bootstrap resamples per pair (default {stats.BOOT_RESAMPLES}, as python -m analysis)")
+    p.add_argument("--seed", type=int, default=0, help="the seed every pair's draws derive from (default 0)")
     a = p.parse_args(argv)
+    if a.bootstrap < 100:
+        print(f"error: --bootstrap: got {a.bootstrap}; allowed: an integer ≥ 100", file=sys.stderr)
+        return 2
     try:
         results = load_sweeps(a.data)
-        block = markdown(decide_results(results, a.bootstrap), results)
+        decided = decide_results(results, a.bootstrap, seed=a.seed)
+        block = markdown(decided, results)
         if a.readme is None:
             print(block, end="")
             return 0
         path = Path(a.readme)
         path.write_text(splice(path.read_text(), block))
+        for f in write_forest_plots(decided, path.parent / FOREST_DIR):
+            print(f"wrote: {f}", file=sys.stderr)
     except AnalysisError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2

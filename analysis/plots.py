@@ -225,3 +225,36 @@ def fig_selection(snaps: Sequence[dict[str, np.ndarray]], title: str = ""):
         fig.suptitle(title, fontsize=11)
     fig.tight_layout()
     return fig
+
+
+OUTCOME_COLORS = {"supported": "#2ca02c", "contradicted": "#d62728", "not supported": "#d62728",
+                  "no large gain": "#9467bd", "cannot tell": "#7f7f7f"}
+
+
+def plot_forest(rows: Sequence[tuple[str, str, float, float, float, str]], path: Path, title: str = "",
+                large: float = 0.71) -> Path:
+    """A forest plot of one claim's checks: rows (check, measure, P(X > Y), lo, hi, outcome), each a point
+    and its CI, coloured by outcome (borderline hollow); the 0.5 line and the bands beyond 1 − large and
+    large shaded, so a decided check is one whose CI clears a line. Written as PNG at ``path``."""
+    n = len(rows)
+    fig, ax = plt.subplots(figsize=(8.5, 0.9 + 0.32 * n))
+    ax.axvspan(0, 1 - large, color="#f2d7d5", zorder=0)
+    ax.axvspan(large, 1, color="#d5f2dc", zorder=0)
+    ax.axvline(0.5, color="black", lw=0.8, zorder=1)
+    for i, (name, measure, p, lo, hi, outcome) in enumerate(rows):
+        y = n - 1 - i
+        border = outcome.startswith("borderline")
+        color = OUTCOME_COLORS.get(outcome, "#ff7f0e" if border else "#7f7f7f")
+        ax.plot([lo, hi], [y, y], color=color, lw=2, zorder=2)
+        ax.plot([p], [y], "o", ms=6, zorder=3, color=color, mfc="white" if border else color)
+    ax.set_yticks(range(n))
+    ax.set_yticklabels([f"{name}, {measure}: {outcome}" for name, measure, *_, outcome in reversed(rows)], fontsize=7)
+    ax.set_xlim(0, 1)
+    ax.set_ylim(-0.7, n - 0.3)
+    ax.set_xlabel(f"P(X > Y) with its 95 % CI (shaded: beyond {1 - large:.2f} and {large:.2f}, a large effect)")
+    if title:
+        ax.set_title(title, fontsize=9)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110, bbox_inches="tight")
+    plt.close(fig)
+    return path

@@ -22,7 +22,7 @@ import pandas as pd
 
 from cher_sweep import metrics as M
 
-from . import plots, tables
+from . import plots, stats, tables
 from .load import AnalysisError, Results, Sweep, iter_snapshot_runs, load_snapshot
 
 
@@ -47,10 +47,21 @@ class SweepAnalysis:
         return self.sweep.name
 
 
+def sweep_curves(results: Results, sweep: Sweep, metric: str = M.TEST_SUCCESS,
+                 final_epochs: int = 1) -> list[tables.ConfigCurve]:
+    """One sweep's configurations, its permanently failed runs left out: what its tables and its claims
+    both decide on."""
+    d = results.frame[results.frame["sweep"] == sweep.name]
+    return tables.config_curves(d, metric, results.config_columns, final_epochs=final_epochs,
+                                drop_runs=tables.failed_runs(d, sweep.errored_trials))
+
+
 def analyse(results: Results, metric: str = M.TEST_SUCCESS, rng: np.random.Generator | None = None,
-            reps: int = 2000, final_epochs: int = 1) -> list[SweepAnalysis]:
+            reps: int = 2000, final_epochs: int = 1, seed: int = 0,
+            pair_reps: int = stats.BOOT_RESAMPLES) -> list[SweepAnalysis]:
     """final_epochs: "final" is the mean over each run's last that many epochs (1: the last epoch, the
-    paper's reading; more where one epoch's test estimate is noisy)."""
+    paper's reading; more where one epoch's test estimate is noisy). The pairwise decisions draw from
+    ``seed`` per pair (``tables.pair_rng``), ``pair_reps`` resamples each, as the claims do."""
     if final_epochs < 1:
         raise AnalysisError(f"--final-epochs: got {final_epochs}; allowed: an integer ≥ 1")
     rng = rng if rng is not None else np.random.default_rng(0)
@@ -65,14 +76,13 @@ def analyse(results: Results, metric: str = M.TEST_SUCCESS, rng: np.random.Gener
             out.append(SweepAnalysis(s, d, [], pd.DataFrame(), [], pd.DataFrame(), pd.DataFrame(), [],
                                      list(s.warnings)))
             continue
-        curves = tables.config_curves(d, metric, results.config_columns, final_epochs=final_epochs,
-                                      drop_runs=tables.failed_runs(d, s.errored_trials))
+        curves = sweep_curves(results, s, metric, final_epochs)
         # a child stream: the per-run CIs leave the IQM and comparison bootstraps' draws as they were
         summary = tables.summarize(curves, rng.spawn(1)[0], reps)
         factors = tables.varying_factors(c for c in curves if c.method == "cher")
         iqm = tables.iqm_table(curves, rng, reps)
         comps, cl = tables.comparisons(curves, rng, reps=reps)
-        pw, decisions = tables.pairwise(curves, rng, reps=reps)
+        pw, decisions = tables.pairwise(curves, seed, reps=pair_reps)
         out.append(SweepAnalysis(s, d, curves, summary, factors, iqm, comps, [c.statement for c in cl],
                                  list(s.warnings) + tables.seed_warnings(curves), pairwise=pw, decisions=decisions,
                                  final_epochs=final_epochs))

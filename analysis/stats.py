@@ -19,6 +19,11 @@ from typing import Sequence
 import numpy as np
 from scipy import stats as sps
 
+# Enough resamples that a CI end moves by about 0.001 between bootstrap seeds (its Monte-Carlo error,
+# ``PairStats.lo_mcse``), where 2 000 moved Fig. 5's λ = 10 upper end across 0.71 one seed in five.
+BOOT_RESAMPLES = 20_000
+PERM_RESAMPLES = 100_000
+
 
 # --------------------------------------------------------------------------------------
 # curves over seeds
@@ -294,36 +299,169 @@ class PairTest:
     p_holm: float
     separated: bool
     statement: str
+    lo_mcse: float = 0.0  # Monte-Carlo errors (``PairStats``); Holm's p carries p_mcse times its factor
+    hi_mcse: float = 0.0
+    p_holm_mcse: float = 0.0
+    holm_level: float = math.nan  # the level Holm tests this p at in its family (``holm_levels``)
+    family_size: int = 1
 
 
-def decide(pairs: Sequence[tuple[str, str, np.ndarray, np.ndarray]], rng: np.random.Generator,
-           where: str = "", reps: int = 2000, alpha: float = 0.05) -> list[PairTest]:
+def decide(pairs: Sequence[tuple[str, str, np.ndarray, np.ndarray]], rngs: Sequence[np.random.Generator],
+           where: str = "", reps: int = BOOT_RESAMPLES, alpha: float = 0.05) -> list[PairTest]:
     """One family of pairwise comparisons, Holm-adjusted across it.
 
-    pairs: (x_name, y_name, x (n,), y (m,)) per comparison. Each gets P(X > Y) + ½P(X = Y) with a
-    bootstrap CI (``prob_improvement_ci``, one task) and a two-sided exact / permutation Mann–Whitney p
-    (``mann_whitney_exact_p``); the p-values are Holm-adjusted over the family. Separated means both:
-    the CI excludes 0.5 and the Holm-adjusted p < α; otherwise the statement says plainly that these
-    seeds cannot separate the two.
+    pairs: (x_name, y_name, x (n,), y (m,)) per comparison, rngs: one generator per pair (the caller
+    derives each from the pair's identity, so a pair gets the same numbers in every family listing it).
+    Each pair gets ``pair_statistics``; the p-values are Holm-adjusted over the family. Separated means
+    both: the CI excludes 0.5 and the Holm-adjusted p < α; otherwise the statement says plainly that
+    these seeds cannot separate the two.
     """
-    raw = []
-    for xn, yn, x, y in pairs:
-        p, lo, hi = prob_improvement_ci([x], [y], rng, reps, alpha)
-        pv, how = mann_whitney_exact_p(x, y, rng)
-        raw.append((xn, yn, len(x), len(y), p, lo, hi, pv, how))
-    adj = holm([r[7] for r in raw])
+    if len(rngs) != len(pairs):
+        raise ValueError(f"decide: {len(pairs)} pairs but {len(rngs)} generators")
+    raw = [(xn, yn, pair_statistics(x, y, r, reps, alpha)) for (xn, yn, x, y), r in zip(pairs, rngs)]
+    pv = [s.p_value for _, _, s in raw]
+    adj, levels = holm(pv), holm_levels(pv, alpha)
     out = []
     pre = f"{where}: " if where else ""
-    for (xn, yn, nx, ny, p, lo, hi, pv, how), pa in zip(raw, adj):
-        ci_sep = lo > 0.5 or hi < 0.5
+    for (xn, yn, s), pa, lev in zip(raw, adj, levels):
+        ci_sep = s.lo > 0.5 or s.hi < 0.5
         sep = bool(ci_sep and pa < alpha)
-        nums = (f"P({xn} > {yn}) = {p:.2f} [{lo:.2f}, {hi:.2f}], Mann–Whitney p = {pv:.3f} ({how}), "
-                f"Holm-adjusted over {len(raw)} = {pa:.3f}")
-        seeds = f"{nx} vs {ny} seeds"
+        nums = (f"P({xn} > {yn}) = {s.p_improve:.2f} [{s.lo:.2f}, {s.hi:.2f}], Mann–Whitney p = {s.p_value:.3f} "
+                f"({s.p_method}), Holm-adjusted over {len(raw)} = {pa:.3f}")
+        seeds = f"{s.n_x} vs {s.n_y} seeds"
         if sep:
-            better, worse = (xn, yn) if p > 0.5 else (yn, xn)
+            better, worse = (xn, yn) if s.p_improve > 0.5 else (yn, xn)
             st = f"{pre}{better} beats {worse} ({seeds}): {nums}."
         else:
             st = f"{pre}{seeds} cannot separate {xn} from {yn}: {nums}."
-        out.append(PairTest(xn, yn, nx, ny, p, lo, hi, pv, how, float(pa), sep, st))
+        factor = alpha / lev if lev > 0 else 1.0  # Holm's multiplier k − r + 1 for this p
+        out.append(PairTest(xn, yn, s.n_x, s.n_y, s.p_improve, s.lo, s.hi, s.p_value, s.p_method, float(pa), sep, st,
+                            s.lo_mcse, s.hi_mcse, min(1.0, factor * s.p_mcse), float(lev), len(raw)))
+    return out
+
+
+# --------------------------------------------------------------------------------------
+# one pair: P(X > Y) with a BCa CI and its Monte-Carlo error, an exact / permutation p
+
+
+
+
+def _p_improve_axis(x: np.ndarray, y: np.ndarray, axis: int = -1) -> np.ndarray:
+    """P(X > Y) + ½P(X = Y) along ``axis``: x (..., n), y (..., m) → (...) (scipy.stats.bootstrap's
+    vectorised statistic)."""
+    x, y = np.moveaxis(np.asarray(x, float), axis, -1), np.moveaxis(np.asarray(y, float), axis, -1)
+    d = x[..., :, None] - y[..., None, :]
+    return ((d > 0).mean(axis=(-2, -1)) + 0.5 * (d == 0).mean(axis=(-2, -1)))
+
+
+def _quantile_mcse(dist: np.ndarray, end: float) -> float:
+    """Monte-Carlo standard error of a CI end read off ``dist`` (B,) bootstrap replicates: the end sits at
+    level a = F̂(end); a binomial ±1 SE on that level, sqrt(a(1 − a)/B), spans these quantiles of dist."""
+    b = dist.size
+    a = float(np.mean(dist <= end))
+    s = math.sqrt(max(a * (1 - a), 1.0 / b) / b)
+    q = np.quantile(dist, [max(a - s, 0.0), min(a + s, 1.0)])
+    return float(q[1] - q[0]) / 2
+
+
+@dataclass(frozen=True)
+class PairStats:
+    """What one pair of per-seed samples says (``pair_statistics``)."""
+
+    n_x: int
+    n_y: int
+    p_improve: float  # P(X > Y) + ½P(X = Y)
+    lo: float  # (1 − α) BCa bootstrap CI of p_improve
+    hi: float
+    lo_mcse: float  # Monte-Carlo standard error of lo and hi (bootstrap resampling)
+    hi_mcse: float
+    p_value: float  # two-sided Mann–Whitney
+    p_method: str  # "exact" | "permutation (exact)" | "permutation (Monte Carlo)"
+    p_mcse: float  # its Monte-Carlo standard error (0 when exact)
+
+
+def pair_statistics(x: np.ndarray, y: np.ndarray, rng: np.random.Generator, n_resamples: int = BOOT_RESAMPLES,
+                    alpha: float = 0.05) -> PairStats:
+    """P(X > Y) of x: (n,) against y: (m,) per-seed values, its (1 − α) BCa CI (``scipy.stats.bootstrap``,
+    X's and Y's seeds resampled independently) with the CI ends' Monte-Carlo error, and the two-sided
+    exact / permutation Mann–Whitney p (``mann_whitney_exact_p``). Pure: every draw comes from ``rng``.
+
+    Where the bootstrap distribution is a single value (all of X above all of Y, or every value equal)
+    the CI is that value, with no Monte-Carlo error.
+    """
+    x, y = np.asarray(x, float).ravel(), np.asarray(y, float).ravel()
+    if x.size < 2 or y.size < 2:
+        raise ValueError(f"pair_statistics: needs at least 2 seeds per arm, got {x.size} and {y.size}")
+    point = float(_p_improve_axis(x, y))
+    boot_rng, perm_rng = rng.spawn(2)
+    with warnings.catch_warnings():  # a degenerate jackknife (no spread) is handled below
+        warnings.simplefilter("ignore", RuntimeWarning)
+        warnings.simplefilter("ignore", sps.DegenerateDataWarning)
+        res = sps.bootstrap((x, y), _p_improve_axis, n_resamples=n_resamples, vectorized=True, paired=False,
+                            confidence_level=1 - alpha, method="BCa", rng=boot_rng, batch=5000)
+    dist = np.asarray(res.bootstrap_distribution, float)
+    lo, hi = float(res.confidence_interval.low), float(res.confidence_interval.high)
+    if np.ptp(dist) == 0 or not (math.isfinite(lo) and math.isfinite(hi)):
+        # BCa's acceleration is 0/0 on a degenerate jackknife: the percentile interval then
+        lo, hi = (float(v) for v in np.quantile(dist, [alpha / 2, 1 - alpha / 2]))
+    pv, how = mann_whitney_exact_p(x, y, perm_rng, reps=PERM_RESAMPLES)
+    p_se = math.sqrt(pv * (1 - pv) / PERM_RESAMPLES) if how == "permutation (Monte Carlo)" else 0.0
+    return PairStats(x.size, y.size, point, lo, hi, _quantile_mcse(dist, lo), _quantile_mcse(dist, hi), pv, how,
+                     p_se)
+
+
+# --------------------------------------------------------------------------------------
+# seeds: what an open question would need
+
+
+def noether_seeds(p_improve: float, alpha: float, power: float = 0.8) -> float:
+    """Seeds per arm for a two-sided Mann–Whitney test at level α to reject with probability ``power``
+    when P(X > Y) = p_improve, equal arms (Noether 1987): n = (z_{1−α/2} + z_power)² / (6 (p − ½)²).
+    inf at p = ½."""
+    d = abs(float(p_improve) - 0.5)
+    if d == 0:
+        return math.inf
+    z = sps.norm.ppf(1 - alpha / 2) + sps.norm.ppf(power)
+    return float(math.ceil(z * z / (6 * d * d)))
+
+
+def p_improve_se(n: int | np.ndarray) -> np.ndarray | float:
+    """Standard error of P̂(X > Y) with n seeds per arm when X and Y are alike: sqrt((2n + 1) / (12 n²))."""
+    n = np.asarray(n, float)
+    return np.sqrt((2 * n + 1) / (12 * n * n))
+
+
+def equivalence_seeds(p_improve: float, margin: float, alpha: float = 0.05, power: float = 0.8,
+                      most: int = 10_000) -> float:
+    """Seeds per arm for the (1 − α) CI of P(X > Y) to lie inside (½ − margin, ½ + margin) with probability
+    ``power`` when the true value is p_improve (normal approximation, SE ``p_improve_se``); inf when
+    |p − ½| ≥ margin (more seeds would show the effect, not its absence) or beyond ``most``."""
+    d = float(p_improve) - 0.5
+    if abs(d) >= margin:
+        return math.inf
+    n = np.arange(2, most + 1)
+    se = p_improve_se(n)
+    z = sps.norm.ppf(1 - alpha / 2)
+    # P̂ ~ N(p, se): the CI [P̂ ∓ z·se] fits when P̂ is within margin − z·se of ½
+    half = margin - z * se
+    reach = np.where(half > 0, sps.norm.cdf((half - d) / se) - sps.norm.cdf((-half - d) / se), 0.0)
+    ok = np.flatnonzero(reach >= power)
+    return float(n[ok[0]]) if ok.size else math.inf
+
+
+def equivalence_possible(n_x: int, n_y: int, margin: float, alpha: float = 0.05) -> bool:
+    """Can a (1 − α) CI of P(X > Y) fit inside (½ − margin, ½ + margin) at all with these seeds (even at
+    P̂ = ½, normal approximation)? At 10 vs 10 seeds it cannot for Vargha and Delaney's 0.21."""
+    n = 2 * n_x * n_y / (n_x + n_y)  # the harmonic mean: unequal arms as equal ones
+    return bool(sps.norm.ppf(1 - alpha / 2) * p_improve_se(n) < margin)
+
+
+def holm_levels(p: Sequence[float], alpha: float = 0.05) -> np.ndarray:
+    """The level Holm's step-down tests each p against, in the input order: α / (k − r + 1) for the one
+    ranked r-th smallest of k (NaN stays NaN)."""
+    p = np.asarray(p, float)
+    out = np.full(p.shape, np.nan)
+    ok = np.flatnonzero(~np.isnan(p))
+    order = ok[np.argsort(p[ok], kind="stable")]
+    out[order] = alpha / (ok.size - np.arange(ok.size))
     return out

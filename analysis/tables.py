@@ -17,6 +17,7 @@ best configuration per env (highest final median; ties all marked) is bold in Ma
 from __future__ import annotations
 
 import math
+import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterable, Sequence
@@ -61,6 +62,7 @@ class ConfigCurve:
     # Mean share of test goals met at reset (test/met_at_reset), the score of a policy that holds still;
     # NaN where the runs predate that metric.
     floor: float = math.nan
+    run_time_s: np.ndarray = field(default_factory=lambda: np.empty(0))  # (runs,) each run's last time_s
     median: np.ndarray = field(init=False)
     q25: np.ndarray = field(init=False)
     q75: np.ndarray = field(init=False)
@@ -172,6 +174,8 @@ def config_curves(df: pd.DataFrame, metric: str = M.TEST_SUCCESS,
         dup = wide.index.get_level_values("seed").duplicated()
         n_dup = int(dup.sum())
         wide = wide[~dup]
+        times = (g.groupby(["trial_dir", "seed"])[M.TIME_S].max().reindex(wide.index).to_numpy(float)
+                 if M.TIME_S in g.columns else np.full(len(wide), np.nan))
         vals = wide.to_numpy(float)
         common = ~np.isnan(vals).any(axis=0)
         # Common epochs: the prefix every run has reached (a run missing a middle epoch cuts there).
@@ -184,7 +188,8 @@ def config_curves(df: pd.DataFrame, metric: str = M.TEST_SUCCESS,
         out.append(ConfigCurve(key=key, label="", factors={}, epochs=epochs, runs=vals[:, :n_common],
                                run_ids=[(str(a), int(b)) for a, b in wide.index], epochs_planned=planned,
                                n_unfinished=int((last < planned).sum()), n_repeated_seeds=n_dup,
-                               final_epochs=int(final_epochs), dropped=dropped, metric=metric, floor=floor))
+                               final_epochs=int(final_epochs), dropped=dropped, metric=metric, floor=floor,
+                               run_time_s=times))
     _label(out, cols)
     out.sort(key=lambda c: (c.sweep, env_rank(c.env), c.env, METHOD_ORDER.get(c.method, 9), c.method,
                             tuple(_sort_value(v) for v in c.factors.values())))
@@ -486,42 +491,94 @@ def comparisons(curves: Sequence[ConfigCurve], rng: np.random.Generator, x_metho
     return pd.DataFrame(rows, columns=cols), comps
 
 
-def references(cs: Sequence[ConfigCurve]) -> tuple[list[ConfigCurve], list[ConfigCurve]]:
-    """Split one env's configurations into (references, ablation values).
+def _at_cher_default(c: ConfigCurve) -> bool:
+    """Is this CHER configuration the authors' default (``cher_sweep.config.CherConfig()``) in every factor
+    that varies? Not applicable (—) counts as default; η is left out: under the per-epoch form it follows
+    from λ's growth and the budget, so it is the default wherever the growth is."""
+    from cher_sweep.config import CherConfig
 
-    No method with several configurations: every configuration is a reference (compare all pairs of
-    methods). Otherwise the method with several configurations is the ablation, and the references are
-    every configuration of the other methods (HER, once per env and seed) plus, when fixed-λ values are
-    ablated, its configurations with a λ curriculum (Fig. 5's curriculum CHER). An ablation with no
-    reference at all (e.g. cher_variants: CHER only) compares all pairs.
+    default = CherConfig()
+    for f, v in c.factors.items():
+        attr = {"cher_variant": "variant"}.get(f, f.removeprefix("cher."))
+        if f == "eta" or fmt_value(v) == DASH:
+            continue
+        if not hasattr(default, attr):
+            return False
+        want = getattr(default, attr)
+        if isinstance(want, bool) or not isinstance(want, (int, float)):
+            if str(v) != str(want):
+                return False
+            continue
+        try:  # display strings ("1.2274") against the full default (1.22735…)
+            if not math.isclose(float(v), float(want), rel_tol=1e-3):
+                return False
+        except (TypeError, ValueError):
+            return False
+    return True
+
+
+def references(cs: Sequence[ConfigCurve]) -> tuple[list[ConfigCurve], list[ConfigCurve]]:
+    """Split one env's configurations into (references, the rest): the pairs every sweep table and every
+    claim tests are each of the rest against each reference, and the references against each other.
+
+    References: HER (once per env and seed) when it has one configuration and there are others; and where
+    CHER has several configurations (an ablation), the one at the authors' defaults (``_at_cher_default``:
+    the authors' variant of B5, the default λ0 of Fig. 4, the curriculum of Fig. 5, the default growth of
+    the η sweep). Neither found: every configuration is a reference (all pairs).
     """
     by: dict[str, list[ConfigCurve]] = {}
     for c in cs:
         by.setdefault(c.method, []).append(c)
-    multi = [m for m, v in by.items() if len(v) > 1]
-    if not multi:
-        return list(cs), []
-    refs, vals = [], []
-    for c in cs:
-        if c.method not in multi:
-            refs.append(c)
-        elif (any(o.key.get("lambda_schedule") == "fixed" for o in by[c.method])
-              and c.key.get("lambda_schedule") not in ("fixed", "")):
-            refs.append(c)
-        else:
-            vals.append(c)
+    refs = []
+    if len(by.get("cher", [])) > 1:
+        default = [c for c in by["cher"] if _at_cher_default(c)]
+        refs += default[:1] if len(default) == 1 else []
+    if len(by.get("her", [])) == 1 and len(cs) > 1:
+        refs += by["her"]
     if not refs:
-        return vals, []
-    return refs, vals
+        return list(cs), []
+    return refs, [c for c in cs if all(c is not r for r in refs)]
 
 
-def pairwise(curves: Sequence[ConfigCurve], rng: np.random.Generator, reps: int = 2000,
-             alpha: float = 0.05) -> tuple[pd.DataFrame, list[str]]:
-    """Decide every pair that matters, per sweep and env, on "final" and on per-run AUC.
+def pair_rng(seed: int, *names: str) -> np.random.Generator:
+    """A generator for one pair, derived from ``seed`` and the pair's names (sweep, env, measure, X, Y): the
+    pair gets the same draws whichever table or claim computes it, and in whatever order."""
+    return np.random.default_rng([int(seed), zlib.crc32("\x1f".join(names).encode())])
 
-    Pairs (``references``): every pair of methods where each has one configuration; in an ablation, every
-    value against every reference, and the references among themselves. One family per (sweep, env,
-    measure), Holm-adjusted (``stats.decide``); at the last epoch both configurations' seeds reached.
+
+def core_hours_for(x: ConfigCurve, y: ConfigCurve, n: float) -> float:
+    """Core-hours of training that n seeds per arm would add to what x and y have, at their runs' mean
+    ``time_s``."""
+    if not math.isfinite(n):
+        return math.inf
+    tx, ty = (float(np.nanmean(c.run_time_s)) if np.isfinite(c.run_time_s).any() else math.nan for c in (x, y))
+    return (max(0.0, n - len(x.runs)) * tx + max(0.0, n - len(y.runs)) * ty) / 3600
+
+
+def hours_words(h: float) -> str:
+    """Core-hours to two significant figures, no exponent: 0.58, 7.9, 170."""
+    if not math.isfinite(h):
+        return "?"
+    return f"{h:.2f}" if h < 1 else f"{h:.1f}" if h < 10 else f"{h:.0f}"
+
+
+def seeds_words(n: float, hours: float) -> str:
+    """"needs ≈ 71 seeds per arm (≈ 0.90 more core-hours)"."""
+    if not math.isfinite(n):
+        return "no effect to detect (P = 0.5): no number of seeds would separate them"
+    h = "" if not math.isfinite(hours) else f" (≈ {hours_words(hours)} more core-hours)"
+    return f"needs ≈ {int(n)} seeds per arm{h}"
+
+
+def pairwise(curves: Sequence[ConfigCurve], seed: int = 0, reps: int = stats.BOOT_RESAMPLES,
+             alpha: float = 0.05, power: float = 0.8) -> tuple[pd.DataFrame, list[str]]:
+    """Decide every pair against its references, per sweep and env, on "final" and on per-run AUC.
+
+    Pairs (``references``): each configuration against each reference, and the references against each
+    other. One family per (sweep, env, measure), Holm-adjusted (``stats.decide``); at the last epoch both
+    configurations' seeds reached; each pair's draws from ``pair_rng(seed, …)``. A pair these seeds
+    cannot separate gets the seeds per arm that would separate it with probability ``power`` at its
+    observed P(X > Y) and its Holm level (``stats.noether_seeds``), and what they would cost.
     Envs where nothing learned (``nothing_learned``) get their one line instead of tests.
     Returns the table (one row per test) and the plain statements, flat-env lines first.
     """
@@ -544,17 +601,24 @@ def pairwise(curves: Sequence[ConfigCurve], rng: np.random.Generator, reps: int 
                     data.append((x, y, ep, x.measure_at(measure, ep), y.measure_at(measure, ep)))
                 k = cs[0].final_epochs
                 what = ("final" if k == 1 else f"final (mean of the last {k} epochs)") if measure == "final" else "AUC"
-                tests = stats.decide([(x.label, y.label, fx, fy) for x, y, _, fx, fy in data], rng,
+                tests = stats.decide([(x.label, y.label, fx, fy) for x, y, _, fx, fy in data],
+                                     [pair_rng(seed, sw, env, measure, x.label, y.label) for x, y, *_ in data],
                                      where=f"{env}, {what}", reps=reps, alpha=alpha)
                 for (x, y, ep, _, _), t in zip(data, tests):
+                    n = math.nan if t.separated else stats.noether_seeds(t.p_improve, t.holm_level, power)
+                    hours = math.nan if t.separated else core_hours_for(x, y, n)
+                    st = t.statement if t.separated else f"{t.statement[:-1]}; {seeds_words(n, hours)}."
                     rows.append({"sweep": sw, "env": env, "measure": measure, "epoch": ep, "x": t.x_name,
                                  "y": t.y_name, "reference": y in refs and x in vals, "n_x": t.n_x, "n_y": t.n_y,
-                                 "p_improve": t.p_improve, "lo": t.lo, "hi": t.hi, "mann_whitney_p": t.p_value,
-                                 "p_method": t.p_method, "p_holm": t.p_holm, "family_size": len(tests),
-                                 "separated": t.separated, "statement": t.statement})
-                    lines.append(t.statement)
+                                 "p_improve": t.p_improve, "lo": t.lo, "hi": t.hi, "lo_mcse": t.lo_mcse,
+                                 "hi_mcse": t.hi_mcse, "mann_whitney_p": t.p_value, "p_method": t.p_method,
+                                 "p_holm": t.p_holm, "p_holm_mcse": t.p_holm_mcse, "holm_level": t.holm_level,
+                                 "family_size": len(tests), "separated": t.separated, "seeds_needed": n,
+                                 "core_hours_needed": hours, "statement": st})
+                    lines.append(st)
     cols = ["sweep", "env", "measure", "epoch", "x", "y", "reference", "n_x", "n_y", "p_improve", "lo", "hi",
-            "mann_whitney_p", "p_method", "p_holm", "family_size", "separated", "statement"]
+            "lo_mcse", "hi_mcse", "mann_whitney_p", "p_method", "p_holm", "p_holm_mcse", "holm_level", "family_size",
+            "separated", "seeds_needed", "core_hours_needed", "statement"]
     return pd.DataFrame(rows, columns=cols), lines
 
 
@@ -562,11 +626,12 @@ def pairwise_markdown(pw: pd.DataFrame, lines: Sequence[str]) -> str:
     """The decisions: one table per measure, then the plain sentences."""
     out = []
     if len(pw):
-        out += ["| env | measure | X | Y | P(X > Y) (95 % CI) | Mann–Whitney p | Holm p | separated |",
-                "|---|---|---|---|---|---|---|---|"]
+        out += ["| env | measure | X | Y | P(X > Y) (95 % CI) | Mann–Whitney p | Holm p | separated | "
+                "seeds for 80 % power |", "|---|---|---|---|---|---|---|---|---|"]
         for r in pw.itertuples(index=False):
+            need = DASH if r.separated else seeds_words(r.seeds_needed, r.core_hours_needed)
             out.append(f"| {r.env} | {r.measure} | {r.x} | {r.y} | {r.p_improve:.2f} ({r.lo:.2f}–{r.hi:.2f}) | "
-                       f"{r.mann_whitney_p:.3f} | {r.p_holm:.3f} | {'yes' if r.separated else 'no'} |")
+                       f"{r.mann_whitney_p:.3f} | {r.p_holm:.3f} | {'yes' if r.separated else 'no'} | {need} |")
         out.append("")
     out += [f"- {s}" for s in lines]
     return "\n".join(out) + ("\n" if out else "")
