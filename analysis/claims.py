@@ -308,13 +308,15 @@ def _row(pw: pd.DataFrame, env: str, measure: str, x: str, y: str) -> tuple[stat
 def _needs(expect: str, t: stats.PairTest, result: str, x: tables.ConfigCurve, y: tables.ConfigCurve) -> str:
     """What an open check would need: the seeds per arm and their core-hours."""
     if expect == "≈":
+        if result == "not supported":  # separated: decided, whatever more seeds would add
+            return ""
         n = stats.equivalence_seeds(t.p_improve, 0.5 - (1 - LARGE))
         alike = (f"alike needs ≈ {int(n)} seeds per arm (≈ {tables.hours_words(tables.core_hours_for(x, y, n))} "
                  f"more core-hours)" if math.isfinite(n) else
                  "the observed P is outside (0.29, 0.71): more seeds would not show them alike")
         if not stats.equivalence_possible(t.n_x, t.n_y, 0.5 - (1 - LARGE)):
-            return (f"at {t.n_x} vs {t.n_y} seeds no CI fits inside (0.29, 0.71): only not supported or cannot tell "
-                    f"are possible; {alike}")
+            return (f"{t.n_x} vs {t.n_y} seeds are too few for alike (any CI is wider than (0.29, 0.71)): it can "
+                    f"only be not supported or cannot tell; {alike}")
         return alike if result == "cannot tell" or result.startswith("borderline") else ""
     if result == "cannot tell" or result.startswith("borderline"):
         n = stats.noether_seeds(t.p_improve, t.holm_level)
