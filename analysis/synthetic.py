@@ -112,7 +112,7 @@ def make_sweep(root: str | Path, name: str, trials: Sequence[TrialSpec], *, epoc
                                           default=str).encode()).hexdigest()[:12]
             done = t.epochs_done if not isinstance(t.epochs_done, dict) else t.epochs_done.get(s)
             done = epochs if done is None else done
-            ccfg = {"env": t.env, "method": t.method, "epochs": epochs, "lambda0": ch.get("lambda0")}
+            ccfg = {"env": t.env, "method": t.method, "epochs": epochs, "lambda0": ch.get("lambda0"), "cher": ch}
             for e in range(1, done + 1):
                 v = curve(ccfg, s, e)
                 fixed = ch.get("fixed_lambda") if ch.get("lambda_schedule") == "fixed" else None  # as the trainable

@@ -80,7 +80,7 @@ def test_per_run_auc_epochs_to_reach_and_final_window():
 def test_decide_holm_adjusts_the_family_and_says_when_seeds_cannot_separate():
     a, b = np.array([0.9, 0.95, 1.0, 0.92, 0.97]), np.array([0.1, 0.2, 0.15, 0.05, 0.12])
     c = np.array([0.11, 0.19, 0.16, 0.04, 0.13])
-    tests = stats.decide([("A", "B", a, b), ("B", "C", b, c)], np.random.default_rng(0), where="env")
+    tests = stats.decide([("A", "B", a, b), ("B", "C", b, c)], np.random.default_rng(0).spawn(2), where="env", reps=2000)
     assert tests[0].separated and "A beats B" in tests[0].statement
     assert tests[0].p_holm == pytest.approx(min(1, 2 * tests[0].p_value)) or tests[0].p_holm >= tests[0].p_value
     assert not tests[1].separated and "5 vs 5 seeds cannot separate B from C" in tests[1].statement
@@ -104,7 +104,7 @@ def test_nothing_learned_is_one_line_and_nothing_is_ranked(tmp_path, capsys):
     assert "cannot compare them" in flat[0][2]
     s = summarize(curves)
     assert not s[s["env"] == "HandReach-v3"]["best"].any() and s[s["env"] == "FetchReach-v4"]["best"].any()
-    pw, lines = pairwise(curves, np.random.default_rng(0))
+    pw, lines = pairwise(curves, 0, reps=500)
     assert set(pw["env"]) == {"FetchReach-v4"} and lines[0] == flat[0][2]
     assert main([str(sw), "--out", str(tmp_path / "out"), "--tables-only"]) == 0
     out = capsys.readouterr().out
@@ -140,15 +140,14 @@ def test_nothing_learned_counts_from_the_floor_of_goals_met_at_reset(tmp_path):
     assert nothing_learned(config_curves(df)) == []
 
 
-def test_every_pair_of_methods_on_final_and_auc_holm_per_family(tmp_path):
+def test_every_method_against_her_on_final_and_auc_holm_per_family(tmp_path):
     sw = make_sweep(tmp_path / "r", "fetchreach", paper_like(), epochs=8)
     curves = config_curves(load_sweeps(sw).frame)
-    pw, _ = pairwise(curves, np.random.default_rng(0), reps=200)
+    pw, _ = pairwise(curves, 0, reps=500)
     for measure in ("final", "auc"):
         fam = pw[pw["measure"] == measure]
-        assert len(fam) == 6 and set(fam["family_size"]) == {6}
-        pairs = {frozenset((x, y)) for x, y in zip(fam["x"], fam["y"])}
-        assert pairs == {frozenset(p) for p in itertools.combinations(["DDPG", "HER", "HEREBP", "CHER"], 2)}
+        assert len(fam) == 3 and set(fam["family_size"]) == {3}  # the baselines' reference is HER
+        assert set(zip(fam["x"], fam["y"])) == {("DDPG", "HER"), ("HEREBP", "HER"), ("CHER", "HER")}
         np.testing.assert_allclose(fam["p_holm"], stats.holm(fam["mann_whitney_p"].to_numpy()))
     s = summarize(curves)
     her = next(c for c in curves if c.method == "her")
@@ -167,7 +166,7 @@ def test_fixed_lambda_ablation_compares_each_value_with_her_and_the_curriculum(t
     refs, vals = references(curves)
     assert sorted(c.label for c in refs) == ["CHER schedule=per_call_epoch_reset", "HER"]  # no "fixed λ=—"
     assert len(vals) == 3
-    pw, _ = pairwise(curves, np.random.default_rng(0), reps=200)
+    pw, _ = pairwise(curves, 0, reps=500)
     fam = pw[pw["measure"] == "final"]
     assert len(fam) == 3 * 2 + 1 and fam["reference"].sum() == 6
     fig = fig_ablation(curves)
