@@ -5,7 +5,9 @@ Output layout under ``--out DIR`` (default ``reports``): one folder per sweep, `
 
     main.{md,csv,tex}        per env × configuration (the paper's layout)
     ablation.{md,csv,tex}    the same with one column per varying CHER setting (when one varies)
-    stats.md, iqm.csv, comparisons.csv   IQM + bootstrap CIs, P(CHER > HER), plain statements
+    stats.md, iqm.csv        IQM + bootstrap CIs, every decision (pairwise.csv: each configuration against
+                             its references, Holm per env × measure, the same numbers as the claims)
+    comparisons.csv          P(CHER > HER) aggregated over a sweep's envs (rliable-style; per env: pairwise.csv)
     curves.{png,pdf}         Fig. 2a / 3;  ablation.{png,pdf}: Fig. 4 / 5;  selection_<env>.{png,pdf}: Fig. 2b/c
     DIR/report.md            everything above for all sweeps given, with scale, workers and versions
 """
@@ -82,6 +84,10 @@ def analyse(results: Results, metric: str = M.TEST_SUCCESS, rng: np.random.Gener
         factors = tables.varying_factors(c for c in curves if c.method == "cher")
         iqm = tables.iqm_table(curves, rng, reps)
         comps, cl = tables.comparisons(curves, rng, reps=reps)
+        # Per env, CHER against HER is pairwise's (Holm-adjusted) decision; only the aggregate over envs,
+        # which pairwise does not make, stays here, so no pair gets a second, unadjusted verdict.
+        agg = comps["epoch"].isna().to_numpy() if len(comps) else np.zeros(0, bool)
+        comps, cl = comps[agg].reset_index(drop=True), [c for c, keep in zip(cl, agg) if keep]
         pw, decisions = tables.pairwise(curves, seed, reps=pair_reps)
         out.append(SweepAnalysis(s, d, curves, summary, factors, iqm, comps, [c.statement for c in cl],
                                  list(s.warnings) + tables.seed_warnings(curves), pairwise=pw, decisions=decisions,
@@ -104,8 +110,12 @@ def stats_text(a: SweepAnalysis) -> str:
     if len(a.pairwise) or a.decisions:
         k = a.final_epochs
         parts.append(f"Decisions, on final ({'the last epoch' if k == 1 else f'the mean of the last {k} epochs'}) and "
-                     "on per-run AUC: P(X > Y) + ½P(X = Y) with a bootstrap CI, two-sided Mann–Whitney (exact; an "
-                     "exact permutation test when there are ties), Holm-adjusted within each env × measure.\n\n"
+                     "on per-run AUC, each configuration against its references (HER; in an ablation also CHER at "
+                     "the authors' defaults), the same tests the claims read: P(X > Y) + ½P(X = Y) with a BCa "
+                     f"bootstrap CI ({stats.BOOT_RESAMPLES} resamples), two-sided Mann–Whitney (exact; a permutation "
+                     "test when there are ties), Holm-adjusted within each env × measure. Where the seeds cannot "
+                     "separate a pair: the seeds per arm that would with 80 % power at its observed P(X > Y) and "
+                     "its Holm level (Noether), and their core-hours at its runs' mean time.\n\n"
                      + tables.pairwise_markdown(a.pairwise, a.decisions))
     return "\n".join(p for p in parts if p)
 

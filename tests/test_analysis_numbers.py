@@ -193,38 +193,45 @@ def test_iqm_table_numbers(written):
 
 
 def test_comparisons_numbers_and_direction(written):
+    """P(CHER > HER) per env is pairwise.csv's (with its Holm p: one decision per pair); comparisons.csv
+    keeps only the aggregate over envs."""
+    from analysis.stats import mann_whitney_exact_p
+
+    pw = pd.read_csv(written / "pairwise.csv")
+    pw = pw[pw["measure"] == "final"]
     csv = pd.read_csv(written / "comparisons.csv")
     tables = md_tables((written / "stats.md").read_text())
-    md = next(t for t in tables if t and any(h.startswith("P(X > Y)") for h in t[0]))
+    md = next(t for t in tables if t and any(h.startswith("P(X > Y)") for h in t[0]) and "Holm p" in t[0])
     p_head = next(h for h in md[0] if h.startswith("P(X > Y)"))
-    assert len(csv) == len(P_IMPROVE)
+    assert set(csv["env"]) == {"all (2 envs)"} and len(csv) == 2
     for (env, lam), want in P_IMPROVE.items():
-        e = env if env != "all" else "all (2 envs)"
-        r = csv[(csv["env"] == e) & (csv["x"] == LABEL[lam])]
-        assert len(r) == 1, (env, lam)
-        r = r.iloc[0]
-        assert r["y"] == "HER" and r["sweep"] == "skewed"
-        assert r["p_improve"] == pytest.approx(want), (env, lam)  # P(CHER > HER), not P(HER > CHER)
-        assert r["lo"] - 1e-12 <= r["p_improve"] <= r["hi"] + 1e-12
         if env == "all":
-            assert pd.isna(r["epoch"]) and pd.isna(r["mann_whitney_p"])
+            r = csv[csv["x"] == LABEL[lam]]
+            assert len(r) == 1 and pd.isna(r["epoch"].iloc[0]) and pd.isna(r["mann_whitney_p"].iloc[0])
+            r = r.iloc[0]
         else:
+            r = pw[(pw["env"] == env) & (pw["x"] == LABEL[lam]) & (pw["y"] == "HER")]
+            assert len(r) == 1, (env, lam)
+            r = r.iloc[0]
             assert r["epoch"] == 3  # the final epoch, which every seed of both reached
             x = [FINALS[(env, "cher", lam)][PERM[s]] for s in range(5)]
             y = [FINALS[(env, "her", None)][PERM[s]] for s in range(5)]
-            want_p = 1.0 if np.ptp(x + y) == 0 else sps.mannwhitneyu(x, y, alternative="two-sided").pvalue
-            assert r["mann_whitney_p"] == pytest.approx(want_p)
-        m = find(md, env=e, X=LABEL[lam], Y="HER")
-        assert nums(m[p_head])[0] == pytest.approx(want, abs=0.005)
+            assert r["mann_whitney_p"] == pytest.approx(mann_whitney_exact_p(np.array(x), np.array(y))[0])
+            m = find(md, env=env, measure="final", X=LABEL[lam], Y="HER")
+            assert nums(m[p_head])[0] == pytest.approx(want, abs=0.005)
+        assert r["y"] == "HER" and r["sweep"] == "skewed"
+        assert r["p_improve"] == pytest.approx(want), (env, lam)  # P(CHER > HER), not P(HER > CHER)
+        assert r["lo"] - 1e-12 <= r["p_improve"] <= r["hi"] + 1e-12
     # direction in words: HER is the better one where P(CHER > HER) = 0
-    st = csv[(csv["env"] == E2) & (csv["x"] == "CHER λ0=0")].iloc[0]
+    st = pw[(pw["env"] == E2) & (pw["x"] == "CHER λ0=0") & (pw["y"] == "HER")].iloc[0]
     assert bool(st["separated"]) and st["hi"] < 0.5
-    assert st["statement"].startswith(f"{E2}: HER beats CHER λ0=0 (5 vs 5 seeds)")
+    assert st["statement"].startswith(f"{E2}, final: HER beats CHER λ0=0 (5 vs 5 seeds)")
     assert "P(CHER λ0=0 > HER) = 0.00" in st["statement"]
-    agg = csv[(csv["env"] == "all (2 envs)") & (csv["x"] == "CHER λ0=1")].iloc[0]
+    agg = csv[csv["x"] == "CHER λ0=1"].iloc[0]
     assert agg["statement"].startswith("all 2 envs: ") and "10 vs 10 runs over 2 envs" in agg["statement"]
-    close = csv[(csv["env"] == E1) & (csv["x"] == "CHER λ0=1")].iloc[0]
+    close = pw[(pw["env"] == E1) & (pw["x"] == "CHER λ0=1") & (pw["y"] == "HER")].iloc[0]
     assert not bool(close["separated"]) and "cannot separate CHER λ0=1 from HER" in close["statement"]
+    assert "seeds per arm" in close["statement"]  # what it would take
     listed = (written / "stats.md").read_text()
     assert f"- {st['statement']}" in listed and f"- {close['statement']}" in listed
 
@@ -243,11 +250,10 @@ def test_final_means_the_last_epoch_every_seed_reached(tmp_path):
     assert her["best_median"] == pytest.approx(0.3) and her["auc"] == pytest.approx(0.15)
     assert "1/5 unfinished (epoch 2/3)" in her["note"]
     assert cher["final_epoch"] == 3 and cher["final_median"] == pytest.approx(0.5)
-    comps = pd.read_csv(out / "running" / "comparisons.csv")
-    assert len(comps) == 1  # one env: no aggregate row
-    comp = comps.iloc[0]
+    assert len(pd.read_csv(out / "running" / "comparisons.csv")) == 0  # one env: no aggregate row
+    comp = pd.read_csv(out / "running" / "pairwise.csv").query("measure == 'final'").iloc[0]
     assert comp["epoch"] == 2 and comp["p_improve"] == pytest.approx(1.0)  # .6 vs .3 on every pair
-    assert comp["statement"].startswith(f"{E1} at epoch 2: CHER beats HER")
+    assert comp["statement"].startswith(f"{E1}, final: CHER beats HER")
     assert math.isclose(pd.read_csv(out / "running" / "iqm.csv").query("label == 'HER'")["iqm"].iloc[0], 0.3)
 
 
@@ -327,4 +333,4 @@ def test_an_env_without_the_baseline_does_not_end_the_comparisons(tmp_path):
     sweep = make_sweep(tmp_path / "results", "partial", trials, epochs=2)
     out = tmp_path / "reports"
     assert main([str(sweep), "--out", str(out), "--tables-only", "--quiet", "--bootstrap", "50"]) == 0
-    assert pd.read_csv(out / "partial" / "comparisons.csv")["env"].tolist() == [E2]
+    assert set(pd.read_csv(out / "partial" / "pairwise.csv")["env"]) == {E2}

@@ -101,3 +101,59 @@ def test_aggregate_prob_improvement_is_mean_over_envs():
     ys = [np.array([0.0, 0.0]), np.array([0.0, 0.0])]
     p, lo, hi = stats.prob_improvement_ci(xs, ys, np.random.default_rng(0), reps=100)
     assert (p, lo, hi) == (0.75, 0.75, 0.75)  # env 1: 1.0, env 2: all ties 0.5
+
+
+def test_noether_seeds_give_their_power_on_resampled_observed_values():
+    """Fig. 2a's CHER vs HER per-run AUCs (reports/data): Noether's seeds per arm at the observed P(X > Y)
+    and the Holm level 0.025 reject in about 80 % of simulated studies that resample those values, and
+    today's 20 seeds in far fewer."""
+    from pathlib import Path
+
+    from analysis.load import load_sweeps
+    from analysis.report import sweep_curves
+
+    data = Path(__file__).resolve().parents[1] / "reports" / "data" / "fetchreach"
+    res = load_sweeps([data])
+    cs = {c.label: c for c in sweep_curves(res, res.sweeps[0])}
+    x, y = cs["CHER"].auc_runs, cs["HER"].auc_runs
+    p = stats.prob_improvement(x, y)
+    n = int(stats.noether_seeds(p, 0.025))
+    assert 55 <= n <= 85, (p, n)
+
+    def power(k: int, sims: int = 1000) -> float:
+        rng = np.random.default_rng(k)
+        xs = rng.choice(x, size=(sims, k)) + rng.uniform(0, 1e-9, (sims, k))  # break exact ties, not order
+        ys = rng.choice(y, size=(sims, k)) + rng.uniform(0, 1e-9, (sims, k))
+        return float(np.mean(sps.mannwhitneyu(xs, ys, axis=1, method="asymptotic").pvalue < 0.025))
+
+    assert 0.72 <= power(n) <= 0.88
+    assert power(20) < 0.45
+
+
+def test_equivalence_seeds_match_the_chance_a_ci_fits_inside_the_bands():
+    """Two alike arms: the BCa CI of P(X > Y) lies inside (0.29, 0.71) about as often as the normal
+    approximation behind ``equivalence_seeds`` says; at 10 seeds per arm it cannot."""
+    n = int(stats.equivalence_seeds(0.5, 0.21))
+    assert 35 <= n <= 45
+    assert not stats.equivalence_possible(10, 10, 0.21) and stats.equivalence_possible(20, 20, 0.21)
+    rng = np.random.default_rng(3)
+    fits = []
+    for i in range(40):
+        a, b = rng.normal(size=n), rng.normal(size=n)
+        s = stats.pair_statistics(a, b, np.random.default_rng(i), n_resamples=1000)
+        fits.append(s.lo > 0.29 and s.hi < 0.71)
+    assert 0.6 <= np.mean(fits) <= 0.97
+
+
+def test_pair_statistics_is_scipys_bca_and_its_mc_error_is_small():
+    rng = np.random.default_rng(0)
+    x, y = rng.normal(0.5, 1, 15), rng.normal(0, 1, 15)
+    s = stats.pair_statistics(x, y, np.random.default_rng(1))
+    assert s.p_improve == pytest.approx(stats.prob_improvement(x, y))
+    assert s.lo < s.p_improve < s.hi and s.p_method == "exact"
+    assert s.p_value == pytest.approx(sps.mannwhitneyu(x, y, method="exact").pvalue)
+    ends = [stats.pair_statistics(x, y, np.random.default_rng(k)) for k in range(2, 5)]
+    # three bootstrap seeds: the ends move by about their Monte-Carlo error, not more
+    assert max(abs(e.hi - s.hi) for e in ends) <= 4 * max(s.hi_mcse, 1 / (2 * 15 * 15))
+    assert 0 < s.hi_mcse < 0.01
+    assert stats.holm_levels([0.01, 0.04, 0.03]).tolist() == pytest.approx([0.05 / 3, 0.05, 0.025])
