@@ -12,7 +12,7 @@ __all__ = ["AnalysisError", "Results", "Sweep", "comparison_markdown", "load_swe
 
 def comparison_markdown(paths, metric: str = "test/success_rate") -> str:
     """The main comparison table(s) of the given sweep folders as Markdown, plus warnings and the
-    CHER-vs-HER statements; for ``cher_sweep.run`` to print at the end of a sweep. Raises AnalysisError."""
+    decisions (each configuration against its references, as in stats.md); for ``cher_sweep.run`` to print at the end of a sweep. Raises AnalysisError."""
     from . import report, tables  # noqa: PLC0415 (lazy: keeps `import analysis` light)
 
     parts = []
@@ -20,5 +20,5 @@ def comparison_markdown(paths, metric: str = "test/success_rate") -> str:
         parts += [f"{a.name}:", ""]
         if a.curves:
             parts.append(tables.to_markdown(a.summary))
-        parts += [f"- {s}" for s in a.statements] + [f"warning: {w}" for w in a.warnings] + [""]
+        parts += [f"- {s}" for s in a.decisions + a.statements] + [f"warning: {w}" for w in a.warnings] + [""]
     return "\n".join(parts)

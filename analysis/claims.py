@@ -215,8 +215,9 @@ def outcome(expect: str, t: stats.PairTest, alpha: float = ALPHA) -> str:
             for dp in (-2, 0, 2):
                 seen.add(_outcome(expect, t.p_improve, t.lo + dl * t.lo_mcse, t.hi + dh * t.hi_mcse,
                                   t.p_holm + dp * t.p_holm_mcse, alpha))
-    if len(seen) > 1:
-        return f"borderline ({' / '.join(sorted(seen, key=lambda r: r != base))})"
+    if len(seen) > 1:  # in a fixed order, so the label does not depend on which side the seed fell
+        order = ("supported", "contradicted", "not supported", "no large gain", "cannot tell")
+        return f"borderline ({' / '.join(sorted(seen, key=order.index))})"
     return base
 
 

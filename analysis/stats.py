@@ -386,13 +386,16 @@ def pair_statistics(x: np.ndarray, y: np.ndarray, rng: np.random.Generator, n_re
     X's and Y's seeds resampled independently) with the CI ends' Monte-Carlo error, and the two-sided
     exact / permutation Mann–Whitney p (``mann_whitney_exact_p``). Pure: every draw comes from ``rng``.
 
-    Where the bootstrap distribution is a single value (all of X above all of Y, or every value equal)
+    With one seed in an arm the CI is [0, 1]. Where the bootstrap distribution is a single value (all of X above all of Y, or every value equal)
     the CI is that value, with no Monte-Carlo error.
     """
     x, y = np.asarray(x, float).ravel(), np.asarray(y, float).ravel()
-    if x.size < 2 or y.size < 2:
-        raise ValueError(f"pair_statistics: needs at least 2 seeds per arm, got {x.size} and {y.size}")
+    if not x.size or not y.size:
+        raise ValueError(f"pair_statistics: needs seeds in both arms, got {x.size} and {y.size}")
     point = float(_p_improve_axis(x, y))
+    if x.size < 2 or y.size < 2:  # one seed cannot be resampled: the CI is every value P can take
+        pv, how = mann_whitney_exact_p(x, y, rng, reps=PERM_RESAMPLES)
+        return PairStats(x.size, y.size, point, 0.0, 1.0, 0.0, 0.0, pv, how, 0.0)
     boot_rng, perm_rng = rng.spawn(2)
     with warnings.catch_warnings():  # a degenerate jackknife (no spread) is handled below
         warnings.simplefilter("ignore", RuntimeWarning)

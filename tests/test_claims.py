@@ -43,7 +43,7 @@ def test_an_outcome_within_its_monte_carlo_error_of_a_line_is_borderline():
     # the Holm p's own Monte-Carlo error (a permutation p) counts too
     p_near = PairTest("X", "Y", 20, 20, 0.8, 0.6, 0.9, 0.02, "permutation (Monte Carlo)", 0.049, True, "",
                       0.001, 0.001, 0.001)
-    assert C.outcome(">", p_near).startswith("borderline (supported")
+    assert C.outcome(">", p_near) == "borderline (supported / cannot tell)"
 
 
 def test_three_valued_combination():

@@ -45,11 +45,58 @@ def test_committed_budget_tables_regenerate_exactly(data, capsys):
     assert capsys.readouterr().out == (REPORTS / data.name / BUDGETS).read_text()
 
 
-def test_claims_block_regenerates_exactly():
-    readme = (REPORTS / "README.md").read_text()
+@pytest.fixture(scope="module")
+def committed():
     results = load_sweeps([REPORTS / "data"])
-    block = C.markdown(C.decide_results(results), results)
+    return results, C.decide_results(results)
+
+
+def test_claims_block_regenerates_exactly(committed):
+    results, decided = committed
+    readme = (REPORTS / "README.md").read_text()
+    block = C.markdown(decided, results)
     assert C.splice(readme, block) == readme, "reports/README.md: rerun python -m analysis.claims reports/data --readme reports/README.md"
+    for d in decided:  # each claim's forest plot, linked from the block, is committed beside it
+        if any(o.expect != "spread" for o in d.outcomes):
+            assert f"({C.FOREST_DIR}/{C.slug(d.claim)}.png)" in block
+            assert (REPORTS / C.FOREST_DIR / f"{C.slug(d.claim)}.png").stat().st_size > 0
+
+
+def test_every_claim_check_is_its_sweeps_decision(committed):
+    """One decision per pair: a check's Holm p and separation are its row's in the committed
+    reports/<sweep>/pairwise.csv (the pair either way round, P(X > Y) turned over with it)."""
+    import pandas as pd
+
+    _, decided = committed
+    n = 0
+    for d in decided:
+        pw = pd.read_csv(REPORTS / d.claim.sweep / "pairwise.csv") if d.outcomes else None
+        for o in d.outcomes:
+            if o.expect == "spread":
+                continue
+            measure = "auc" if o.measure == "AUC" else "final"
+            fam = pw[(pw["env"] == d.claim.env) & (pw["measure"] == measure)]
+            same = fam[(fam["x"] == o.x) & (fam["y"] == o.y)]
+            turned = fam[(fam["x"] == o.y) & (fam["y"] == o.x)]
+            assert len(same) + len(turned) == 1, (d.claim.figure, o.x, o.y)
+            r = (same if len(same) else turned).iloc[0]
+            assert r["p_holm"] == pytest.approx(o.p_holm, abs=1e-12), (d.claim.figure, o.x, o.y)
+            assert bool(r["separated"]) == o.separated, (d.claim.figure, o.x, o.y)
+            want = r["p_improve"] if len(same) else 1 - r["p_improve"]
+            assert o.p_improve == pytest.approx(want, abs=1e-12)
+            n += 1
+    assert n >= 30
+
+
+@pytest.mark.slow
+def test_committed_outcomes_do_not_depend_on_the_bootstrap_seed(committed):
+    """Three bootstrap seeds give the same committed outcomes (a borderline one stays labelled so)."""
+    results, decided = committed
+    want = [[(o.x, o.y, o.measure, o.result) for o in d.outcomes] + [d.verdict] for d in decided]
+    for seed in (1, 2):
+        got = [[(o.x, o.y, o.measure, o.result) for o in d.outcomes] + [d.verdict]
+               for d in C.decide_results(results, seed=seed)]
+        assert got == want, seed
 
 
 def test_the_same_run_in_two_sweeps_has_the_same_curve():
