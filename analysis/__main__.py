@@ -29,7 +29,9 @@ def main(argv: list[str] | None = None) -> int:
     mode.add_argument("--tables-only", action="store_true", help="print and write the tables only")
     mode.add_argument("--figures-only", action="store_true", help="write the figures only")
     mode.add_argument("--report", action="store_true", help="tables, figures and DIR/report.md")
-    p.add_argument("--bootstrap", type=int, default=2000, help="bootstrap replicates (default 2000)")
+    p.add_argument("--bootstrap", type=int, default=2000,
+                   help="bootstrap replicates of the IQM and per-run CIs (default 2000); the pairwise decisions "
+                        "always use stats.BOOT_RESAMPLES, as the claims do, so a pair decides the same everywhere")
     p.add_argument("--final-epochs", type=int, default=1, metavar="K",
                    help="'final' = the mean over each run's last K epochs (default 1: the last epoch, the paper's "
                         "reading; use 3-5 where one epoch's test estimate is noisy, e.g. 20 test episodes)")
