@@ -164,3 +164,29 @@ def test_fig5_on_synthetic_sweeps(tmp_path, mids, noise, want):
     spread = [o.result for o in d.outcomes if o.expect == "spread"]
     if want == C.OPEN:
         assert "supported" in spread  # what "any" used to call supported on its own
+
+
+def lambda0_sweep(tmp_path, mids: dict[float, float], seeds: int = 8, noise: float = 0.03):
+    """Fig. 4's sweep: CHER at λ0 ∈ {0, 1, 10} (λ0 = 1 the default, the reference) and HER."""
+    def curve(cfg, seed, epoch):
+        mid = mids[float(cfg["lambda0"])] if cfg["method"] == "cher" else 5.0
+        rng = np.random.default_rng([seed, epoch, int(10 * (cfg["lambda0"] or 0)) + (cfg["method"] == "cher")])
+        return float(np.clip(1 / (1 + math.exp(-(epoch - mid))) + rng.normal(0, noise), 0, 1))
+
+    trials = [TrialSpec(method="cher", seeds=(s,), cher={"lambda0": v}) for v in mids for s in range(seeds)]
+    trials += [TrialSpec(method="her", seeds=(s,)) for s in range(seeds)]
+    make_sweep(tmp_path / "data", "fetchreach_lambda0", trials, epochs=10, curve=curve)
+    fig4 = next(c for c in C.CLAIMS if c.figure == "Fig. 4")
+    return C.decide_all([tmp_path / "data"], reps=1000, claims=(fig4,))[0]
+
+
+@pytest.mark.parametrize("mids, seeds, noise, want", [
+    ({0.0: 8.0, 1.0: 3.0, 10.0: 6.0}, 8, 0.03, C.HOLDS),  # λ0 = 0 slow, λ0 = 10 no better than 1
+    ({0.0: 3.0, 1.0: 6.0, 10.0: 6.0}, 8, 0.03, C.FAILS),  # λ0 = 0 beats the default
+    ({0.0: 5.0, 1.0: 4.0, 10.0: 4.0}, 4, 0.2, C.OPEN),    # 4 noisy seeds: nothing told
+])
+def test_fig4_on_synthetic_sweeps(tmp_path, mids, seeds, noise, want):
+    d = lambda0_sweep(tmp_path, mids, seeds, noise)
+    assert d.verdict == want, C.markdown([d])
+    if want == C.FAILS:
+        assert "contradicted" in {o.result for o in d.outcomes if o.x == "CHER λ0=1"}  # AUC; both end near 1.0
