@@ -5,7 +5,9 @@ Output layout under ``--out DIR`` (default ``reports``): one folder per sweep, `
 
     main.{md,csv,tex}        per env × configuration (the paper's layout)
     ablation.{md,csv,tex}    the same with one column per varying CHER setting (when one varies)
-    stats.md, iqm.csv, comparisons.csv   IQM + bootstrap CIs, P(CHER > HER), plain statements
+    stats.md, iqm.csv        IQM + bootstrap CIs, every decision (pairwise.csv: each configuration against
+                             its references, Holm per env × measure, the same numbers as the claims)
+    comparisons.csv          P(CHER > HER) aggregated over a sweep's envs (rliable-style; per env: pairwise.csv)
     curves.{png,pdf}         Fig. 2a / 3;  ablation.{png,pdf}: Fig. 4 / 5;  selection_<env>.{png,pdf}: Fig. 2b/c
     DIR/report.md            everything above for all sweeps given, with scale, workers and versions
 """
@@ -22,7 +24,7 @@ import pandas as pd
 
 from cher_sweep import metrics as M
 
-from . import plots, tables
+from . import plots, stats, tables
 from .load import AnalysisError, Results, Sweep, iter_snapshot_runs, load_snapshot
 
 
@@ -47,10 +49,21 @@ class SweepAnalysis:
         return self.sweep.name
 
 
+def sweep_curves(results: Results, sweep: Sweep, metric: str = M.TEST_SUCCESS,
+                 final_epochs: int = 1) -> list[tables.ConfigCurve]:
+    """One sweep's configurations, its permanently failed runs left out: what its tables and its claims
+    both decide on."""
+    d = results.frame[results.frame["sweep"] == sweep.name]
+    return tables.config_curves(d, metric, results.config_columns, final_epochs=final_epochs,
+                                drop_runs=tables.failed_runs(d, sweep.errored_trials))
+
+
 def analyse(results: Results, metric: str = M.TEST_SUCCESS, rng: np.random.Generator | None = None,
-            reps: int = 2000, final_epochs: int = 1) -> list[SweepAnalysis]:
+            reps: int = 2000, final_epochs: int = 1, seed: int = 0,
+            pair_reps: int = stats.BOOT_RESAMPLES) -> list[SweepAnalysis]:
     """final_epochs: "final" is the mean over each run's last that many epochs (1: the last epoch, the
-    paper's reading; more where one epoch's test estimate is noisy)."""
+    paper's reading; more where one epoch's test estimate is noisy). The pairwise decisions draw from
+    ``seed`` per pair (``tables.pair_rng``), ``pair_reps`` resamples each, as the claims do."""
     if final_epochs < 1:
         raise AnalysisError(f"--final-epochs: got {final_epochs}; allowed: an integer ≥ 1")
     rng = rng if rng is not None else np.random.default_rng(0)
@@ -65,14 +78,17 @@ def analyse(results: Results, metric: str = M.TEST_SUCCESS, rng: np.random.Gener
             out.append(SweepAnalysis(s, d, [], pd.DataFrame(), [], pd.DataFrame(), pd.DataFrame(), [],
                                      list(s.warnings)))
             continue
-        curves = tables.config_curves(d, metric, results.config_columns, final_epochs=final_epochs,
-                                      drop_runs=tables.failed_runs(d, s.errored_trials))
+        curves = sweep_curves(results, s, metric, final_epochs)
         # a child stream: the per-run CIs leave the IQM and comparison bootstraps' draws as they were
         summary = tables.summarize(curves, rng.spawn(1)[0], reps)
         factors = tables.varying_factors(c for c in curves if c.method == "cher")
         iqm = tables.iqm_table(curves, rng, reps)
         comps, cl = tables.comparisons(curves, rng, reps=reps)
-        pw, decisions = tables.pairwise(curves, rng, reps=reps)
+        # Per env, CHER against HER is pairwise's (Holm-adjusted) decision; only the aggregate over envs,
+        # which pairwise does not make, stays here, so no pair gets a second, unadjusted verdict.
+        agg = comps["epoch"].isna().to_numpy() if len(comps) else np.zeros(0, bool)
+        comps, cl = comps[agg].reset_index(drop=True), [c for c, keep in zip(cl, agg) if keep]
+        pw, decisions = tables.pairwise(curves, seed, reps=pair_reps)
         out.append(SweepAnalysis(s, d, curves, summary, factors, iqm, comps, [c.statement for c in cl],
                                  list(s.warnings) + tables.seed_warnings(curves), pairwise=pw, decisions=decisions,
                                  final_epochs=final_epochs))
@@ -95,8 +111,12 @@ def stats_text(a: SweepAnalysis) -> str:
     if len(a.pairwise) or a.decisions:
         k = a.final_epochs
         parts.append(f"Decisions, on final ({'the last epoch' if k == 1 else f'the mean of the last {k} epochs'}) and "
-                     "on per-run AUC: P(X > Y) + ½P(X = Y) with a bootstrap CI, two-sided Mann–Whitney (exact; an "
-                     "exact permutation test when there are ties), Holm-adjusted within each env × measure.\n\n"
+                     "on per-run AUC, each configuration against its references (HER; in an ablation also CHER at "
+                     "the authors' defaults), the same tests the claims read: P(X > Y) + ½P(X = Y) with a BCa "
+                     f"bootstrap CI ({stats.BOOT_RESAMPLES} resamples), two-sided Mann–Whitney (exact; a permutation "
+                     "test when there are ties), Holm-adjusted within each env × measure. Where the seeds cannot "
+                     "separate a pair: the seeds per arm that would with 80 % power at its observed P(X > Y) and "
+                     "its Holm level (Noether), and their core-hours at its runs' mean time.\n\n"
                      + tables.pairwise_markdown(a.pairwise, a.decisions))
     return "\n".join(p for p in parts if p)
 
