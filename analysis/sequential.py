@@ -45,7 +45,7 @@ from functools import lru_cache
 from typing import Literal, Sequence
 
 import numpy as np
-from scipy import optimize
+from scipy import optimize, special
 from scipy import stats as sps
 
 LARGE = 0.71
@@ -67,8 +67,8 @@ def obf_spending(t: np.ndarray, alpha: float) -> np.ndarray:
 
 def _continue_density(u: np.ndarray, w: np.ndarray, dt: float, s: np.ndarray) -> np.ndarray:
     """Density at s: (G,) of S_k given S_{k-1} ~ w on nodes u (w includes the quadrature weights)."""
-    sd = math.sqrt(dt)
-    return (sps.norm.pdf((s[:, None] - u[None]) / sd) / sd) @ w
+    d = (s[:, None] - u[None]) / math.sqrt(dt)
+    return (np.exp(-0.5 * d * d) / math.sqrt(2 * math.pi * dt)) @ w
 
 
 @lru_cache(maxsize=4096)
@@ -87,7 +87,7 @@ def _obf_cached(t: tuple[float, ...], alpha: float) -> tuple[float, ...]:
 
             def crossed(c: float) -> float:
                 b = c * math.sqrt(tk)
-                return float((sps.norm.cdf((-b - u) / sd) + sps.norm.sf((b - u) / sd)) @ w) - a_k
+                return float((special.ndtr((-b - u) / sd) + special.ndtr((u - b) / sd)) @ w) - a_k
 
             hi = 40.0
             c = float(optimize.brentq(crossed, 1e-6, hi, xtol=1e-10)) if crossed(1e-6) > 0 > crossed(hi) else math.inf
@@ -207,25 +207,38 @@ def family_bounds(t: Sequence[Sequence[float]], alpha: float) -> np.ndarray:
     return out
 
 
-def holm_adjusted_p(z: Sequence[Sequence[float]], t: Sequence[Sequence[float]], tol: float = 1e-4) -> np.ndarray:
-    """Per hypothesis, the smallest family level α at which ``holm_reject`` rejects it with the looks
-    so far (a repeated, multiplicity-adjusted p; 1 when it is not rejected at α = 1 − tol).
-    z, t: per hypothesis its statistics and fractions of the looks taken → (H,)."""
+def _rejects_one(z: Sequence[np.ndarray], t: Sequence[Sequence[float]], alpha: float) -> np.ndarray:
+    """``holm_reject`` for one plan, computing only the boundaries it needs. z, t: per hypothesis → (H,)."""
     H = len(z)
-    zz = np.full((H, max(len(zi) for zi in z)), np.nan)
-    for i, zi in enumerate(z):
-        zz[i, :len(zi)] = zi
-    out = np.ones(H)
-    for i in range(H):
-        lo, hi = tol, 1 - tol
-        if not holm_reject(zz, family_bounds(t, hi))[i]:
+    rej = np.zeros(H, bool)
+    while not rej.all():
+        level = alpha / (H - rej.sum())
+        new = np.array([not rej[i] and bool((np.abs(np.nan_to_num(z[i])) >= obf_boundaries(t[i], level)).any())
+                        for i in range(H)])
+        if not new.any():
+            break
+        rej |= new
+    return rej
+
+
+def holm_adjusted_p(z: Sequence[Sequence[float]], t: Sequence[Sequence[float]], rtol: float = 0.01,
+                    floor: float = 1e-4) -> np.ndarray:
+    """Per hypothesis, the smallest family level α at which ``holm_reject`` rejects it with the looks
+    so far (a repeated, multiplicity-adjusted p, to a relative ``rtol``; ``floor`` when it is rejected
+    even there, 1 when not rejected at α = 0.999). z, t: per hypothesis its statistics and fractions of
+    the looks taken → (H,)."""
+    zz = [np.asarray(zi, float) for zi in z]
+    out = np.ones(len(zz))
+    for i in range(len(zz)):
+        lo, hi = floor, 0.999
+        if not _rejects_one(zz, t, hi)[i]:
             continue
-        if holm_reject(zz, family_bounds(t, lo))[i]:
+        if _rejects_one(zz, t, lo)[i]:
             out[i] = lo
             continue
-        while hi / lo > 1 + tol:  # the procedure rejects more as α grows: bisect on the log scale
+        while hi / lo > 1 + rtol:  # the procedure rejects more as α grows: bisect on the log scale
             mid = math.sqrt(lo * hi)
-            if holm_reject(zz, family_bounds(t, mid))[i]:
+            if _rejects_one(zz, t, mid)[i]:
                 hi = mid
             else:
                 lo = mid
