@@ -207,8 +207,9 @@ def family_bounds(t: Sequence[Sequence[float]], alpha: float) -> np.ndarray:
     return out
 
 
-def _rejects_one(z: Sequence[np.ndarray], t: Sequence[Sequence[float]], alpha: float) -> np.ndarray:
-    """``holm_reject`` for one plan, computing only the boundaries it needs. z, t: per hypothesis → (H,)."""
+def holm_reject_one(z: Sequence[np.ndarray], t: Sequence[Sequence[float]], alpha: float) -> np.ndarray:
+    """``holm_reject`` for one plan, computing only the boundaries it needs. z, t: per hypothesis its
+    statistics and fractions of the looks taken → (H,) bool."""
     H = len(z)
     rej = np.zeros(H, bool)
     while not rej.all():
@@ -231,14 +232,14 @@ def holm_adjusted_p(z: Sequence[Sequence[float]], t: Sequence[Sequence[float]], 
     out = np.ones(len(zz))
     for i in range(len(zz)):
         lo, hi = floor, 0.999
-        if not _rejects_one(zz, t, hi)[i]:
+        if not holm_reject_one(zz, t, hi)[i]:
             continue
-        if _rejects_one(zz, t, lo)[i]:
+        if holm_reject_one(zz, t, lo)[i]:
             out[i] = lo
             continue
         while hi / lo > 1 + rtol:  # the procedure rejects more as α grows: bisect on the log scale
             mid = math.sqrt(lo * hi)
-            if _rejects_one(zz, t, mid)[i]:
+            if holm_reject_one(zz, t, mid)[i]:
                 hi = mid
             else:
                 lo = mid

@@ -28,7 +28,8 @@ def _parser() -> argparse.ArgumentParser:
                    help="override a training-config key in every trial, dotted (e.g. cher.lambda0=0.1); "
                         "value parsed as YAML; validated like the file")
     p.add_argument("--seeds", default=None, metavar="N|A,B,…",
-                   help="train these seeds instead of the spec's `seeds`: a count N (seeds 0..N-1) or a comma list")
+                   help="train these seeds instead of the spec's `seeds`: a count N (seeds 0..N-1) or a comma list "
+                        "(one seed: '7,')")
     p.add_argument("--storage", default=None,
                    help="results root: a local path (default ./results, made absolute) or a URI Tune "
                         "accepts (s3://…, gs://…, file://…)")
@@ -56,15 +57,16 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def parse_seeds(text: str | None) -> int | list[int] | None:
-    """--seeds: "20" → 20 (seeds 0..19), "3,4,5" → [3, 4, 5]; the spec's own checks then apply."""
+    """--seeds: "20" → 20 (seeds 0..19), "3,4,5" → [3, 4, 5], "7," → [7] (a comma makes a list, so
+    one seed other than 0 can be named); the spec's own checks then apply."""
     if text is None:
         return None
     try:
-        parts = [int(x) for x in text.split(",")]
+        parts = [int(x) for x in (text[:-1] if text.endswith(",") and text.count(",") == 1 else text).split(",")]
     except ValueError:
         raise ConfigError("--seeds", text, "allowed: a count ≥ 1 (seeds 0..N-1) or a comma list of distinct "
                           "integers ≥ 0", source="command line") from None
-    return parts[0] if len(parts) == 1 else parts
+    return parts[0] if len(parts) == 1 and "," not in text else parts
 
 
 def _init_ray(address: str | None, num_cpus: int | None) -> bool:
