@@ -450,7 +450,7 @@ def decision_markdown(plan: Plan, state: dict[str, Any]) -> str:
     looks = state["looks"]
     hyps = plan.hypotheses()
     lines = [f"# {plan.claim}: {plan.name}", "",
-             f"{plan.text}".strip(), "",
+             *([plan.text, ""] if plan.text else []),
              f"Plan `{plan.path}` (SHA-256 `{plan.sha256[:16]}…`), α = {plan.alpha} over {len(hyps)} tests "
              f"({len(plan.checks)} checks × {', '.join(plan.measures)}): two-sided Mann–Whitney z per look against "
              "O'Brien–Fleming-type α-spending boundaries, Holm with α recycling across the tests (Maurer & Bretz "

@@ -1,0 +1,220 @@
+"""cher_sweep.decide: the plan's validation, the hash refusal, which seeds a look trains (on the committed
+data), one look's test and its words; and, marked ray, a smoke-scale plan run in two sessions."""
+
+from __future__ import annotations
+
+import ast
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cher_sweep import decide as D
+
+ROOT = Path(__file__).resolve().parents[1]
+PLANS = sorted((ROOT / "reports/plans").glob("*.yaml"))
+
+GOOD = """\
+name: t20
+claim: Fig. 2a
+alpha: 0.05
+measures: [auc, final]
+seeds: {start: 100, count: 40}
+arms:
+  cher: {spec: search_spaces/fetchreach_cher.yaml}
+  her: {spec: search_spaces/fetchreach_her.yaml}
+checks:
+  - {x: cher, y: her, expect: ">", seeds_per_look: 20, max_looks: 2}
+"""
+
+
+def _plan(tmp_path: Path, text: str = GOOD) -> Path:
+    p = tmp_path / "plan.yaml"
+    p.write_text(text)
+    return p
+
+
+def test_committed_plans_are_valid():
+    assert {p.stem for p in PLANS} >= {"fig3_handreach", "fig2a_fetchreach", "fig4_fetchreach", "fig5_fetchreach"}
+    for p in PLANS:
+        plan = D.load_plan(p.relative_to(ROOT) if Path.cwd() == ROOT else p)
+        assert plan.name == p.stem and plan.seeds
+    fig3 = D.load_plan(ROOT / "reports/plans/fig3_handreach.yaml")
+    assert fig3.seeds[0] == 0 and [(c.seeds_per_look, c.max_looks) for c in fig3.checks] == [(5, 4), (5, 1), (5, 1)]
+    # the arms' configurations are the committed runs' (so existing runs count): HER's is the calibration's
+    assert fig3.arm("her").group_id == json.loads(next((ROOT / "reports/data/handreach_calibration").glob(
+        "her_*/provenance.json")).read_text())["group_id"]
+
+
+@pytest.mark.parametrize("edit, key, words", [
+    (("expect: \">\"", "expct: \">\""), "checks[0].expct", "did you mean 'expect'"),
+    (("expect: \">\"", "expect: \">=\""), "checks[0].expect", "allowed: >, ≈, ≤"),
+    (("y: her", "y: hr"), "checks[0].y", "did you mean 'her'"),
+    (("alpha: 0.05", "alpha: 0.5"), "alpha", "(0, 0.2]"),
+    (("max_looks: 2", "max_looks: 3"), "checks[0].max_looks", "≤ the 40 seeds"),
+    (("fetchreach_her.yaml", "fetchreach.yaml"), "arms.her.spec", "one configuration"),
+    (("fetchreach_her.yaml", "fetchreach_cher.yaml"), "arms.her.spec", "one sweep name per arm"),
+    (("measures: [auc, final]", "measures: [auc, speed]"), "measures", "auc, final"),
+    (("count: 40}", "count: 40}\nextra: 1"), "extra", "allowed keys"),
+    (("her: {spec: search_spaces/fetchreach_her.yaml}",
+      "her: {spec: search_spaces/fetchreach_her.yaml, existing: [{data: x, seeds: [3]}]}"),
+     "arms.her.existing[0].seeds", "seeds of the plan's seed list"),
+])
+def test_plan_mistakes_are_one_line_naming_the_key(tmp_path, edit, key, words):
+    p = _plan(tmp_path, GOOD.replace(*edit))
+    with pytest.raises(D.PlanError) as e:
+        D.load_plan(p)
+    msg = str(e.value)
+    assert msg.startswith(f"{p}: {key}: ") and words in msg and "\n" not in msg
+
+
+def test_cli_plan_error_exits_2_without_traceback(tmp_path):
+    p = _plan(tmp_path, GOOD.replace("seeds_per_look: 20", "seeds_per_look: 1"))
+    r = subprocess.run([sys.executable, "-m", "cher_sweep.decide", str(p), "--dry-run"], cwd=ROOT,
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    assert r.stderr.strip() == f"error: {p}: checks[0].seeds_per_look: got 1; allowed: an integer ≥ 2"
+
+
+def test_an_edited_plan_is_refused_after_its_first_look(tmp_path, capsys):
+    p = _plan(tmp_path)
+    data = tmp_path / "data"
+    plan = D.load_plan(p)
+    D.write_state(plan, data, {"plan": str(p), "plan_sha256": plan.sha256, "looks": []})
+    assert D.read_state(plan, data)["plan_sha256"] == plan.sha256  # unchanged: accepted
+    p.write_text(GOOD.replace("max_looks: 2", "max_looks: 1"))
+    rc = D.main([str(p), "--data", str(data), "--dry-run"])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and err.count("\n") == 0
+    assert err.startswith(f"error: {p}: (file): ") and "changed since its first look" in err
+
+
+def test_look_one_of_fig3_trains_only_what_no_source_holds_finished():
+    """On the committed data: HER seeds 0–4 (calibration) count; CHER and HEREBP seed 0 count; DDPG's
+    seed 0 stopped at epoch 5 of 10, so it is trained again."""
+    plan = D.load_plan(ROOT / "reports/plans/fig3_handreach.yaml")
+    state = {"looks": []}
+    k, per_check, per_arm = D.targets(plan, state)
+    assert k == 1 and per_check == {0: 5, 1: 5, 2: 5} and per_arm == {"cher": 5, "her": 5, "ddpg": 5, "herebp": 5}
+    data = ROOT / "reports/data"
+    runs = {a.name: D.arm_runs(plan, a, data, 0) for a in plan.arms}
+    missing = D._missing(plan, per_arm, runs)
+    assert missing["her"] == [] and missing["ddpg"] == [0, 1, 2, 3, 4] and missing["herebp"] == [1, 2, 3, 4]
+    cher_src = ROOT / "reports/data/handreach_cher"
+    assert missing["cher"] == ([] if cher_src.is_dir() and len(D.finished_runs(cher_src, plan.arm("cher").group_id))
+                               >= 4 else [s for s in (1, 2, 3, 4) if s not in runs["cher"]])
+    assert 0 in runs["cher"] and runs["cher"][0].final == pytest.approx(0.46, abs=0.01)
+
+
+def _runs(xs, ys, seeds):
+    mk = lambda v, s: D.RunValue(s, float(v), float(v), 30.0, "t")  # noqa: E731
+    return {"cher": {s: mk(v, s) for v, s in zip(xs, seeds)}, "her": {s: mk(v, s) for v, s in zip(ys, seeds)}}
+
+
+def test_a_clear_effect_separates_at_the_first_look(tmp_path):
+    plan = D.load_plan(_plan(tmp_path))
+    state = {"looks": []}
+    k, per_check, _ = D.targets(plan, state)
+    seeds = plan.seeds[:20]
+    look = D.test_look(plan, state, k, per_check, _runs(np.linspace(0.6, 0.9, 20), np.linspace(0.1, 0.4, 20), seeds))
+    assert [h["stop"] for h in look["hypotheses"]] == ["separated", "separated"]
+    assert all(h["p_adjusted"] < 0.05 and abs(h["z"]) > h["bound"] for h in look["hypotheses"])
+    state["looks"].append(look)
+    assert D.targets(plan, state)[1] == {}  # nothing left to run
+    md = D.decision_markdown(plan, state)
+    assert "cher beats her, separated at look 1" in md and "| supported |" in md and "the plan is done" in md
+
+
+def test_alike_arms_stop_when_a_large_effect_is_ruled_out(tmp_path):
+    """Interleaved values (P(X > Y) ≈ 0.5): at look 1 the repeated CI still reaches 0.71, so the check
+    goes on; by look 2 it cannot: stopped, 'not supported'."""
+    plan = D.load_plan(_plan(tmp_path))
+    state = {"looks": []}
+    vals = np.arange(80) / 80
+    xs, ys = vals[0::2], vals[1::2]
+    for k_want, stop in ((1, "open"), (2, "large effect ruled out")):
+        k, per_check, _ = D.targets(plan, state)
+        assert k == k_want
+        look = D.test_look(plan, state, k, per_check, _runs(xs, ys, plan.seeds))
+        assert [h["stop"] for h in look["hypotheses"]] == [stop, stop]
+        state["looks"].append(look)
+    rec = state["looks"][-1]["hypotheses"][0]
+    assert rec["n_x"] == 40 and rec["t"] == 1.0 and rec["hi"] < 0.71 and not rec["rejected"]
+    assert "rules out a large effect: stopped, not supported" in D.decision_markdown(plan, state)
+
+
+def test_only_decide_imports_analysis_in_cher_sweep():
+    importers = []
+    for f in sorted((ROOT / "cher_sweep").rglob("*.py")):
+        for node in ast.walk(ast.parse(f.read_text())):
+            names = ([a.name for a in node.names] if isinstance(node, ast.Import) else
+                     [node.module or ""] if isinstance(node, ast.ImportFrom) and node.level == 0 else [])
+            if any(n == "analysis" or n.startswith("analysis.") for n in names):
+                importers.append(f.relative_to(ROOT).as_posix())
+    assert sorted(set(importers)) == ["cher_sweep/decide.py"]
+
+
+# ---- the runner end to end, at smoke scale -------------------------------------------------------
+
+SMOKE_PLAN = """\
+name: t20
+claim: smoke
+alpha: 0.05
+measures: [auc, final]
+seeds: {start: 0, count: 4}
+arms:
+  cher: {spec: specs/cher.yaml}
+  her: {spec: specs/her.yaml}
+checks:
+  - {x: cher, y: her, expect: ">", seeds_per_look: 2, max_looks: 2}
+"""
+
+
+@pytest.mark.ray
+@pytest.mark.slow
+def test_two_sessions_take_two_looks_without_retraining(tmp_path):
+    (tmp_path / "specs").mkdir()
+    for m in ("cher", "her"):
+        (tmp_path / "specs" / f"{m}.yaml").write_text(
+            f"name: t20_{m}\ndescription: smoke arm\nscale: smoke\nbase:\n  env: FetchReach-v4\n  method: {m}\nseeds: [0]\n")
+    (tmp_path / "plan.yaml").write_text(SMOKE_PLAN)
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    cmd = [sys.executable, "-m", "cher_sweep.decide", "plan.yaml", "--storage", "results", "--num-cpus", "2",
+           "--max-concurrent", "2"]
+
+    def run(*extra):
+        return subprocess.run(cmd + list(extra), cwd=tmp_path, env=env, capture_output=True, text=True, timeout=900)
+
+    r = run("--max-looks-now", "1")
+    assert r.returncode == 0, r.stderr[-3000:]
+    looks = json.loads((tmp_path / "reports/data/t20/looks.json").read_text())
+    assert len(looks["looks"]) == 1 and looks["looks"][0]["runs"] == {"cher": [0, 1], "her": [0, 1]}
+    look1 = {p: p.stat().st_mtime_ns for p in (tmp_path / "results/t20/look1").rglob("*") if p.is_file()}
+    assert sum(p.name == "curves.csv" for p in look1) == 4
+    dry = run("--dry-run")
+    assert dry.returncode == 0 and "look 2" in dry.stdout and "train seeds 2,3" in dry.stdout
+
+    r = run()
+    assert r.returncode == 0, r.stderr[-3000:]
+    looks = json.loads((tmp_path / "reports/data/t20/looks.json").read_text())
+    assert [lk["look"] for lk in looks["looks"]] == [1, 2]
+    assert {h["n_x"] for h in looks["looks"][1]["hypotheses"]} == {4}
+    assert all(h["stop"] != "open" for h in looks["looks"][1]["hypotheses"])
+    after = {p: p.stat().st_mtime_ns for p in (tmp_path / "results/t20/look1").rglob("*") if p.is_file()}
+    assert after == look1  # look 1's trials untouched
+    assert sorted(p.parent.name.split("_")[2] for p in (tmp_path / "results/t20/look2").rglob("curves.csv")) == \
+        ["s2", "s2", "s3", "s3"]
+    md = (tmp_path / "reports/t20/decision.md").read_text()
+    assert "Looks done: 2 of at most 2" in md
+
+    r = run()  # done: nothing more to run
+    assert r.returncode == 0 and "every check has stopped" in r.stderr
+    (tmp_path / "plan.yaml").write_text(SMOKE_PLAN.replace("alpha: 0.05", "alpha: 0.1"))
+    r = run()
+    assert r.returncode == 2 and "changed since its first look" in r.stderr and "Traceback" not in r.stderr
+    shutil.rmtree(tmp_path / "results", ignore_errors=True)
