@@ -280,7 +280,7 @@ def simulate_family(pool: np.ndarray, looks: Sequence[Sequence[int]], expects: S
     (``futility``) or at its last look; the plan's looks are simultaneous across hypotheses.
 
     pool, effect: (P,) observed per-seed values → {"rejected": (plans, H) bool, "runs": (plans, H) runs
-    per arm used, "look": (plans, H) the look each stopped at (1-based)}.
+    per arm used, "look": (plans, H) the look each stopped at (1-based), "z": (plans, H) its statistic there}.
     """
     pool = np.asarray(pool, float)
     H, K = len(looks), max(len(lk) for lk in looks)
@@ -316,4 +316,5 @@ def simulate_family(pool: np.ndarray, looks: Sequence[Sequence[int]], expects: S
             stop_look[closing, i] = k + 1
             open_[:, i] &= ~closing
     runs = np.stack([np.asarray(lk)[stop_look[:, i] - 1] for i, lk in enumerate(looks)], axis=-1)
-    return {"rejected": rej, "runs": runs, "look": stop_look}
+    z_stop = np.take_along_axis(z, (stop_look - 1)[..., None], axis=-1)[..., 0]
+    return {"rejected": rej, "runs": runs, "look": stop_look, "z": z_stop}
