@@ -470,7 +470,7 @@ def decision_markdown(plan: Plan, state: dict[str, Any]) -> str:
             continue
         at = tested[-1]
         seeds = at["seeds"]
-        srange = f"{at['n_x']} vs {at['n_y']} (seeds {seeds[0]}–{seeds[-1]})" if seeds else "—"
+        srange = f"{at['n_x']} vs {at['n_y']} (seeds {seed_ranges(seeds)})" if seeds else "—"
         bound = f"{at['bound']:.2f}"
         out = _outcome(ch.expect, rec)
         stop = rec["stop"] + (f" at look {rec['stop_look']}" if rec.get("stop_look") else "")
@@ -523,17 +523,38 @@ def _missing(plan: Plan, per_arm: dict[str, int], runs: dict[str, dict[int, RunV
     return {a: [s for s in plan.seeds[:n] if s not in runs[a]] for a, n in per_arm.items()}
 
 
+def seed_ranges(seeds: Sequence[int]) -> str:
+    """[0, 1, 2, 5, 7, 8] → "0–2, 5, 7–8"."""
+    out, run = [], []
+    for s in sorted(seeds):
+        if run and s != run[-1] + 1:
+            out.append(f"{run[0]}–{run[-1]}" if len(run) > 1 else str(run[0]))
+            run = []
+        run.append(s)
+    if run:
+        out.append(f"{run[0]}–{run[-1]}" if len(run) > 1 else str(run[0]))
+    return ", ".join(out)
+
+
 def _seeds_arg(seeds: Sequence[int]) -> str:
     """--seeds for cher_sweep.run: a comma list; one seed gets a trailing comma (a bare "7" is a count)."""
     return ",".join(map(str, seeds)) + ("," if len(seeds) == 1 else "")
 
 
-def _cost(plan: Plan, arm: Arm, seeds: list[int], runs: dict[int, RunValue]) -> str:
-    """Core-hours of ``seeds`` at the mean time of this configuration's finished runs, or the sweep
-    runner's own estimate when none has finished yet."""
+def _cost(plan: Plan, arm: Arm, seeds: list[int], runs: dict[int, RunValue], data: Path) -> str:
+    """Core-hours of ``seeds`` at the mean time of this configuration's finished runs (the plan's, else
+    any committed sweep's under ``data`` with the same group_id: the estimate only, never counted), or
+    the sweep runner's own estimate when none has finished anywhere."""
+    where = "the plan's"
+    if not runs:
+        where = "committed"
+        for d in sorted(data.iterdir()) if data.is_dir() else []:
+            if (d / "sweep.json").exists():
+                runs = {**runs, **{f"{d.name}/{k}": v for k, v in finished_runs(d, arm.group_id).items()}}
     if runs:
         per = float(np.mean([r.time_s for r in runs.values()])) / 3600
-        return f"≈ {per * len(seeds):.2f} core-hours ({per * 60:.1f} core-min a trial, from {len(runs)} finished runs)"
+        return (f"≈ {per * len(seeds):.2f} core-hours ({per * 60:.1f} core-min a trial, the mean of {len(runs)} "
+                f"{where} finished runs of this configuration)")
     cmd = [sys.executable, "-m", "cher_sweep.run", arm.spec, "--seeds", _seeds_arg(seeds),
            "--dry-run"] + (["--scale", plan.scale] if plan.scale else [])
     r = subprocess.run(cmd, capture_output=True, text=True)
@@ -585,8 +606,8 @@ def main(argv: list[str] | None = None) -> int:
                 arm = plan.arm(arm_name)
                 have = per_arm[arm_name] - len(seeds)
                 if seeds:
-                    print(f"  {arm_name} ({arm.spec}): {have} finished, train seeds {','.join(map(str, seeds))}: "
-                          f"{_cost(plan, arm, seeds, runs[arm_name])}")
+                    print(f"  {arm_name} ({arm.spec}): {have} finished, train {len(seeds)} seeds ({seed_ranges(seeds)}): "
+                          f"{_cost(plan, arm, seeds, runs[arm_name], data)}")
                 else:
                     print(f"  {arm_name} ({arm.spec}): all {have} seeds finished, nothing to train")
             return 0

@@ -111,6 +111,10 @@ def test_look_one_of_fig3_trains_only_what_no_source_holds_finished():
     assert 0 in runs["cher"] and runs["cher"][0].final == pytest.approx(0.46, abs=0.01)
 
 
+def test_seed_ranges():
+    assert D.seed_ranges([8, 0, 1, 2, 5, 7]) == "0–2, 5, 7–8" and D.seed_ranges([]) == ""
+
+
 def _runs(xs, ys, seeds):
     mk = lambda v, s: D.RunValue(s, float(v), float(v), 30.0, "t")  # noqa: E731
     return {"cher": {s: mk(v, s) for v, s in zip(xs, seeds)}, "her": {s: mk(v, s) for v, s in zip(ys, seeds)}}
@@ -197,7 +201,7 @@ def test_two_sessions_take_two_looks_without_retraining(tmp_path):
     look1 = {p: p.stat().st_mtime_ns for p in (tmp_path / "results/t20/look1").rglob("*") if p.is_file()}
     assert sum(p.name == "curves.csv" for p in look1) == 4
     dry = run("--dry-run")
-    assert dry.returncode == 0 and "look 2" in dry.stdout and "train seeds 2,3" in dry.stdout
+    assert dry.returncode == 0 and "look 2" in dry.stdout and "train 2 seeds (2–3)" in dry.stdout
 
     r = run()
     assert r.returncode == 0, r.stderr[-3000:]
