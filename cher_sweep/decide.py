@@ -280,9 +280,10 @@ def _look_dir(root: Path, plan: Plan, k: int) -> Path:
     return root / plan.name / f"look{k}"
 
 
-def arm_runs(plan: Plan, arm: Arm, data: Path, looks_done: int) -> dict[int, RunValue]:
+def arm_runs(plan: Plan, arm: Arm, data: Path, looks_done: int, storage: Path | None = None) -> dict[int, RunValue]:
     """Every finished run of the arm the plan may count: its ``existing`` sources (their listed seeds
-    only) and the looks exported so far."""
+    only), the looks exported so far, and (``storage``) the look under way's Tune folder, whose finished
+    trials a session may have left unexported."""
     runs: dict[int, RunValue] = {}
     for s in arm.existing:
         for seed, r in finished_runs(s.data, arm.group_id).items():
@@ -290,6 +291,10 @@ def arm_runs(plan: Plan, arm: Arm, data: Path, looks_done: int) -> dict[int, Run
                 runs.setdefault(seed, r)
     for k in range(1, looks_done + 2):  # the looks recorded, and the one under way
         for seed, r in finished_runs(_look_dir(data, plan, k) / arm.spec_name, arm.group_id).items():
+            if seed in plan.seeds:
+                runs.setdefault(seed, r)
+    if storage is not None:
+        for seed, r in finished_runs(_look_dir(storage, plan, looks_done + 1) / arm.spec_name, arm.group_id).items():
             if seed in plan.seeds:
                 runs.setdefault(seed, r)
     return runs
@@ -597,7 +602,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{plan.name}: stopped after {taken} look(s) (--max-looks-now); continue with: "
                   f"python -m cher_sweep.decide {plan.path}", file=sys.stderr)
             return 0
-        runs = {arm.name: arm_runs(plan, arm, data, len(state["looks"])) for arm in plan.arms}
+        runs = {arm.name: arm_runs(plan, arm, data, len(state["looks"]), Path(a.storage)) for arm in plan.arms}
         missing = _missing(plan, per_arm, runs)
         if a.dry_run:
             print(f"{plan.name}: look {k} of at most {plan.max_looks}; open checks: "

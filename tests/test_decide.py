@@ -200,6 +200,16 @@ def test_two_sessions_take_two_looks_without_retraining(tmp_path):
     assert len(looks["looks"]) == 1 and looks["looks"][0]["runs"] == {"cher": [0, 1], "her": [0, 1]}
     look1 = {p: p.stat().st_mtime_ns for p in (tmp_path / "results/t20/look1").rglob("*") if p.is_file()}
     assert sum(p.name == "curves.csv" for p in look1) == 4
+    # a session that ended after training look 1 but before exporting and recording it: the next one
+    # trains nothing, exports the finished trials and records the look
+    state = tmp_path / "reports/data/t20/looks.json"
+    recorded = json.loads(state.read_text())
+    shutil.rmtree(tmp_path / "reports/data/t20/look1")
+    state.write_text(json.dumps({**recorded, "looks": []}))
+    r = run("--max-looks-now", "1")
+    assert r.returncode == 0 and "cher_sweep.run" not in r.stderr, r.stderr[-3000:]
+    assert json.loads(state.read_text()) == recorded
+    assert len(list((tmp_path / "reports/data/t20/look1").rglob("curves.csv"))) == 4
     dry = run("--dry-run")
     assert dry.returncode == 0 and "look 2" in dry.stdout and "train 2 seeds (2–3)" in dry.stdout
 
