@@ -111,6 +111,17 @@ def test_look_one_of_fig3_trains_only_what_no_source_holds_finished():
     assert 0 in runs["cher"] and runs["cher"][0].final == pytest.approx(0.46, abs=0.01)
 
 
+@pytest.mark.parametrize("looks", sorted((ROOT / "reports/data").glob("*/looks.json")), ids=lambda p: p.parent.name)
+def test_committed_decisions_regenerate_from_their_looks(looks):
+    """reports/<plan>/decision.md is generated: it is decision_markdown of the committed looks.json, under
+    the plan whose SHA-256 that file records."""
+    state = json.loads(looks.read_text())
+    plan = D.load_plan(state["plan"] if Path.cwd() == ROOT else ROOT / state["plan"])
+    assert plan.sha256 == state["plan_sha256"], f"{state['plan']} changed after its first look"
+    md = ROOT / "reports" / plan.name / "decision.md"
+    assert md.read_text() == D.decision_markdown(plan, state), f"rerun python -m cher_sweep.decide {state['plan']}"
+
+
 def test_seed_ranges():
     assert D.seed_ranges([8, 0, 1, 2, 5, 7]) == "0–2, 5, 7–8" and D.seed_ranges([]) == ""
 

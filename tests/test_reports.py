@@ -14,7 +14,10 @@ from analysis.load import load_sweeps
 
 ROOT = Path(__file__).resolve().parents[1]
 REPORTS = ROOT / "reports"
-SWEEPS = sorted(p for p in (REPORTS / "data").iterdir() if p.is_dir()) if (REPORTS / "data").is_dir() else []
+# A plan's folder (cher_sweep.decide: looks.json and look<k>/ of sweeps) is not a sweep; tests/test_decide.py
+# checks its decision.md.
+SWEEPS = sorted(p for p in (REPORTS / "data").iterdir() if p.is_dir() and not (p / "looks.json").exists()) \
+    if (REPORTS / "data").is_dir() else []
 GENERATED = (".md", ".csv", ".tex")
 
 
