@@ -241,6 +241,7 @@ def test_seeds_option_replaces_the_spec_seeds_and_is_recorded(tmp_path, capsys):
     from cher_sweep.storage import sweep_record
     p = write(tmp_path, "name: t\nscale: smoke\ngrid: {method: [her, cher]}\nseeds: 5\n")
     assert run.parse_seeds("3") == 3 and run.parse_seeds("4,7") == [4, 7] and run.parse_seeds(None) is None
+    assert run.parse_seeds("7,") == [7] and run.parse_seeds("0,") == [0]  # one seed by name (cher_sweep.decide)
     spec = load_spec(p, seeds=run.parse_seeds("3"))
     assert spec.seeds == [0, 1, 2] and len(spec.trials()) == 6
     assert sweep_record(spec)["spec"]["seeds"] == 3          # sweep.json shows the seeds that ran
