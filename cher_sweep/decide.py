@@ -550,21 +550,22 @@ def _cost(plan: Plan, arm: Arm, seeds: list[int], runs: dict[int, RunValue], dat
     """Core-hours of ``seeds`` at the mean time of this configuration's finished runs (the plan's, else
     any committed sweep's under ``data`` with the same group_id: the estimate only, never counted), or
     the sweep runner's own estimate when none has finished anywhere."""
-    where = "the plan's"
+    where = "in the plan's sources"
     if not runs:
-        where = "committed"
+        where = "in committed sweeps, not counted"
         for d in sorted(data.iterdir()) if data.is_dir() else []:
             if (d / "sweep.json").exists():
                 runs = {**runs, **{f"{d.name}/{k}": v for k, v in finished_runs(d, arm.group_id).items()}}
     if runs:
         per = float(np.mean([r.time_s for r in runs.values()])) / 3600
-        return (f"≈ {per * len(seeds):.2f} core-hours ({per * 60:.1f} core-min a trial, the mean of {len(runs)} "
-                f"{where} finished runs of this configuration)")
+        return (f"≈ {per * len(seeds):.2f} core-hours ({per * 60:.1f} core-min a trial: the mean of {len(runs)} "
+                f"finished run(s) of this configuration, {where})")
     cmd = [sys.executable, "-m", "cher_sweep.run", arm.spec, "--seeds", _seeds_arg(seeds),
            "--dry-run"] + (["--scale", plan.scale] if plan.scale else [])
     r = subprocess.run(cmd, capture_output=True, text=True)
     total = [line for line in r.stdout.splitlines() if line.startswith("total:")]
-    return total[0].split(", ≈ ", 1)[-1].strip() if total else "no estimate (cher_sweep.run --dry-run failed)"
+    return (f"{total[0].split(', ≈ ', 1)[-1].strip()}: cher_sweep.run --dry-run's estimate from rates measured now "
+            "(no finished run of this configuration yet)") if total else "no estimate (cher_sweep.run --dry-run failed)"
 
 
 def _train(plan: Plan, arm: Arm, seeds: list[int], k: int, a: argparse.Namespace) -> int:
