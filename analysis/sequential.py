@@ -85,7 +85,7 @@ def _obf_cached(t: tuple[float, ...], alpha: float) -> tuple[float, ...]:
         else:
             sd = math.sqrt(tk - prev_t)
 
-            def crossed(c: float) -> float:
+            def crossed(c: float, tk=tk, u=u, w=w, sd=sd, a_k=a_k) -> float:
                 b = c * math.sqrt(tk)
                 return float((special.ndtr((-b - u) / sd) + special.ndtr((u - b) / sd)) @ w) - a_k
 

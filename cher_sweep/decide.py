@@ -21,7 +21,6 @@ from __future__ import annotations
 import argparse
 import hashlib
 import json
-import math
 import re
 import subprocess
 import sys
@@ -314,8 +313,9 @@ def read_state(plan: Plan, data: Path) -> dict[str, Any] | None:
         return None
     try:
         state = json.loads(p.read_text())
-        state["plan_sha256"], state["looks"]  # noqa: B018
-    except (ValueError, KeyError, TypeError):
+        if not isinstance(state.get("plan_sha256"), str) or not isinstance(state.get("looks"), list):
+            raise ValueError(p)
+    except (ValueError, AttributeError):
         raise PlanError("(state)", str(p), "not a looks.json this runner wrote; move it away", plan.path) from None
     if state["plan_sha256"] != plan.sha256:
         raise PlanError("(file)", plan.path, f"changed since its first look (recorded SHA-256 "
@@ -562,7 +562,7 @@ def _cost(plan: Plan, arm: Arm, seeds: list[int], runs: dict[int, RunValue], dat
                 f"finished run(s) of this configuration, {where})")
     cmd = [sys.executable, "-m", "cher_sweep.run", arm.spec, "--seeds", _seeds_arg(seeds),
            "--dry-run"] + (["--scale", plan.scale] if plan.scale else [])
-    r = subprocess.run(cmd, capture_output=True, text=True)
+    r = subprocess.run(cmd, capture_output=True, text=True, check=False)
     total = [line for line in r.stdout.splitlines() if line.startswith("total:")]
     return (f"{total[0].split(', ≈ ', 1)[-1].strip()}: cher_sweep.run --dry-run's estimate from rates measured now "
             "(no finished run of this configuration yet)") if total else "no estimate (cher_sweep.run --dry-run failed)"
@@ -578,7 +578,7 @@ def _train(plan: Plan, arm: Arm, seeds: list[int], k: int, a: argparse.Namespace
         cmd += [f"--max-concurrent={a.max_concurrent}"] if a.max_concurrent else []
     cmd += [f"--num-cpus={a.num_cpus}"] if a.num_cpus else []
     print(f"look {k}: {arm.name}: seeds {','.join(map(str, seeds))}: {' '.join(cmd[1:])}", file=sys.stderr, flush=True)
-    return subprocess.run(cmd).returncode
+    return subprocess.run(cmd, check=False).returncode
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -76,7 +76,7 @@ def test_plan_mistakes_are_one_line_naming_the_key(tmp_path, edit, key, words):
 def test_cli_plan_error_exits_2_without_traceback(tmp_path):
     p = _plan(tmp_path, GOOD.replace("seeds_per_look: 20", "seeds_per_look: 1"))
     r = subprocess.run([sys.executable, "-m", "cher_sweep.decide", str(p), "--dry-run"], cwd=ROOT,
-                       capture_output=True, text=True, timeout=120)
+                       capture_output=True, text=True, timeout=120, check=False)
     assert r.returncode == 2 and "Traceback" not in r.stderr
     assert r.stderr.strip() == f"error: {p}: checks[0].seeds_per_look: got 1; allowed: an integer ≥ 2"
 
@@ -203,7 +203,8 @@ def test_two_sessions_take_two_looks_without_retraining(tmp_path):
            "--max-concurrent", "2"]
 
     def run(*extra):
-        return subprocess.run(cmd + list(extra), cwd=tmp_path, env=env, capture_output=True, text=True, timeout=900)
+        return subprocess.run(cmd + list(extra), cwd=tmp_path, env=env, capture_output=True, text=True, timeout=900,
+                              check=False)
 
     r = run("--max-looks-now", "1")
     assert r.returncode == 0, r.stderr[-3000:]

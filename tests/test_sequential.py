@@ -138,3 +138,12 @@ def test_power_at_a_real_effect_exceeds_the_null():
     out = S.simulate_family(pool, ([20, 40, 60],), (">",), 0.05, 1000, np.random.default_rng(5), effect=pool[20:])
     assert out["rejected"].mean() > 0.5
     assert (out["look"] < 3).any()
+
+
+def test_sequential_imports_neither_torch_nor_ray():
+    import subprocess
+    import sys
+    code = ("import sys, analysis.sequential; "
+            "print(sorted(m for m in ('torch', 'ray', 'cher_sweep.config') if m in sys.modules))")
+    r = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=120, check=False)
+    assert r.returncode == 0 and r.stdout.strip() == "[]", r.stdout + r.stderr
