@@ -84,6 +84,7 @@ class Plan:
     text: str
     alpha: float
     measures: tuple[str, ...]
+    combine: str  # analysis.claims.verdict's: "all" | "any"
     scale: str | None
     seeds: tuple[int, ...]
     arms: tuple[Arm, ...]
@@ -151,7 +152,7 @@ def load_plan(path: str | Path) -> Plan:
         line = getattr(getattr(e, "problem_mark", None), "line", None)
         raise PlanError("(file)", src, f"not valid YAML{f' (line {line + 1})' if line is not None else ''}",
                         src) from None
-    top = ("name", "claim", "text", "alpha", "measures", "scale", "seeds", "arms", "checks")
+    top = ("name", "claim", "text", "alpha", "measures", "combine", "scale", "seeds", "arms", "checks")
     _keys(raw, "", top, ("name", "claim", "alpha", "seeds", "arms", "checks"), src)
     name = raw["name"]
     if not isinstance(name, str) or not _NAME.match(name):
@@ -163,6 +164,9 @@ def load_plan(path: str | Path) -> Plan:
     if not isinstance(measures, list) or not measures or any(m not in MEASURES for m in measures) \
             or len(set(measures)) != len(measures):
         raise PlanError("measures", measures, f"allowed: a list of distinct {', '.join(MEASURES)}", src)
+    combine = raw.get("combine", "all")
+    if combine not in ("all", "any"):
+        raise PlanError("combine", combine, "allowed: all (every check must hold), any (one, none contradicted)", src)
     scale = raw.get("scale")
     if scale is not None and scale not in ("paper", "laptop", "smoke"):
         raise PlanError("scale", scale, "allowed: paper, laptop, smoke (or leave it out: each spec's own)", src)
@@ -233,7 +237,7 @@ def load_plan(path: str | Path) -> Plan:
     if unused := [a for a in names if a not in used]:
         raise PlanError(f"arms.{unused[0]}", unused[0], "allowed: arms that a check compares", src)
     return Plan(src, hashlib.sha256(blob).hexdigest(), name, str(raw["claim"]), str(raw.get("text", "")),
-                float(alpha), tuple(measures), scale, seeds, tuple(arms), tuple(checks))
+                float(alpha), tuple(measures), combine, scale, seeds, tuple(arms), tuple(checks))
 
 
 # --------------------------------------------------------------------------------------
@@ -497,7 +501,13 @@ def decision_markdown(plan: Plan, state: dict[str, Any]) -> str:
                          f"(repeated CI [{at['lo']:.2f}, {at['hi']:.2f}]): these seeds cannot tell.")
         else:
             words.append(f"- {base}: still open (z = {at['z']:.2f} against {bound}); the next look adds seeds.")
-    lines += ["", *words, ""]
+    outcomes = [_outcome(plan.checks[i].expect, last[h]) for h, (i, _) in enumerate(hyps)] if last else ["open"]
+    if "open" in outcomes:
+        verdict = "open: checks still take seeds"
+    else:
+        from analysis.claims import verdict as claim_verdict  # noqa: PLC0415
+        verdict = claim_verdict(outcomes, plan.combine)
+    lines += ["", *words, "", f"**Verdict: {verdict}.**", ""]
     if any(r["stop"] == "open" for r in last) or not looks:
         lines.append(f"Continue with: `python -m cher_sweep.decide {path}`")
     else:

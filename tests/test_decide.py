@@ -143,6 +143,7 @@ def test_a_clear_effect_separates_at_the_first_look(tmp_path):
     assert D.targets(plan, state)[1] == {}  # nothing left to run
     md = D.decision_markdown(plan, state)
     assert "cher beats her, separated at look 1" in md and "| supported |" in md and "the plan is done" in md
+    assert "**Verdict: supported.**" in md
 
 
 def test_alike_arms_stop_when_a_large_effect_is_ruled_out(tmp_path):
@@ -160,7 +161,8 @@ def test_alike_arms_stop_when_a_large_effect_is_ruled_out(tmp_path):
         state["looks"].append(look)
     rec = state["looks"][-1]["hypotheses"][0]
     assert rec["n_x"] == 40 and rec["t"] == 1.0 and rec["hi"] < 0.71 and not rec["rejected"]
-    assert "rules out a large effect: stopped, not supported" in D.decision_markdown(plan, state)
+    md = D.decision_markdown(plan, state)
+    assert "rules out a large effect: stopped, not supported" in md and "**Verdict: not supported.**" in md
 
 
 def test_only_decide_imports_analysis_in_cher_sweep():

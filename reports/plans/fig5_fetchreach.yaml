@@ -6,6 +6,7 @@ claim: Fig. 5
 text: some fixed λ is worse than the curriculum (λ = 0 and λ = ∞, the ends of the range)
 alpha: 0.05
 measures: [auc, final]
+combine: any   # as analysis.claims states Fig. 5: one fixed λ worse is enough, none better
 seeds: {start: 3000, count: 60}
 arms:
   curriculum: {spec: search_spaces/fetchreach_cher.yaml}
