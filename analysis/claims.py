@@ -221,7 +221,7 @@ def outcome(expect: str, t: stats.PairTest, alpha: float = ALPHA) -> str:
     return base
 
 
-def _truth(result: str) -> str:
+def truth(result: str) -> str:
     if result == "supported":
         return HOLDS
     return FAILS if result in FAILED else OPEN
@@ -242,7 +242,7 @@ def combine(op: str, values: Sequence[str]) -> str:
 def verdict(claim: Claim, outcomes: Sequence[Outcome]) -> str:
     """The claim's verdict from its checks' outcomes by ``claim.the_rule``; a check expanding to several
     pairs or measures holds only on all of them."""
-    per_check = {i: combine("all", [_truth(o.result) for o in outcomes if o.check == i])
+    per_check = {i: combine("all", [truth(o.result) for o in outcomes if o.check == i])
                  for i in range(len(claim.checks))}
 
     def ev(r: "int | Rule") -> str:

@@ -84,7 +84,7 @@ class Plan:
     text: str
     alpha: float
     measures: tuple[str, ...]
-    combine: str  # analysis.claims.verdict's: "all" | "any"
+    combine: str  # analysis.claims.combine's op: "all" | "any"
     scale: str | None
     seeds: tuple[int, ...]
     arms: tuple[Arm, ...]
@@ -505,8 +505,8 @@ def decision_markdown(plan: Plan, state: dict[str, Any]) -> str:
     if "open" in outcomes:
         verdict = "open: checks still take seeds"
     else:
-        from analysis.claims import verdict as claim_verdict  # noqa: PLC0415
-        verdict = claim_verdict(outcomes, plan.combine)
+        from analysis.claims import combine, truth  # noqa: PLC0415
+        verdict = combine(plan.combine, [truth(o) for o in outcomes])
     lines += ["", *words, "", f"**Verdict: {verdict}.**", ""]
     if any(r["stop"] == "open" for r in last) or not looks:
         lines.append(f"Continue with: `python -m cher_sweep.decide {path}`")

@@ -189,4 +189,4 @@ def test_fig4_on_synthetic_sweeps(tmp_path, mids, seeds, noise, want):
     d = lambda0_sweep(tmp_path, mids, seeds, noise)
     assert d.verdict == want, C.markdown([d])
     if want == C.FAILS:
-        assert "contradicted" in {o.result for o in d.outcomes if o.x == "CHER λ0=1"}  # AUC; both end near 1.0
+        assert "contradicted" in {o.result for o in d.outcomes if o.x == "CHER"}  # AUC; both end near 1.0

@@ -45,7 +45,7 @@ def test_committed_plans_are_valid():
         plan = D.load_plan(p.relative_to(ROOT) if Path.cwd() == ROOT else p)
         assert plan.name == p.stem and plan.seeds
     fig3 = D.load_plan(ROOT / "reports/plans/fig3_handreach.yaml")
-    assert fig3.seeds[0] == 0 and [(c.seeds_per_look, c.max_looks) for c in fig3.checks] == [(5, 4), (5, 1), (5, 1)]
+    assert fig3.seeds[0] == 0 and [(c.seeds_per_look, c.max_looks) for c in fig3.checks] == [(5, 4), (5, 1)]
     # the arms' configurations are the committed runs' (so existing runs count): HER's is the calibration's
     assert fig3.arm("her").group_id == json.loads(next((ROOT / "reports/data/handreach_calibration").glob(
         "her_*/provenance.json")).read_text())["group_id"]
@@ -95,16 +95,16 @@ def test_an_edited_plan_is_refused_after_its_first_look(tmp_path, capsys):
 
 
 def test_look_one_of_fig3_trains_only_what_no_source_holds_finished():
-    """On the committed data: HER seeds 0–4 (calibration) count; CHER and HEREBP seed 0 count; DDPG's
-    seed 0 stopped at epoch 5 of 10, so it is trained again."""
+    """On the committed data: HER seeds 0–4 (calibration) count; CHER seed 0 counts; DDPG's seed 0
+    stopped at epoch 5 of 10, so it is trained again. HEREBP is not in the claim, so not in the plan."""
     plan = D.load_plan(ROOT / "reports/plans/fig3_handreach.yaml")
     state = {"looks": []}
     k, per_check, per_arm = D.targets(plan, state)
-    assert k == 1 and per_check == {0: 5, 1: 5, 2: 5} and per_arm == {"cher": 5, "her": 5, "ddpg": 5, "herebp": 5}
+    assert k == 1 and per_check == {0: 5, 1: 5} and per_arm == {"cher": 5, "her": 5, "ddpg": 5}
     data = ROOT / "reports/data"
     runs = {a.name: D.arm_runs(plan, a, data, 0) for a in plan.arms}
     missing = D._missing(plan, per_arm, runs)
-    assert missing["her"] == [] and missing["ddpg"] == [0, 1, 2, 3, 4] and missing["herebp"] == [1, 2, 3, 4]
+    assert missing["her"] == [] and missing["ddpg"] == [0, 1, 2, 3, 4]
     cher_src = ROOT / "reports/data/handreach_cher"
     assert missing["cher"] == ([] if cher_src.is_dir() and len(D.finished_runs(cher_src, plan.arm("cher").group_id))
                                >= 4 else [s for s in (1, 2, 3, 4) if s not in runs["cher"]])
