@@ -30,7 +30,11 @@ from __future__ import annotations
 
 import hashlib
 import json
+import pickle
+import re
 import struct
+import warnings
+import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping, Protocol, Sequence
@@ -50,7 +54,52 @@ _FIELDS = ("o", "ag", "g", "u")
 
 
 class CheckpointError(RuntimeError):
-    """A checkpoint cannot be read back (missing or corrupt chunk, unknown format)."""
+    """A checkpoint cannot be read back (missing or corrupt chunk, unknown format, a state.pt that
+    is no checkpoint). Retrying does not help: the trainable fails its trial without a retry."""
+
+
+def _safe_globals() -> list:
+    """What a state.pt holds besides tensors and plain Python values: numpy arrays (normalisers,
+    generator key arrays, format-1 buffers). torch.load(weights_only=True) calls nothing else."""
+    try:
+        from numpy._core.multiarray import _reconstruct  # noqa: PLC0415  (numpy ≥ 2)
+    except ImportError:  # pragma: no cover
+        from numpy.core.multiarray import _reconstruct  # noqa: PLC0415
+    # A dtype unpickles through its class (numpy.dtypes.Float32DType, ...): the numeric and bool ones.
+    return [np.ndarray, np.dtype, _reconstruct, *{type(np.dtype(c)) for c in "?bBhHiIlLqQefdFD"}]
+
+
+def _refusal(e: BaseException) -> str:
+    """One line for why torch.load refused a file (its own message is a paragraph of advice to load
+    it unsafely)."""
+    text = str(e)
+    m = re.search(r"Unsupported global: GLOBAL (\S+)", text)
+    if m:
+        return f"it names {m.group(1)}, which no checkpoint holds (refused, nothing was run)"
+    if isinstance(e, pickle.UnpicklingError):
+        return "its pickle holds something no checkpoint holds (refused, nothing was run)"
+    first = next((line.strip() for line in text.splitlines() if line.strip()), type(e).__name__)
+    return f"not a torch file ({first[:200]})"
+
+
+def read_state(path: str | Path) -> dict[str, Any]:
+    """A state.pt → its dict, executing nothing from the file (weights_only with numpy arrays
+    allowed). Anything else raises CheckpointError, one line naming the file."""
+    try:
+        # torch warns about a foreign pickle protocol before it refuses the file; the refusal says enough.
+        with torch.serialization.safe_globals(_safe_globals()), warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)
+            state = torch.load(path, map_location="cpu", weights_only=True)
+    except FileNotFoundError:
+        raise CheckpointError(f"{path}: missing") from None
+    except (pickle.UnpicklingError, RuntimeError, EOFError, ValueError, OSError, zipfile.BadZipFile,
+            AttributeError, TypeError, KeyError, IndexError) as e:
+        raise CheckpointError(f"{path}: not a valid checkpoint: {_refusal(e)}") from None
+    if not isinstance(state, dict) or not isinstance(state.get("learners"), list) \
+            or not all(isinstance(s, dict) for s in state["learners"]):
+        raise CheckpointError(f"{path}: not a valid checkpoint: holds a {type(state).__name__}, "
+                              "not a dict with a list of learner states")
+    return state
 
 
 class _Learner(Protocol):  # cher_sweep.train.Learner, as far as checkpoints need it
@@ -247,15 +296,32 @@ def load_checkpoint(directory: str | Path, fs: pafs.FileSystem, trial_path: str)
     ``extra``, plus "learners": full learner states (buffers rebuilt from their chains, the
     state ``Learner.load_state_dict`` and ``run_training(restore=...)`` take) and "replay.json"."""
     d = Path(directory)
-    state = torch.load(d / STATE_FILE, map_location="cpu", weights_only=False)
+    state = read_state(d / STATE_FILE)
     if not (d / MANIFEST_FILE).exists():
         return state  # a whole-buffer checkpoint (cher_sweep ≤ format 1): its buffers are inside
-    manifest = json.loads((d / MANIFEST_FILE).read_text())
-    if manifest.get("format") != MANIFEST_FORMAT:
-        raise CheckpointError(f"{d / MANIFEST_FILE}: format {manifest.get('format')!r}, this code reads {MANIFEST_FORMAT}")
-    chunk_dir = f"{trial_path.rstrip('/')}/{manifest['chunk_dir']}"
+    try:
+        manifest = json.loads((d / MANIFEST_FILE).read_text())
+    except (ValueError, OSError) as e:
+        raise CheckpointError(f"{d / MANIFEST_FILE}: not a valid manifest: {str(e)[:200]}") from None
+    if not isinstance(manifest, dict) or manifest.get("format") != MANIFEST_FORMAT:
+        fmt = manifest.get("format") if isinstance(manifest, dict) else None
+        raise CheckpointError(f"{d / MANIFEST_FILE}: format {fmt!r}, this code reads {MANIFEST_FORMAT}")
+    if len(manifest.get("learners", [])) != len(state["learners"]):
+        raise CheckpointError(f"{d / MANIFEST_FILE}: {len(manifest.get('learners', []))} learners, "
+                              f"{d / STATE_FILE} holds {len(state['learners'])}")
+    # A chunk name is a file name: one with a path in it would read outside the trial's replay folder.
+    chunk_dir = f"{trial_path.rstrip('/')}/{manifest.get('chunk_dir')}"
+    if manifest.get("chunk_dir") != CHUNK_DIR or any(
+            not isinstance(n, str) or "/" in n or "\\" in n or n.startswith(".")
+            for e in manifest["learners"] for n in e.get("chain", [])):
+        raise CheckpointError(f"{d / MANIFEST_FILE}: not a valid manifest: chunk names must be plain file "
+                              f"names in {CHUNK_DIR}/")
     for s, e in zip(state["learners"], manifest["learners"]):
-        s["buffers"] = rebuild_buffers(fs, chunk_dir, e)
+        try:
+            s["buffers"] = rebuild_buffers(fs, chunk_dir, e)
+        except (KeyError, TypeError, ValueError, IndexError) as err:
+            raise CheckpointError(f"{d / MANIFEST_FILE}: not a valid manifest: {type(err).__name__}: "
+                                  f"{str(err)[:200]}") from None
     state[MANIFEST_FILE] = manifest
     return state
 

@@ -31,7 +31,9 @@ since the restored checkpoint (read them with the last row per epoch winning, as
 A TrainingError (non-finite values: the run diverged) ends the trial, once: its last result says
 ``diverged: True`` with the reason, provenance.json lists the seed, and the trial ends as finished,
 so neither Tune's retries nor ``--resume`` trains it again (a resumed run is bit-exact and would
-diverge at the same epoch). Any other exception is a real failure: Tune retries it from the last
+diverge at the same epoch). A checkpoint that cannot be read (cher_sweep.checkpoints.CheckpointError:
+corrupt, or a state.pt that is no checkpoint) fails the trial without a retry, since every retry
+would restore the same file. Any other exception is a real failure: Tune retries it from the last
 checkpoint, up to the spec's max_failures.
 """
 
@@ -67,6 +69,8 @@ METRIC_COLUMNS = tuple(v for k, v in vars(M).items()
                        if k.isupper() and isinstance(v, str) and v not in _PROVENANCE_NAMES)
 # The last result of a diverged trial says so (DIVERGED), why, and which seed.
 DIVERGED, DIVERGED_REASON, DIVERGED_SEED = "diverged", "diverged_reason", "diverged_seed"
+# A trial whose checkpoint cannot be read reports this (the reason) once, then fails, unretried.
+CHECKPOINT_ERROR = "checkpoint_error"
 
 
 # --------------------------------------------------------------------------------------
@@ -163,18 +167,29 @@ def save_state(directory: Path, learners: list[Learner], seeds: list[int], rows:
 
 
 def restore_state(directory: Path, learners: list[Learner], seeds: list[int],
-                  trial_id: str) -> tuple[list[dict[str, Any]], dict]:
+                  trial_id: str, stored: str | None = None) -> tuple[list[dict[str, Any]], dict]:
     """Load ``save_state``'s directory into ``learners``; returns the curve rows up to the restored
-    epoch and the loaded state (the next ReplayCheckpointer continues its chunk chain)."""
-    state = CK.load_checkpoint(str(directory), *replay_storage())
+    epoch and the loaded state (the next ReplayCheckpointer continues its chunk chain).
+    stored: the checkpoint's folder in storage, which errors name (``directory`` may be a download).
+    Raises CheckpointError (one line naming the file) for anything that is not this trial's checkpoint."""
+    path = f"{(stored or str(directory)).rstrip('/')}/{CK.STATE_FILE}"
+    try:
+        state = CK.load_checkpoint(str(directory), *replay_storage())
+    except CK.CheckpointError as e:
+        # The downloaded copy's temporary path means nothing to the user; the stored file does.
+        raise CK.CheckpointError(str(e).replace(str(Path(directory) / CK.STATE_FILE), path)) from None
     # Format 1 (whole buffers in state.pt) still restores; the next save starts a chunk chain.
-    if state.get("format") not in (1, CHECKPOINT_FORMAT) or list(state["seeds"]) != seeds:
-        raise RuntimeError(f"checkpoint of trial {trial_id} does not match this trial "
-                           f"(format {state.get('format')}, seeds {state.get('seeds')} vs {seeds})")
-    for learner, s in zip(learners, state["learners"]):
-        learner.load_state_dict(s)
-    # Rows of epochs after the restored one (written before a failure) go away.
-    return [r for r in state["curves"] if r[M.EPOCH] <= learners[0].epoch], state
+    if state.get("format") not in (1, CHECKPOINT_FORMAT) or list(state.get("seeds") or []) != seeds:
+        raise CK.CheckpointError(f"{path}: not a checkpoint of trial {trial_id} (format {state.get('format')}, "
+                                 f"seeds {state.get('seeds')} vs {seeds})")
+    try:
+        for learner, s in zip(learners, state["learners"], strict=True):
+            learner.load_state_dict(s)
+        # Rows of epochs after the restored one (written before a failure) go away.
+        return [r for r in state["curves"] if r[M.EPOCH] <= learners[0].epoch], state
+    except (KeyError, TypeError, ValueError, IndexError, AttributeError, RuntimeError) as e:
+        raise CK.CheckpointError(f"{path}: not a valid checkpoint of this trial: {type(e).__name__}: "
+                                 f"{str(e).splitlines()[0][:200] if str(e) else ''}") from None
 
 
 def replay_storage():
@@ -217,7 +232,16 @@ def train_trial(config: dict) -> None:
     state = None
     if ckpt is not None:
         with ckpt.as_directory() as d:
-            rows, state = restore_state(Path(d), learners, seeds, trial_id)
+            try:
+                rows, state = restore_state(Path(d), learners, seeds, trial_id, stored=ckpt.path)
+            except CK.CheckpointError as e:
+                # Every retry would restore the same file: say so in a result (the driver's
+                # NoRetryOnBadCheckpoint callback then takes the trial's retries away), then fail.
+                bad = {CHECKPOINT_ERROR: str(e), DIVERGED: False}
+                if objective:
+                    bad[objective] = math.nan
+                tune.report(bad)
+                raise
     write_curves(out / CURVES_FILE, rows)
     replay = CK.ReplayCheckpointer(*replay_storage(), restored=state)
 

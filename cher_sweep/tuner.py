@@ -139,6 +139,17 @@ def progress_reporter(spec: SweepSpec):
     return tune.CLIReporter(metric_columns=cols, parameter_columns=params, max_report_frequency=10)
 
 
+class NoRetryOnBadCheckpoint(tune.Callback):
+    """Fails a trial whose checkpoint cannot be read without Tune's retries: each would restore the
+    same file. Tune retries any exception up to max_failures and has no exception type it won't, so
+    the trainable reports ``checkpoint_error`` before it raises, and this takes the retries away.
+    Tune stores it with the run config, so a --resume keeps it."""
+
+    def on_trial_result(self, iteration, trials, trial, result, **info):
+        if result.get(T.CHECKPOINT_ERROR):
+            trial.max_failures = 0
+
+
 def build_tuner(spec: SweepSpec, storage: str, max_concurrent: int | None = None,
                 extra_config: Mapping[str, Any] | None = None, verbose: int | None = None,
                 callbacks: list | None = None, trainable: Callable | None = None, reuse_actors: bool = True):
@@ -164,7 +175,7 @@ def build_tuner(spec: SweepSpec, storage: str, max_concurrent: int | None = None
         # Trial artifacts (curves.csv, provenance.json, snapshots) live in the trial's working
         # directory and reach storage on every checkpoint and at the trial's end, from any node.
         sync_config=tune.SyncConfig(sync_artifacts=True),
-        callbacks=list(callbacks or []) or None,
+        callbacks=[NoRetryOnBadCheckpoint(), *(callbacks or [])],
         progress_reporter=progress_reporter(spec) if old_output and verbose != 0 else None,
         verbose=verbose,
     )

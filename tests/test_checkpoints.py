@@ -4,6 +4,8 @@ folders are deleted the way Tune's num_to_keep deletes them; each save writes on
 
 from __future__ import annotations
 
+import json
+import pickle
 import shutil
 
 import numpy as np
@@ -160,3 +162,67 @@ def test_a_whole_buffer_checkpoint_restores_and_starts_a_chain(tmp_path):
     assert stats.snapshots == 1  # the restored buffers, written whole once
     back = C.load_checkpoint(new, fs, str(tmp_path / "trial"))
     assert_same(back["learners"][0]["buffers"], learner.state_dict()["buffers"])
+
+
+# --------------------------------------------------------------------------------------
+# loading runs no code
+
+
+class _Payload:
+    """Unpickled, it creates a file: what a crafted state.pt in a shared storage folder could do."""
+
+    def __init__(self, marker):
+        self.marker = str(marker)
+
+    def __reduce__(self):
+        return (open, (self.marker, "w"))
+
+
+def _crafted(path, marker, how: str) -> None:
+    if how == "torch":
+        torch.save({"format": 2, "learners": [{"x": _Payload(marker)}]}, path)
+    elif how == "pickle":
+        path.write_bytes(pickle.dumps({"learners": [_Payload(marker)]}))
+    elif how == "int":  # the shape of the reported case: unpickles fine, then breaks the restore
+        torch.save(7, path)
+    else:
+        path.write_bytes(b"not a checkpoint at all\n")
+
+
+@pytest.mark.parametrize("how", ["torch", "pickle", "int", "garbage"])
+def test_a_crafted_state_file_runs_nothing_and_names_the_file(tmp_path, how):
+    marker = tmp_path / "payload_ran"
+    d = tmp_path / "trial" / "checkpoint_000001"
+    d.mkdir(parents=True)
+    _crafted(d / C.STATE_FILE, marker, how)
+    if how in ("torch", "pickle"):  # the payload is live: a plain unpickle would run it
+        probe = tmp_path / "probe_ran"
+        _crafted(tmp_path / "probe.pt", probe, how)
+        if how == "torch":
+            torch.load(tmp_path / "probe.pt", weights_only=False)
+        else:
+            pickle.loads((tmp_path / "probe.pt").read_bytes())
+        assert probe.exists()
+    with pytest.raises(C.CheckpointError) as e:
+        C.load_checkpoint(d, pafs.LocalFileSystem(), str(tmp_path / "trial"))
+    assert not marker.exists(), "loading a checkpoint ran code from it"
+    msg = str(e.value)
+    assert "\n" not in msg and msg.startswith(f"{d / C.STATE_FILE}: not a valid checkpoint: "), msg
+    if how in ("torch", "pickle"):
+        assert "nothing was run" in msg, msg
+    if how == "torch":
+        assert "it names io.open" in msg, msg
+
+
+def test_a_manifest_naming_files_outside_the_replay_folder_is_refused(tmp_path):
+    learner = Learner(tiny(epochs=1))
+    train_epoch(learner)
+    trial = tmp_path / "trial"
+    d = trial / "checkpoint_000001"
+    d.mkdir(parents=True)
+    C.ReplayCheckpointer(pafs.LocalFileSystem(), str(trial)).save(d, [learner], {"epoch": 1})
+    m = json.loads((d / C.MANIFEST_FILE).read_text())
+    m["learners"][0]["chain"] = ["../../../elsewhere.chunk"]
+    (d / C.MANIFEST_FILE).write_text(json.dumps(m))
+    with pytest.raises(C.CheckpointError, match="plain file names"):
+        C.load_checkpoint(d, pafs.LocalFileSystem(), str(trial))

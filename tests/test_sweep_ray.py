@@ -100,6 +100,32 @@ def always_failing_trial(config: dict) -> None:
     raise RuntimeError("boom: a trial that cannot start")
 
 
+class _Payload:
+    """Unpickled, it creates a file (what a crafted state.pt in a shared storage folder could do)."""
+
+    def __init__(self, marker: str):
+        self.marker = marker
+
+    def __reduce__(self):
+        return (open, (self.marker, "w"))
+
+
+def _poison_then_fail(learner, config) -> None:
+    """After epoch 1's checkpoint: replace its state.pt with a payload, then fail, so the retry restores it."""
+    import torch
+
+    if learner.epoch == 2:
+        for f in Path(config["_exp"]).glob("*/checkpoint_*/state.pt"):
+            torch.save({"format": 2, "seeds": [0], "learners": [{"x": _Payload(config["_marker"])}]}, f)
+        raise RuntimeError("injected failure after poisoning the checkpoint")
+
+
+def poisoning_trial(config: dict) -> None:
+    with open(config["_attempts"], "a") as f:
+        f.write("start\n")
+    _with_epoch_hook(config, _poison_then_fail)
+
+
 def test_smoke_spec_end_to_end(ray_start_2_cpus, tmp_path, capsys):
     storage = tmp_path / "results"
     rc = run.main([str(ROOT / "search_spaces/smoke.yaml"), "--scale", "smoke", "--storage", str(storage),
@@ -229,6 +255,30 @@ def test_diverged_trial_stops_once_even_on_resume(ray_start_2_cpus, tmp_path):
     again = restore_tuner(spec, storage, trainable=diverging_trial).fit()
     assert attempts.read_text().split() == ["2"]
     assert sorted(r.metrics["diverged"] for r in again) == [False, True]
+
+
+def test_a_crafted_checkpoint_runs_nothing_and_fails_its_trial_unretried(ray_start_2_cpus, tmp_path):
+    spec_file = tmp_path / "bad.yaml"
+    spec_file.write_text(textwrap.dedent("""
+        name: bad
+        scale: smoke
+        base: {env: FetchReach-v4, method: her, epochs: 3, cycles: 1, batches: 2, test_rollouts: 1}
+        max_failures: 3
+    """))
+    spec = load_spec(spec_file)
+    attempts, marker = tmp_path / "attempts.txt", tmp_path / "payload_ran"
+    extra = {"_exp": str(tmp_path / "results/bad"), "_marker": str(marker), "_attempts": str(attempts)}
+    (r,) = build_tuner(spec, str(tmp_path / "results"), extra_config=extra, verbose=0,
+                       trainable=poisoning_trial).fit()
+    assert not marker.exists(), "restoring the checkpoint ran its payload"
+    # The first attempt and one retry, which met the crafted file: not the 3 retries max_failures allows.
+    assert attempts.read_text().split() == ["start", "start"]
+    assert r.error is not None
+    last = str(r.error).strip().splitlines()[-1]
+    (d,) = trial_dirs(tmp_path / "results/bad")
+    (ckpt,) = d.glob("checkpoint_*")
+    assert f"{ckpt}/state.pt: not a valid checkpoint: it names io.open" in last, last
+    assert r.metrics.get(T.CHECKPOINT_ERROR, "").startswith(f"{ckpt}/state.pt: "), r.metrics
 
 
 def test_run_exits_1_after_a_trial_error(ray_start_2_cpus, tmp_path, capsys, monkeypatch):
