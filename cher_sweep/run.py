@@ -10,6 +10,7 @@ also logs to an experiment tracker through Tune's logger callbacks.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib.util
 import os
 import subprocess
@@ -130,6 +131,12 @@ def comparison_table(exp: str, metric: str) -> str | None:
 
 
 def main(argv: list[str] | None = None) -> int:
+    # The sweep folder's lock (cher_sweep.driver_lock), once taken, is held until main returns.
+    with contextlib.ExitStack() as held:
+        return _main(argv, held)
+
+
+def _main(argv: list[str] | None, held: contextlib.ExitStack) -> int:
     a = _parser().parse_args(argv)
     _loopback_if_local(a.address)
     # Tune forces an experiment snapshot whenever a trial has made num_to_keep checkpoints (that keeps
@@ -142,6 +149,8 @@ def main(argv: list[str] | None = None) -> int:
         spec = load_spec(a.spec, scale=a.scale, sets=a.set, seeds=parse_seeds(a.seeds))
         if a.max_concurrent is not None and a.max_concurrent < 1:
             raise ConfigError("--max-concurrent", a.max_concurrent, "allowed: an integer ≥ 1", source="command line")
+        if a.num_cpus is not None and a.num_cpus < 1:
+            raise ConfigError("--num-cpus", a.num_cpus, "allowed: an integer ≥ 1", source="command line")
     except (ConfigError, SpecError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
@@ -157,6 +166,7 @@ def main(argv: list[str] | None = None) -> int:
         print(P.format_plan(spec, budgets, notes))
         return 0
 
+    from . import driver_lock as DL  # noqa: PLC0415
     from . import storage as S  # noqa: PLC0415
     from . import tuner as TU  # noqa: PLC0415
 
@@ -164,6 +174,12 @@ def main(argv: list[str] | None = None) -> int:
     exp = S.experiment_path(storage, spec.name)
     if a.resume and a.overwrite:
         print("error: --resume and --overwrite exclude each other", file=sys.stderr)
+        return 2
+    # Every flag is checked before anything is deleted or written.
+    if a.tracker and importlib.util.find_spec(a.tracker) is None:
+        hint = "pip install -e '.[tracking]'" if a.tracker == "mlflow" else "pip install wandb"
+        print(f"error: command line: --tracker: got {a.tracker!r}; allowed: an installed tracker ({hint})",
+              file=sys.stderr)
         return 2
     if a.resume:
         if not TU.can_restore(storage, spec.name):
@@ -176,18 +192,20 @@ def main(argv: list[str] | None = None) -> int:
             # Tune restores its TuneConfig and searcher with the run: a trial limit set at the start stays.
             print(f"note: --resume continues the stored configuration, trial limit and actor reuse; "
                   f"{'/'.join(ignored)} ignored", file=sys.stderr)
-    else:
-        try:
-            S.prepare_new(exp, overwrite=a.overwrite)
-        except S.FolderInUse as e:
-            print(f"error: {e}", file=sys.stderr)
-            return 2
-    if a.tracker and importlib.util.find_spec(a.tracker) is None:
-        hint = "pip install -e '.[tracking]'" if a.tracker == "mlflow" else "pip install wandb"
-        print(f"error: command line: --tracker: got {a.tracker!r}; allowed: an installed tracker ({hint})",
+    callbacks = [TU.tracker_callback(a.tracker, spec, a.tracker_uri)] if a.tracker else []
+    try:
+        if not a.resume:
+            S.refuse_foreign(exp, overwrite=a.overwrite)  # before the lock writes into a folder that is no sweep's
+        held.enter_context(DL.acquire(exp))  # before Ray starts: a second driver is refused at once
+        if not a.resume:
+            S.prepare_new(exp, overwrite=a.overwrite)  # checked again, now that no other driver changes it
+    except (S.FolderRefused, DL.LockHeld) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    except OSError as e:
+        print(f"error: {exp}: cannot prepare the sweep folder: {str(e).splitlines()[0] if str(e) else e!r}",
               file=sys.stderr)
         return 2
-    callbacks = [TU.tracker_callback(a.tracker, spec, a.tracker_uri)] if a.tracker else []
     started = _init_ray(a.address, a.num_cpus)
     try:
         if a.resume:

@@ -131,25 +131,77 @@ def to_json(obj: Any, **kw) -> str:
 # a new sweep's folder
 
 
-class FolderInUse(Exception):
+class FolderRefused(Exception):
+    """<storage>/<name> cannot take a new sweep (FolderInUse, NotASweepFolder)."""
+
+
+class FolderInUse(FolderRefused):
     """<storage>/<name> already holds a sweep and neither --resume nor --overwrite was given."""
 
 
-def holds_sweep(exp: str) -> bool:
-    """Whether a folder holds (part of) a sweep: our sweep.json or any of Tune's experiment files."""
-    if not exists(exp):
-        return False
-    fs, path = _fs(exp)
+class NotASweepFolder(FolderRefused):
+    """<storage>/<name> holds files, but no sweep: neither written into nor deleted."""
+
+
+# Tune's experiment-level files; a trial folder is one with Tune's params.json in it.
+_TUNE_STATE = ("tuner.pkl", "experiment_state", "basic-variant-state", "search_gen_state", "searcher-state")
+
+
+def _listing(exp: str) -> list | None:
+    """The entries of ``exp`` less the driver lock (cher_sweep.driver_lock), or None if it does not exist."""
     import pyarrow.fs  # noqa: PLC0415
-    names = [i.base_name for i in fs.get_file_info(pyarrow.fs.FileSelector(path))]
-    return any(n == "sweep.json" or n == "tuner.pkl" or n.startswith("experiment_state") for n in names)
+    from .driver_lock import LOCK_FILE  # noqa: PLC0415
+    fs, path = _fs(exp)
+    info = fs.get_file_info(path)
+    if info.type == pyarrow.fs.FileType.NotFound:
+        return None
+    if info.type != pyarrow.fs.FileType.Directory:
+        return [info]
+    return [i for i in fs.get_file_info(pyarrow.fs.FileSelector(path)) if i.base_name != LOCK_FILE]
+
+
+def holds_sweep(exp: str) -> bool:
+    """Whether a folder holds (part of) a sweep: our sweep.json, Tune's experiment files, or a
+    Tune trial folder (its params.json)."""
+    import pyarrow.fs  # noqa: PLC0415
+    entries = _listing(exp) or []
+    if any(i.type == pyarrow.fs.FileType.File and (i.base_name == "sweep.json" or i.base_name.startswith(_TUNE_STATE))
+           for i in entries):
+        return True
+    fs, _ = _fs(exp)
+    return any(i.type == pyarrow.fs.FileType.Directory
+               and fs.get_file_info(f"{i.path}/params.json").type == pyarrow.fs.FileType.File for i in entries)
+
+
+def refuse_foreign(exp: str, overwrite: bool) -> None:
+    """Raise NotASweepFolder if ``exp`` holds files but no sweep: a new sweep neither writes into
+    such a folder nor, with ``overwrite``, deletes it. Changes nothing."""
+    if _listing(exp) and not holds_sweep(exp):
+        raise NotASweepFolder(
+            f"{exp} holds no sweep (no sweep.json, no Tune state): --overwrite deletes only a sweep's folder; "
+            "pick another name or --storage" if overwrite else
+            f"{exp} exists and holds no sweep (no sweep.json, no Tune state): a new sweep does not write into "
+            "it; pick another name or --storage")
+
+
+def check_new(exp: str, overwrite: bool) -> None:
+    """Whether ``exp`` may take a new sweep, changing nothing: absent or empty, or a sweep with
+    ``overwrite``. Anything else raises FolderRefused with the one-line reason."""
+    refuse_foreign(exp, overwrite)
+    if not overwrite and _listing(exp):
+        raise FolderInUse(f"{exp} already holds a sweep; pass --resume to continue it or --overwrite to start again")
 
 
 def prepare_new(exp: str, overwrite: bool) -> None:
-    """Make ``exp`` ready for a new sweep: refuse a folder that holds one (FolderInUse) unless
-    ``overwrite``, which deletes the folder, whatever it holds, so the sweep starts clean."""
+    """Make ``exp`` ready for a new sweep (check_new's rules); ``overwrite`` deletes a sweep's
+    folder's contents so the sweep starts clean: everything but the driver lock, which the caller
+    holds (cher_sweep.driver_lock)."""
+    check_new(exp, overwrite)
     if overwrite:
-        if exists(exp):
-            remove_tree(exp)
-    elif holds_sweep(exp):
-        raise FolderInUse(f"{exp} already holds a sweep; pass --resume to continue it or --overwrite to start again")
+        import pyarrow.fs  # noqa: PLC0415
+        fs, _ = _fs(exp)
+        for i in _listing(exp) or []:
+            if i.type == pyarrow.fs.FileType.Directory:
+                fs.delete_dir(i.path)
+            else:
+                fs.delete_file(i.path)

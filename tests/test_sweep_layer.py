@@ -133,19 +133,66 @@ def test_folder_holding_a_sweep_is_refused(tmp_path, capsys):
     assert (exp / "sweep.json").exists()
 
 
-def test_overwrite_always_starts_clean(tmp_path):
+def test_overwrite_deletes_only_a_sweep(tmp_path):
     exp = tmp_path / "t"
     (exp / "half_trial").mkdir(parents=True)
-    (exp / "half_trial" / "curves.csv").write_text("epoch\n1\n")  # no Tune state: Tune could not restore it
+    (exp / "half_trial" / "curves.csv").write_text("epoch\n1\n")  # no sweep.json, no Tune state
+    with pytest.raises(storage.NotASweepFolder, match="--overwrite deletes only a sweep's folder"):
+        storage.prepare_new(str(exp), overwrite=True)
+    with pytest.raises(storage.NotASweepFolder, match="a new sweep does not write into it"):
+        storage.prepare_new(str(exp), overwrite=False)
+    assert (exp / "half_trial" / "curves.csv").read_text() == "epoch\n1\n"
+    (exp / "half_trial" / "params.json").write_text("{}")  # a Tune trial folder: Tune's state
     storage.prepare_new(str(exp), overwrite=True)
-    assert not exp.exists()
+    assert exp.exists() and not list(exp.iterdir())  # emptied, not removed: the driver's lock lives there
+    storage.prepare_new(str(exp), overwrite=False)  # empty: fine
+    exp.rmdir()
     storage.prepare_new(str(exp), overwrite=False)  # nothing there: fine
     exp.mkdir()
-    (exp / "notes.txt").write_text("")
-    storage.prepare_new(str(exp), overwrite=False)  # a folder without a sweep is not refused
     (exp / "experiment_state-2026.json").write_text("{}")
     with pytest.raises(storage.FolderInUse):
         storage.prepare_new(str(exp), overwrite=False)
+    (exp / ".driver.lock").write_text("{}")  # the lock is the driver's own: kept
+    storage.prepare_new(str(exp), overwrite=True)
+    assert [p.name for p in exp.iterdir()] == [".driver.lock"]
+
+
+@pytest.mark.parametrize("overwrite", [False, True])
+def test_a_folder_that_is_no_sweep_is_neither_deleted_nor_written_into(tmp_path, capsys, overwrite):
+    """The reported case: `name: victim` and --storage pointing at a folder that has a victim/."""
+    p = write(tmp_path, GOOD.replace("name: t", "name: victim"))
+    victim = tmp_path / "victim"
+    (victim / "sub").mkdir(parents=True)
+    (victim / "precious.txt").write_text("keep me")
+    (victim / "sub" / "more.txt").write_text("and me")
+    argv = [str(p), "--storage", str(tmp_path)] + (["--overwrite"] if overwrite else [])
+    assert run.main(argv) == 2  # before Ray starts
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and err.startswith(f"error: {victim} ") and "holds no sweep" in err, err
+    assert sorted(str(f.relative_to(victim)) for f in victim.rglob("*")) == ["precious.txt", "sub", "sub/more.txt"]
+    assert (victim / "precious.txt").read_text() == "keep me"
+
+
+BAD_FLAGS = [pytest.param(["--tracker", "wandb"], id="tracker-not-installed",
+                          marks=pytest.mark.skipif(__import__("importlib").util.find_spec("wandb") is not None,
+                                                   reason="wandb is installed")),
+             pytest.param(["--num-cpus", "0"], id="num-cpus")]
+
+
+@pytest.mark.parametrize("bad", BAD_FLAGS)
+def test_a_bad_flag_with_overwrite_leaves_the_sweep_intact(tmp_path, capsys, bad):
+    p = write(tmp_path, GOOD)
+    exp = tmp_path / "results" / "t"
+    (exp / "trial_1").mkdir(parents=True)
+    files = {exp / "sweep.json": "{}", exp / "experiment_state-2026.json": "{}",
+             exp / "trial_1" / "params.json": "{}", exp / "trial_1" / "curves.csv": "epoch\n1\n"}
+    for f, text in files.items():
+        f.write_text(text)
+    assert run.main([str(p), "--storage", str(tmp_path / "results"), "--overwrite", *bad]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and err.startswith("error: ") and bad[0] in err, err
+    assert {f: f.read_text() for f in files} == files
+    assert sorted(f.name for f in exp.rglob("*")) == sorted([f.name for f in files] + ["trial_1"])
 
 
 # ---- λ = ∞ in JSON -----------------------------------------------------------------------
