@@ -5,6 +5,10 @@ Copies what the tables and figures are computed from, and nothing that only resu
 trial stays visible), plus CHER's selection snapshots (``--snapshots``, for Fig. 2b/c). Tune's
 own state, checkpoints and replay chunks stay behind. ``python -m analysis DIR/<sweep>`` reads the
 copy exactly as it reads the original folder.
+
+It never deletes or writes into what it exports: a destination that is a source, holds one or lies
+inside one is refused (exit 2), and each copy is written beside the destination and renamed into
+place, so a failure midway leaves the earlier copy as it was (exit 1).
 """
 
 from __future__ import annotations
@@ -12,6 +16,7 @@ from __future__ import annotations
 import argparse
 import shutil
 import sys
+import tempfile
 from pathlib import Path
 
 from .load import AnalysisError, resolve_sweep_dirs
@@ -19,20 +24,71 @@ from .load import AnalysisError, resolve_sweep_dirs
 TRIAL_FILES = ("curves.csv", "provenance.json", "error.txt")
 
 
+class ExportError(ValueError):
+    """A destination the export refuses (it would delete or write into a source)."""
+
+
+def _within(a: Path, b: Path) -> bool:
+    """Whether a is b or inside it (resolved paths)."""
+    return a == b or b in a.parents
+
+
+def check_destinations(sources: list[Path], dest_root: Path) -> None:
+    """Refuse an export that would delete or write into what it reads: each copy ``dest_root/<name>``
+    is replaced whole, so it must not be a source, contain one (the source is deleted with it) or
+    lie inside one (the copy lands in, and a later export reads, the sweep itself); and two sources
+    of one name would land in one copy. Compared after resolving symbolic links."""
+    root = dest_root.resolve()
+    resolved = [s.resolve() for s in sources]
+    for src in resolved:
+        if _within(root, src):
+            raise ExportError(f"--to {dest_root}: is or lies inside the sweep {src} being exported; allowed: a folder outside it")
+    seen: dict[str, Path] = {}
+    for src in resolved:
+        dest = root / src.name
+        for other in resolved:
+            if _within(other, dest):
+                raise ExportError(f"--to {dest_root}: the copy of {src} would replace {dest}, which "
+                                  f"{'is' if other == dest else 'holds'} the sweep {other}; allowed: a folder "
+                                  "that holds no sweep being exported")
+        if src.name in seen:
+            raise ExportError(f"--to {dest_root}: {seen[src.name]} and {src} would both be copied to {dest}")
+        seen[src.name] = src
+
+
 def export_sweep(src: Path, dest_root: Path, snapshots: bool = False) -> tuple[Path, int]:
     """Copy ``src``'s small data to ``dest_root/<src.name>``, replacing an earlier copy.
-    Returns the copy's folder and its number of trials."""
+    Returns the copy's folder and its number of trials.
+
+    The copy is written to a temporary folder beside the destination and renamed into place, so
+    a failure midway leaves an earlier copy as it was; the earlier copy is replaced whole, since
+    a stale trial folder (one a later --overwrite removed) must not survive into it."""
+    check_destinations([src], dest_root)
     dest = dest_root / src.name
-    if dest.exists():
-        # A stale trial folder (one a later --overwrite removed) must not survive into the copy.
-        shutil.rmtree(dest)
-    dest.mkdir(parents=True)
+    dest_root.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{src.name}.export-", dir=dest_root))
+    try:
+        n = _copy(src, tmp, snapshots)
+        if dest.exists():
+            old = Path(tempfile.mkdtemp(prefix=f".{src.name}.old-", dir=dest_root))
+            dest.rename(old / src.name)
+            tmp.rename(dest)
+            shutil.rmtree(old)
+        else:
+            tmp.rename(dest)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return dest, n
+
+
+def _copy(src: Path, out_root: Path, snapshots: bool) -> int:
     if (src / "sweep.json").exists():
-        shutil.copy2(src / "sweep.json", dest / "sweep.json")
+        shutil.copy2(src / "sweep.json", out_root / "sweep.json")
     n = 0
     for trial in sorted(p for p in src.iterdir() if p.is_dir() and (p / "curves.csv").exists()):
         n += 1
-        out = dest / trial.name
+        out = out_root / trial.name
         out.mkdir()
         for f in TRIAL_FILES:
             if (trial / f).exists():
@@ -42,7 +98,7 @@ def export_sweep(src: Path, dest_root: Path, snapshots: bool = False) -> tuple[P
                 target = out / snap.relative_to(trial)
                 target.parent.mkdir(parents=True, exist_ok=True)
                 shutil.copy2(snap, target)
-    return dest, n
+    return n
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -53,11 +109,16 @@ def main(argv: list[str] | None = None) -> int:
     a = p.parse_args(argv)
     try:
         dirs = resolve_sweep_dirs(a.sweeps)
-    except AnalysisError as e:
+        check_destinations([Path(d) for d in dirs], Path(a.to))
+    except (AnalysisError, ExportError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
     for d in dirs:
-        dest, n = export_sweep(d, Path(a.to), a.snapshots)
+        try:
+            dest, n = export_sweep(d, Path(a.to), a.snapshots)
+        except OSError as e:
+            print(f"error: exporting {d}: {e} (an earlier copy in {a.to} is left as it was)", file=sys.stderr)
+            return 1
         size = sum(f.stat().st_size for f in dest.rglob("*") if f.is_file())
         print(f"exported: {d} → {dest} ({n} trials, {size / 1e6:.2f} MB)", file=sys.stderr)
     return 0

@@ -1,0 +1,80 @@
+"""python -m analysis.export never deletes or writes into what it exports, and replaces an earlier
+copy only once the new one is whole."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from analysis.export import main as export
+from analysis.synthetic import make_sweep, paper_like
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def sweep(root: Path, name: str = "X") -> Path:
+    return make_sweep(root, name, paper_like(methods=("her", "cher"), seeds=range(2)), epochs=3)
+
+
+def snapshot(folder: Path) -> dict[str, bytes]:
+    return {str(f.relative_to(folder)): f.read_bytes() for f in sorted(folder.rglob("*")) if f.is_file()}
+
+
+def test_the_reported_case_exporting_a_sweep_into_its_own_folder_keeps_it(tmp_path):
+    src = sweep(tmp_path)
+    before = snapshot(src)
+    assert len(before) > 10
+    r = subprocess.run([sys.executable, "-m", "analysis.export", str(src), "--to", str(tmp_path)],
+                       cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2, r.stderr
+    err = r.stderr.strip()
+    assert "\n" not in err and err.startswith(f"error: --to {tmp_path}: ") and "is the sweep" in err, err
+    assert snapshot(src) == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["X"]  # no temporary folder left either
+
+
+@pytest.mark.parametrize("case", ["to-the-source", "to-inside-the-source", "copy-holds-the-source",
+                                  "through-a-symlink", "two-sweeps-one-name", "copy-is-another-source"])
+def test_destinations_that_would_delete_or_write_into_a_source_are_refused(tmp_path, capsys, case):
+    if case == "copy-holds-the-source":  # DIR/X/X exported to DIR: its copy DIR/X is the folder holding it
+        sources = [sweep(tmp_path / "X")]
+        to = tmp_path
+    else:
+        sources = [sweep(tmp_path / "a")]
+        to = {"to-the-source": sources[0], "to-inside-the-source": sources[0] / "copies",
+              "through-a-symlink": tmp_path / "link", "two-sweeps-one-name": tmp_path / "out",
+              "copy-is-another-source": tmp_path / "b"}[case]
+        if case == "through-a-symlink":
+            to.symlink_to(tmp_path / "a")
+        if case in ("two-sweeps-one-name", "copy-is-another-source"):
+            sources.append(sweep(tmp_path / "b"))
+    before = {s: snapshot(s) for s in sources}
+    assert export([*map(str, sources), "--to", str(to)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and err.startswith(f"error: --to {to}: "), err
+    assert {s: snapshot(s) for s in sources} == before
+    assert not (tmp_path / "out").exists() and not (sources[0] / "copies").exists()
+
+
+def test_a_failure_midway_leaves_the_earlier_copy_as_it_was(tmp_path, capsys):
+    src = sweep(tmp_path / "runs")
+    out = tmp_path / "data"
+    assert export([str(src), "--to", str(out)]) == 0
+    first = snapshot(out / "X")
+    assert "sweep.json" in first and len(first) > 5
+    trials = sorted(p for p in src.iterdir() if (p / "curves.csv").exists())
+    # A stale trial of the earlier copy does not survive a successful export ...
+    (out / "X" / "stale_trial").mkdir()
+    (out / "X" / "stale_trial" / "curves.csv").write_text("epoch\n1\n")
+    assert export([str(src), "--to", str(out)]) == 0
+    assert snapshot(out / "X") == first
+    # ... and an export that fails midway (a trial's error.txt that cannot be copied) changes nothing.
+    (trials[-1] / "error.txt").mkdir()
+    assert export([str(src), "--to", str(out)]) == 1
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    assert err.startswith(f"error: exporting {src}: ") and "left as it was" in err, err
+    assert snapshot(out / "X") == first
+    assert sorted(p.name for p in out.iterdir()) == ["X"]
