@@ -42,7 +42,8 @@ def check_destinations(sources: list[Path], dest_root: Path) -> None:
     resolved = [s.resolve() for s in sources]
     for src in resolved:
         if _within(root, src):
-            raise ExportError(f"--to {dest_root}: is or lies inside the sweep {src} being exported; allowed: a folder outside it")
+            raise ExportError(f"--to {dest_root}: is or lies inside the sweep {src} being exported; "
+                              "allowed: a folder outside it")
     seen: dict[str, Path] = {}
     for src in resolved:
         dest = root / src.name
