@@ -144,7 +144,8 @@ class NotASweepFolder(FolderRefused):
 
 
 # Tune's experiment-level files; a trial folder is one with Tune's params.json in it.
-_TUNE_STATE = ("tuner.pkl", "experiment_state", "basic-variant-state", "search_gen_state", "searcher-state")
+_TUNE_STATE = ("tuner.pkl", "trainable.pkl", "experiment_state", "basic-variant-state", "search_gen_state",
+               "searcher-state")
 
 
 def _listing(exp: str) -> list | None:
