@@ -103,7 +103,8 @@ def _copy(src: Path, out_root: Path, snapshots: bool) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m analysis.export", description=__doc__.splitlines()[0])
+    p = argparse.ArgumentParser(prog="python -m analysis.export", description=__doc__.splitlines()[0],
+                                allow_abbrev=False)
     p.add_argument("sweeps", nargs="+", help="Tune experiment folders (results/<sweep>), or a storage folder of them")
     p.add_argument("--to", required=True, help="folder to copy into (each sweep lands in <to>/<sweep>)")
     p.add_argument("--snapshots", action="store_true", help="also copy CHER's selection snapshots (.npz)")

@@ -41,7 +41,7 @@ def fixed_power(cher: np.ndarray, her: np.ndarray, n: int, plans: int, rng: np.r
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0], allow_abbrev=False)
     p.add_argument("--plans", type=int, default=4000)
     p.add_argument("--seed", type=int, default=0)
     a = p.parse_args(argv)

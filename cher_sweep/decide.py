@@ -520,7 +520,8 @@ def decision_markdown(plan: Plan, state: dict[str, Any]) -> str:
 
 
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python -m cher_sweep.decide", description=__doc__.splitlines()[0])
+    p = argparse.ArgumentParser(prog="python -m cher_sweep.decide", description=__doc__.splitlines()[0],
+                                allow_abbrev=False)
     p.add_argument("plan", help="a plan file, e.g. reports/plans/fig3_handreach.yaml")
     p.add_argument("--storage", default="results", help="Tune results root (default ./results); look k of "
                    "plan P trains under <storage>/P/look<k>/")

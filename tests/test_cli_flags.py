@@ -12,11 +12,8 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-# analysis/export.py: issue 19's items 1-4 are changed there on another branch, which sets
-# allow_abbrev=False; drop this entry once both are merged.
-PENDING = {"analysis/export.py"}
 CLIS = sorted(str(p.relative_to(ROOT)) for d in ("cher_sweep", "analysis", "bench") for p in (ROOT / d).rglob("*.py")
-              if "ArgumentParser(" in p.read_text() and str(p.relative_to(ROOT)) not in PENDING)
+              if "ArgumentParser(" in p.read_text())
 
 
 class _Parsed(Exception):
@@ -64,6 +61,8 @@ def test_cli_refuses_an_abbreviated_flag(path, monkeypatch):
     # Positionals get a stand-in value, so that only the flag can make the parse fail.
     positionals = [str(a.choices[0]) if a.choices else "x" for a in parser._actions
                    if not a.option_strings and a.nargs not in ("?", "*")]
+    # So do required flags (`export --to`), given whole.
+    required = [s for a in parser._actions if a.option_strings and a.required for s in (a.option_strings[0], "x")]
     assert not parser.allow_abbrev
-    _ns, extra = parser.parse_known_args([*positionals, abbrev])
+    _ns, extra = parser.parse_known_args([*positionals, *required, abbrev])
     assert extra == [abbrev], f"{path}: {abbrev} was taken as a flag"
