@@ -12,7 +12,8 @@ __all__ = ["AnalysisError", "Results", "Sweep", "comparison_markdown", "load_swe
 
 def comparison_markdown(paths, metric: str = "test/success_rate") -> str:
     """The main comparison table(s) of the given sweep folders as Markdown, plus warnings and the
-    decisions (each configuration against its references, as in stats.md); for ``cher_sweep.run`` to print at the end of a sweep. Raises AnalysisError."""
+    decisions (each configuration against its references, as in stats.md); for ``cher_sweep.run`` to
+    print at the end of a sweep. Raises AnalysisError."""
     from . import report, tables  # noqa: PLC0415 (lazy: keeps `import analysis` light)
 
     parts = []

@@ -37,6 +37,7 @@ import numpy as np
 import pandas as pd
 
 from cher_sweep import metrics as M
+from cher_sweep.config import METHOD_SECTIONS, flatten
 from cher_sweep.uri import redact
 
 PROVENANCE_COLUMNS = M.PROVENANCE_COLUMNS
@@ -57,7 +58,6 @@ _CONFIG_KEYS_COVERED = {
 }
 
 
-_METHOD_SECTIONS = ("cher", "herebp")  # train-config sections that only their method reads
 
 
 @dataclass(frozen=True)
@@ -283,32 +283,10 @@ def _read_curve_files(files: list[tuple[str, str]]) -> pd.DataFrame:
     return pd.concat(frames, ignore_index=True, sort=False)
 
 
-def _flatten(d: dict[str, Any], prefix: str = "") -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for k, v in d.items():
-        key = f"{prefix}{k}"
-        if isinstance(v, dict):
-            out.update(_flatten(v, key + "."))
-        else:
-            out[key] = tuple(v) if isinstance(v, list) else v
-    return out
-
-
-def _inf_back(obj: Any) -> Any:
-    """Our JSON files write ±inf (λ = ∞) as the strings "inf" / "-inf" so strict readers accept them."""
-    if isinstance(obj, str) and obj in ("inf", "-inf"):
-        return float(obj)
-    if isinstance(obj, dict):
-        return {k: _inf_back(v) for k, v in obj.items()}
-    if isinstance(obj, list):
-        return [_inf_back(v) for v in obj]
-    return obj
-
-
 def _read_json(path: Path) -> dict[str, Any]:
     try:
         with open(path) as f:
-            d = _inf_back(json.load(f))
+            d = M.from_strict(json.load(f))
         return d if isinstance(d, dict) else {}
     except (OSError, ValueError):
         return {}
@@ -320,15 +298,16 @@ def _read_provenance(path: Path) -> dict[str, Any]:
     whole (write, then rename), so a running sweep never shows a half-written one."""
     try:
         with open(path) as f:
-            d = _inf_back(json.load(f))
+            d = M.from_strict(json.load(f))
     except (OSError, UnicodeDecodeError) as e:
         raise AnalysisError(f"{path}: cannot read it ({e.__class__.__name__}: {e})") from None
     except ValueError as e:
         raise AnalysisError(f"{path}: not valid JSON ({e}); it records the trial's configuration, so its "
                             f"runs cannot be analysed without it (restore it from the sweep's storage)") from None
     if not isinstance(d, dict) or not isinstance(d.get("train_configs"), dict):
+        keys = "" if not isinstance(d, dict) else " with keys " + ", ".join(sorted(d)[:6])
         raise AnalysisError(f"{path}: not a provenance record (expected a JSON object with a train_configs object, "
-                            f"got {type(d).__name__}{'' if not isinstance(d, dict) else ' with keys ' + ', '.join(sorted(d)[:6])})")
+                            f"got {type(d).__name__}{keys})")
     return d
 
 
@@ -520,8 +499,9 @@ def _extra_config_columns(sweeps: list[Sweep], df: pd.DataFrame) -> pd.DataFrame
                         continue
                     method = cfg.get("method")
                     # Another method's section (cher.* for a HER run) changes nothing about the run.
-                    flat = {k: v for k, v in _flatten(cfg).items() if k not in _CONFIG_KEYS_COVERED
-                            and not any(k.startswith(f"{m}.") for m in _METHOD_SECTIONS if m != method)}
+                    flat = {k: tuple(v) if isinstance(v, list) else v for k, v in flatten(cfg).items()
+                            if k not in _CONFIG_KEYS_COVERED
+                            and not any(k.startswith(f"{m}.") for m in METHOD_SECTIONS if m != method)}
                     rows.append(({"trial_dir": tdir, "seed": seed_i}, flat))
     if not rows:
         return None

@@ -386,8 +386,8 @@ def pair_statistics(x: np.ndarray, y: np.ndarray, rng: np.random.Generator, n_re
     X's and Y's seeds resampled independently) with the CI ends' Monte-Carlo error, and the two-sided
     exact / permutation Mann–Whitney p (``mann_whitney_exact_p``). Pure: every draw comes from ``rng``.
 
-    With one seed in an arm the CI is [0, 1]. Where the bootstrap distribution is a single value (all of X above all of Y, or every value equal)
-    the CI is that value, with no Monte-Carlo error.
+    With one seed in an arm the CI is [0, 1]. Where the bootstrap distribution is a single value (all of X
+    above all of Y, or every value equal) the CI is that value, with no Monte-Carlo error.
     """
     x, y = np.asarray(x, float).ravel(), np.asarray(y, float).ravel()
     if not x.size or not y.size:

@@ -107,7 +107,7 @@ def make_sweep(root: str | Path, name: str, trials: Sequence[TrialSpec], *, epoc
             cfg = {"env": t.env, "method": t.method, "seed": s, "scale": scale, "workers": t.workers, "epochs": epochs,
                    "cher": ch, **t.extra}
             cfgs[str(s)] = cfg
-            # Like cher_sweep.trainable: a hash of the config without its seed, the same for every seed.
+            # Like cher_sweep.sweep.trainable: a hash of the config without its seed, the same for every seed.
             gid = hashlib.sha1(json.dumps({k: v for k, v in cfg.items() if k != "seed"}, sort_keys=True,
                                           default=str).encode()).hexdigest()[:12]
             done = t.epochs_done if not isinstance(t.epochs_done, dict) else t.epochs_done.get(s)

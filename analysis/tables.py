@@ -17,6 +17,7 @@ best configuration per env (highest final median; ties all marked) is bold in Ma
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import zlib
 from dataclasses import dataclass, field
@@ -28,6 +29,7 @@ import numpy as np
 import pandas as pd
 
 from cher_sweep import metrics as M
+from cher_sweep.config import CherConfig
 
 from . import stats
 
@@ -185,7 +187,8 @@ def config_curves(df: pd.DataFrame, metric: str = M.TEST_SUCCESS,
         n_common = int(np.argmin(common)) if not common.all() else len(common)
         epochs = np.asarray(wide.columns[:n_common], dtype=int)
         last = g.groupby(["trial_dir", "seed"])[M.EPOCH].max().reindex(wide.index)
-        planned = int(pd.to_numeric(g["epochs_planned"], errors="coerce").max()) if g["epochs_planned"].notna().any() else int(last.max())
+        planned = (int(pd.to_numeric(g["epochs_planned"], errors="coerce").max()) if g["epochs_planned"].notna().any()
+                   else int(last.max()))
         met = g[M.TEST_MET_AT_RESET] if M.TEST_MET_AT_RESET in g.columns else pd.Series(dtype=float)
         floor = float(met.mean()) if met.notna().any() else math.nan
         out.append(ConfigCurve(key=key, label="", factors={}, epochs=epochs, runs=vals[:, :n_common],
@@ -199,16 +202,10 @@ def config_curves(df: pd.DataFrame, metric: str = M.TEST_SUCCESS,
     return out
 
 
-# The default CHER, cher_sweep.config.CherConfig() less η (derived from the budget; not imported:
-# analysis stays light; tests/test_analysis_labels.py checks they agree). A configuration is named by the
-# factors where it departs from it, so the base CHER reads "CHER" in every sweep.
-CHER_DEFAULTS: Mapping[str, Any] = MappingProxyType({
-    "variant": "authors", "candidates": 128, "selected": 64, "m": 3, "lambda0": 1.0, "eta_form": "per_epoch",
-    "lambda_growth_per_epoch": math.exp(2049 * math.log1p(1e-4)),  # the authors' η at 2 050 calls per epoch
-    "lambda_schedule": "per_call_epoch_reset", "fixed_lambda": 1.0, "graph_k": 1, "self_similarity": False,
-    "proximity": "distance_penalty", "proximity_bandwidth": "graph", "relabel_all": False, "coverage_quirk": True,
-    "goal_slice": "auto", "select_normalizer": True,
-})
+# The default CHER, cher_sweep.config.CherConfig() less η (derived from the budget). A configuration is
+# named by the factors where it departs from it, so the base CHER reads "CHER" in every sweep.
+CHER_DEFAULTS: Mapping[str, Any] = MappingProxyType(
+    {f.name: f.default for f in dataclasses.fields(CherConfig) if f.name != "eta"})
 
 
 def _cher_defaults() -> dict[str, Any]:
@@ -536,7 +533,6 @@ def _at_cher_default(c: ConfigCurve) -> bool:
     """Is this CHER configuration the authors' default (``cher_sweep.config.CherConfig()``) in every factor
     that varies? Not applicable (—) counts as default; η is left out: under the per-epoch form it follows
     from λ's growth and the budget, so it is the default wherever the growth is."""
-    from cher_sweep.config import CherConfig
 
     default = CherConfig()
     for f, v in c.factors.items():
@@ -815,7 +811,8 @@ def stats_markdown(iqm: pd.DataFrame, comps: pd.DataFrame) -> str:
     if len(comps):
         lines += ["| env | X | Y | P(X > Y) (95 % CI) | Mann–Whitney p | separated |", "|---|---|---|---|---|---|"]
         for r in comps.itertuples(index=False):
-            p = DASH if r.mann_whitney_p is None or (isinstance(r.mann_whitney_p, float) and math.isnan(r.mann_whitney_p)) else f"{r.mann_whitney_p:.3f}"
+            mw = r.mann_whitney_p
+            p = DASH if mw is None or (isinstance(mw, float) and math.isnan(mw)) else f"{mw:.3f}"
             lines.append(f"| {r.env} | {r.x} | {r.y} | {r.p_improve:.2f} ({r.lo:.2f}–{r.hi:.2f}) | {p} | "
                          f"{'yes' if r.separated else 'no'} |")
         lines.append("")

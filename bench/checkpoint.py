@@ -3,7 +3,7 @@
 A real paper-scale HandManipulatePenRotate learner (20 virtual workers; obs 61, goal 7, act 20,
 T = 100; its networks, optimisers, normalisers and generators), whose replay buffers get each epoch
 what a paper epoch stores (2 rollouts × 50 cycles per worker: 2,000 episodes, 76.5 MB) as synthetic
-episodes through ReplayBuffers.store. One checkpoint per epoch through cher_sweep.checkpoints onto
+episodes through ReplayBuffers.store. One checkpoint per epoch through cher_sweep.sweep.checkpoints onto
 the local disk, the folders Tune's num_to_keep=2 would delete deleted. Per epoch it prints the
 bytes written (new chunks + the checkpoint folder), the new data, their ratio and what a
 whole-buffer checkpoint would write (the live buffer + the same state, computed); then the time to
@@ -31,9 +31,9 @@ import pyarrow.fs as pafs
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from cher_sweep import checkpoints as C  # noqa: E402
+from cher_sweep.sweep import checkpoints as C  # noqa: E402
 from cher_sweep.config import TrainConfig  # noqa: E402
-from cher_sweep.train import Learner  # noqa: E402
+from cher_sweep.learner.train import Learner  # noqa: E402
 
 ROLLOUTS, CYCLES = 2, 50
 

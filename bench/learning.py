@@ -15,7 +15,7 @@ import yaml
 
 from cher_sweep import metrics as M
 from cher_sweep.config import TrainConfig, unflatten
-from cher_sweep.train import run_training
+from cher_sweep.learner.train import run_training
 
 
 def main() -> None:

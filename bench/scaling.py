@@ -33,7 +33,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def _trial(cfg_dict: dict, barrier, out) -> None:
     from cher_sweep.config import TrainConfig
-    from cher_sweep.train import Learner, train_epoch
+    from cher_sweep.learner.train import Learner, train_epoch
 
     learner = Learner(TrainConfig.from_dict(cfg_dict))
     barrier.wait()

@@ -6,7 +6,7 @@ Side by side in one run, for |B| ∈ {128, 1024, 8192} with k = |B|/2, m = 3, wo
   (a) ``bench/selection_loops.authors_loop_select``: the reference's structure (kd-tree
       1-NN graph, full-scan ``fa`` over numpy arrays, a numpy norm per evaluation),
       one worker after another; "(a) lists" is the same loop over Python lists;
-  (b) ``cher_sweep.selection.cher.cher_select``: all workers in one call, graph included.
+  (b) ``cher_sweep.learner.selection.cher.cher_select``: all workers in one call, graph included.
 Both consume the same uniforms and their selections are checked to be identical.
 Times are medians; (a) at 1024 runs few repetitions and is skipped at 8192 (minutes).
 The paper variant's kernel (K = ⌈log2 |B|⌉ with self-similarity, RBF proximity,
@@ -28,7 +28,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from selection_loops import authors_loop_select  # noqa: E402
 
-from cher_sweep.selection.cher import cher_select, greedy_uniforms  # noqa: E402
+from cher_sweep.learner.selection.cher import cher_select, greedy_uniforms  # noqa: E402
 
 
 def candidates(rng: np.random.Generator, W: int, C: int):

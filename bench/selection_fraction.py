@@ -22,8 +22,8 @@ import numpy as np
 
 from cher_sweep import metrics as M
 from cher_sweep.config import TrainConfig, unflatten
-from cher_sweep.selection.cher import cher_select, greedy_uniforms
-from cher_sweep.train import run_training
+from cher_sweep.learner.selection.cher import cher_select, greedy_uniforms
+from cher_sweep.learner.train import run_training
 
 
 def main() -> None:

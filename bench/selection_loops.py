@@ -1,4 +1,4 @@
-"""Plain-Python loop versions of CHER selection and HEREBP energy, straight from ALGORITHM.md.
+"""Plain-Python loop versions of CHER selection and HEREBP energy, straight from docs/algorithm.md.
 
 They are the test oracles (tests/test_selection_*.py import this module) and the
 "as the authors coded it" side of bench/selection.py: loops over candidates and
@@ -6,7 +6,7 @@ graph nodes, one worker at a time, like the reference's ``fa``/``lazier_greedy_f
 Never imported by the package.
 
 Randomness: the greedy consumes the same uniforms as the kernel
-(``cher_sweep.selection.cher.greedy_uniforms``), one row of m per random step, turned
+(``cher_sweep.learner.selection.cher.greedy_uniforms``), one row of m per random step, turned
 into positions of the remaining list by the same rule, written here as a loop.
 """
 

@@ -28,9 +28,9 @@ import mujoco
 import numpy as np
 
 from cher_sweep.config import PAPER_ENVS, TrainConfig
-from cher_sweep.envs import make_env
-from cher_sweep.stepping import GymnasiumStepper, MujocoStepper
-from cher_sweep.train import Learner
+from cher_sweep.learner.envs import make_env
+from cher_sweep.learner.stepping import GymnasiumStepper, MujocoStepper
+from cher_sweep.learner.train import Learner
 
 
 def per_step_us(env_id: str, n_steps: int, repeats: int) -> tuple[float, float, float]:

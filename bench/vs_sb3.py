@@ -29,7 +29,7 @@ def _cfg(epochs: int, seed: int):
 
 
 def ours(epochs: int, seed: int) -> float:
-    from cher_sweep.train import Learner, train_epoch
+    from cher_sweep.learner.train import Learner, train_epoch
     learner = Learner(_cfg(epochs, seed))
     t0 = time.perf_counter()
     h = [train_epoch(learner) for _ in range(epochs)]
@@ -69,8 +69,8 @@ def env_alone(epochs: int) -> float:
     import numpy as np
 
     from cher_sweep.config import TrainConfig
-    from cher_sweep.envs import make_env
-    from cher_sweep.stepping import make_stepper
+    from cher_sweep.learner.envs import make_env
+    from cher_sweep.learner.stepping import make_stepper
     envs = [make_env("FetchReach-v4") for _ in range(2)]
     for j, e in enumerate(envs):
         e.reset(seed=j)
@@ -87,7 +87,7 @@ def env_alone(epochs: int) -> float:
 
 def updates_alone(epochs: int) -> float:
     """Our epochs × 10 × 40 gradient updates at batch 64 on one pre-sampled batch."""
-    from cher_sweep.train import Learner
+    from cher_sweep.learner.train import Learner
     L = Learner(_cfg(1, 0))
     L.run_epoch()  # fills the buffer
     c = L.cfg

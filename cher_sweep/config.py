@@ -2,7 +2,7 @@
 
 A run's configuration is built in layers, lowest first:
 
-1. the dataclass defaults below (ALGORITHM.md A1, B1, C5: the authors' code);
+1. the dataclass defaults below (docs/algorithm.md A1, B1, C5: the authors' code);
 2. the env preset (``ENV_PRESETS``): λ0 = 0 for Block, the rotation slice, ...;
 3. the scale preset (``SCALE_PRESETS`` × env family): budgets only
    (epochs, cycles, batches, workers, test rollouts, buffer);
@@ -34,9 +34,12 @@ ProximityBandwidth = Literal["graph", "to_desired"]
 GoalSlice = Literal["auto", "full", "rotation"]
 RankMethod = Literal["none", "min", "dense", "average"]
 ReplayStrategy = Literal["future", "none"]
-# How envs are stepped: gymnasium-robotics' own step(), or cher_sweep.stepping driving its
+# How envs are stepped: gymnasium-robotics' own step(), or cher_sweep.learner.stepping driving its
 # MuJoCo model/data directly (bit-identical, faster); both use gymnasium's reset().
 EnvBackend = Literal["mujoco", "gymnasium"]
+
+# A train-config section that only its method reads: another method's copy changes nothing about a run.
+METHOD_SECTIONS = ("cher", "herebp")
 
 PAPER_ENVS = (
     "FetchReach-v4",
@@ -110,7 +113,7 @@ class ConfigError(ValueError):
 
 @dataclass(frozen=True)
 class DDPGConfig:
-    """ALGORITHM.md A1–A3."""
+    """docs/algorithm.md A1–A3."""
 
     hidden: int = 256
     layers: int = 3
@@ -146,7 +149,7 @@ AUTHORS_LAMBDA_GROWTH_PER_EPOCH = math.exp((PAPER_SAMPLER_CALLS_PER_EPOCH - 1) *
 
 @dataclass(frozen=True)
 class CherConfig:
-    """ALGORITHM.md B. ``variant`` only sets the defaults of the other keys."""
+    """docs/algorithm.md B. ``variant`` only sets the defaults of the other keys."""
 
     variant: CherVariant = "authors"
     candidates: int = 128
@@ -157,9 +160,10 @@ class CherConfig:
     # per-epoch reset: from its first sampler call to its last; without: from one epoch to the next),
     # and the per-update factor η follows from the budget (``lambda_steps_per_epoch``), so every scale
     # preset keeps the paper scale's λ trajectory per epoch; the default growth is the authors' η = 1e-4
-    # at the paper's 2 050 calls per epoch (at paper scale η resolves to 1e-4). per_call: η is given as is (the authors' form; the trajectory
-    # then shrinks with the budget: ×1.04 per epoch at 10 cycles). After resolution both fields hold
-    # the run's values, the given one and the derived one, and both are recorded with every result.
+    # at the paper's 2 050 calls per epoch (at paper scale η resolves to 1e-4). per_call: η is given as is
+    # (the authors' form; the trajectory then shrinks with the budget: ×1.04 per epoch at 10 cycles).
+    # After resolution both fields hold the run's values, the given one and the derived one, and both
+    # are recorded with every result.
     eta_form: EtaForm = "per_epoch"
     eta: float = AUTHORS_ETA
     lambda_growth_per_epoch: float = AUTHORS_LAMBDA_GROWTH_PER_EPOCH
@@ -214,7 +218,7 @@ CHER_VARIANT_DEFAULTS: dict[str, dict[str, Any]] = {
 
 @dataclass(frozen=True)
 class HerebpConfig:
-    """ALGORITHM.md C (defaults of the CHER copy, C5)."""
+    """docs/algorithm.md C (defaults of the CHER copy, C5)."""
 
     temperature: float = 1.0
     rank_method: RankMethod = "none"
@@ -255,7 +259,7 @@ class TrainConfig:
     # relabelling (A8)
     replay_strategy: ReplayStrategy = "future"
     replay_k: int = 4
-    # Reproduce gymnasium-robotics' (and gym 0.12's) wrong batched Pen reward (ALGORITHM.md D).
+    # Reproduce gymnasium-robotics' (and gym 0.12's) wrong batched Pen reward (docs/algorithm.md D).
     legacy_pen_reward: bool = False
     # Epochs (1-based, like the reported ``epoch``) at which a selection snapshot is saved.
     snapshot_epochs: tuple[int, ...] = ()

@@ -4,6 +4,11 @@ One flat dict per epoch; keys are these constants. Tune writes them to progress.
 and result.json verbatim, so analysis can rely on the same spelling.
 """
 
+import json
+import math
+from typing import Any, Mapping
+
+
 EPOCH = "epoch"
 TEST_SUCCESS = "test/success_rate"  # the paper's metric: final-step success of the test episodes
 # Running AUC: the mean of test/success_rate over the epochs so far (1.0 = success 1.0 from epoch 1).
@@ -53,6 +58,41 @@ CHER_VARIANT = "cher_variant"
 PRINT_COLUMNS = (EPOCH, TEST_SUCCESS, TRAIN_SUCCESS, ENV_STEPS, GRAD_STEPS, TIME_S, STEPS_PER_S)
 
 # The provenance columns that open every curves.csv row, in this order: the contract between
-# cher_sweep.trainable (which writes them) and analysis.load (which reads them).
+# cher_sweep.sweep.trainable (which writes them) and analysis.load (which reads them).
 PROVENANCE_COLUMNS = ("sweep", "trial_id", "group_id", "env", "method", "cher_variant", "lambda0", "eta",
                       "fixed_lambda", "lambda_schedule", "seed", "scale", "workers", "epochs_planned")
+
+
+# --------------------------------------------------------------------------------------
+# strict JSON: λ = ∞ (cher.fixed_lambda: inf) is a legal value, and JSON has no spelling for it
+
+
+def strict(obj: Any) -> Any:
+    """±inf → the strings "inf" / "-inf" (TrainConfig.from_dict and from_strict read them back), NaN → null,
+    recursively, so that jq and JavaScript accept the file."""
+    if isinstance(obj, float):
+        if math.isnan(obj):
+            return None
+        if math.isinf(obj):
+            return "inf" if obj > 0 else "-inf"
+        return obj
+    if isinstance(obj, Mapping):
+        return {k: strict(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [strict(v) for v in obj]
+    return obj
+
+
+def from_strict(obj: Any) -> Any:
+    """The inverse of ``strict`` for ±inf: "inf" / "-inf" strings → floats, recursively."""
+    if isinstance(obj, str) and obj in ("inf", "-inf"):
+        return float(obj)
+    if isinstance(obj, Mapping):
+        return {k: from_strict(v) for k, v in obj.items()}
+    if isinstance(obj, list):
+        return [from_strict(v) for v in obj]
+    return obj
+
+
+def to_json(obj: Any, **kw) -> str:
+    return json.dumps(strict(obj), allow_nan=False, default=str, **kw)

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from cher_sweep.spec import load_spec
+from cher_sweep.sweep.spec import load_spec
 
 ROOT = Path(__file__).resolve().parents[1]
 ABLATIONS = ["lambda0", "fixed_lambda", "eta", "fetchreach_lambda0", "fetchreach_fixed_lambda", "fetchreach_eta"]

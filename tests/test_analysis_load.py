@@ -5,7 +5,6 @@ import subprocess
 import sys
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
 import pytest
 
@@ -179,8 +178,9 @@ def test_cli_subprocess_error_has_no_traceback(tmp_path):
 
 
 def test_analysis_never_imports_torch_or_ray(tmp_path):
+    """Nor the learner or the sweep layer: only cher_sweep's stdlib contract (config, metrics, uri)."""
     code = ("import sys, analysis.load, analysis.stats, analysis.tables, analysis.plots, analysis.report, "
-            "analysis.__main__; bad = [m for m in ('torch', 'ray', 'cher_sweep.config', 'cher_sweep.train') "
-            "if m in sys.modules]; print(bad); sys.exit(1 if bad else 0)")
+            "analysis.claims, analysis.__main__; bad = [m for m in sys.modules if m.split('.')[0] in ('torch', 'ray') "
+            "or m.startswith(('cher_sweep.learner', 'cher_sweep.sweep'))]; print(bad); sys.exit(1 if bad else 0)")
     r = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=60)
     assert r.returncode == 0, r.stdout + r.stderr

@@ -1,7 +1,5 @@
 """Tables, figures, the report and the CLI, on synthetic sweeps written to tmp_path."""
 
-import math
-from pathlib import Path
 
 import matplotlib.pyplot as plt
 import numpy as np

@@ -1,7 +1,7 @@
 """A CI-made smoke sweep folder loaded end to end: cher_sweep.run writes it, analysis reads it.
 
 Marked ray and slow (it runs a real, seconds-long sweep on a local Ray). Skipped until the sweep
-layer (cher_sweep/run.py, search_spaces/smoke.yaml) is in the tree.
+layer (cher_sweep/sweep/run.py, search_spaces/smoke.yaml) is in the tree.
 """
 
 import os
@@ -20,7 +20,7 @@ pytestmark = [pytest.mark.ray, pytest.mark.slow]
 @pytest.mark.timeout(300)
 def test_smoke_sweep_loads_end_to_end(tmp_path, capsys):
     if not SPEC.exists() or not (ROOT / "cher_sweep" / "run.py").exists():
-        pytest.skip("sweep layer not landed yet (cher_sweep/run.py, search_spaces/smoke.yaml)")
+        pytest.skip("sweep layer not landed yet (cher_sweep/sweep/run.py, search_spaces/smoke.yaml)")
     storage = tmp_path / "results"
     env = dict(os.environ, RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER="0")
     r = subprocess.run([sys.executable, "-m", "cher_sweep.run", str(SPEC), "--scale", "smoke", "--storage", str(storage)],

@@ -1,4 +1,4 @@
-"""Incremental checkpoints (cher_sweep.checkpoints), without Ray: a chain of chunks restores bit for
+"""Incremental checkpoints (cher_sweep.sweep.checkpoints), without Ray: a chain of chunks restores bit for
 bit, in the filling and the random-overwrite regime, across a compaction and after old checkpoint
 folders are deleted the way Tune's num_to_keep deletes them; each save writes only what is new."""
 
@@ -13,12 +13,12 @@ import pyarrow.fs as pafs
 import pytest
 import torch
 
-from cher_sweep import checkpoints as C
+from cher_sweep.sweep import checkpoints as C
 from cher_sweep import metrics as M
 from cher_sweep.config import TrainConfig
-from cher_sweep.replay import ReplayBuffers
-from cher_sweep.train import Learner, run_training, train_epoch
-from conftest import TIMING, assert_same, untimed  # noqa: E402
+from cher_sweep.learner.replay import ReplayBuffers
+from cher_sweep.learner.train import Learner, run_training, train_epoch
+from conftest import assert_same, untimed  # noqa: E402
 
 DIMS = {"o": 2, "ag": 3, "g": 3, "u": 1}
 

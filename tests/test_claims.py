@@ -47,10 +47,10 @@ def test_an_outcome_within_its_monte_carlo_error_of_a_line_is_borderline():
 
 
 def test_three_valued_combination():
-    H, F, O = C.HOLDS, C.FAILS, C.OPEN
-    assert C.combine("all", [H, H]) == H and C.combine("all", [H, O]) == O and C.combine("all", [O, F]) == F
-    assert C.combine("any", [O, H]) == H and C.combine("any", [F, O]) == O and C.combine("any", [F, F]) == F
-    assert C.combine("all", []) == O
+    H, F, U = C.HOLDS, C.FAILS, C.OPEN
+    assert C.combine("all", [H, H]) == H and C.combine("all", [H, U]) == U and C.combine("all", [U, F]) == F
+    assert C.combine("any", [U, H]) == H and C.combine("any", [F, U]) == U and C.combine("any", [F, F]) == F
+    assert C.combine("all", []) == U
 
 
 def test_fig5s_rule_is_the_spread_and_some_curriculum_check():

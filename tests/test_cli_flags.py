@@ -49,7 +49,7 @@ def _abbreviation(parser: argparse.ArgumentParser) -> str:
 
 
 def test_every_cli_is_found():
-    assert {"cher_sweep/run.py", "cher_sweep/train.py", "cher_sweep/floor.py", "analysis/__main__.py",
+    assert {"cher_sweep/sweep/run.py", "cher_sweep/learner/train.py", "cher_sweep/learner/floor.py", "analysis/__main__.py",
             "analysis/claims.py", "bench/throughput.py"} <= set(CLIS)
 
 

@@ -8,10 +8,10 @@ import math
 import numpy as np
 import pytest
 
-from cher_sweep.ddpg import exploration_actions
-from cher_sweep.replay import ReplayBuffers
-from cher_sweep.selection import Selector
-from cher_sweep.selection import cher as ch
+from cher_sweep.learner.ddpg import exploration_actions
+from cher_sweep.learner.replay import ReplayBuffers
+from cher_sweep.learner.selection import Selector
+from cher_sweep.learner.selection import cher as ch
 
 
 # ---- exploration (A6) -------------------------------------------------------------------
@@ -120,8 +120,8 @@ def lifted(heights, T=4):
                                            ("average", [0, 1.5, 1.5, 3]), ("none", None)])
 def test_herebp_scores_rank_ties_by_the_configured_method(method, ranks):
     from cher_sweep.config import HerebpConfig
-    from cher_sweep.selection import HerebpSelector
-    from cher_sweep.selection.energy import trajectory_energy
+    from cher_sweep.learner.selection import HerebpSelector
+    from cher_sweep.learner.selection.energy import trajectory_energy
 
     sel = HerebpSelector(HerebpConfig(rank_method=method, temperature=0.49), rotational=False)
     ag = lifted([0.0, 0.1, 0.1, 0.2])
@@ -134,7 +134,7 @@ def test_herebp_scores_rank_ties_by_the_configured_method(method, ranks):
 
 def test_herebp_refuses_to_sample_episodes_it_has_not_seen():
     from cher_sweep.config import HerebpConfig
-    from cher_sweep.selection import HerebpSelector
+    from cher_sweep.learner.selection import HerebpSelector
 
     sel = HerebpSelector(HerebpConfig(), rotational=False)
     sel.on_store(np.array([[0, 1]] * 3), np.concatenate([lifted([0.1, 0.2])] * 3))  # 3 workers, 2 slots
@@ -154,7 +154,7 @@ def test_ddpg_update_reports_the_losses_and_q_of_the_pre_update_nets():
     import torch
 
     from cher_sweep.config import DDPGConfig
-    from cher_sweep.ddpg import DDPG, td_target
+    from cher_sweep.learner.ddpg import DDPG, td_target
 
     rng = np.random.default_rng(4)
     a = DDPG(5, 3, 2, DDPGConfig(action_l2=0.5), gamma=0.9, gen=torch.Generator().manual_seed(0))
@@ -181,7 +181,7 @@ def test_ddpg_update_reports_the_losses_and_q_of_the_pre_update_nets():
 # ---- normaliser defaults (A1: norm_eps 0.01, norm_clip 5) -------------------------------
 
 def test_normalizer_defaults_are_the_papers():
-    from cher_sweep.normalizer import Normalizer
+    from cher_sweep.learner.normalizer import Normalizer
 
     n = Normalizer(2)
     n.update(np.zeros((10, 2)))  # zero variance: σ is the eps floor
@@ -191,7 +191,7 @@ def test_normalizer_defaults_are_the_papers():
 
 def test_normalizer_keeps_float32_totals():
     """A5: float32 running totals (as the reference's); the state a checkpoint stores is float32 too."""
-    from cher_sweep.normalizer import Normalizer
+    from cher_sweep.learner.normalizer import Normalizer
 
     n = Normalizer(3)
     n.update(np.random.default_rng(0).normal(size=(40, 3)))  # float64 input
@@ -232,7 +232,7 @@ def test_normaliser_sample_size_follows_the_selector():
     """B2: CHER authors send the normaliser 64 selected of 128; the paper variant (select_normalizer
     off) plain HER's R·T per worker."""
     from cher_sweep.config import TrainConfig
-    from cher_sweep.selection import CherSelector
+    from cher_sweep.learner.selection import CherSelector
 
     T, dims = 10, {"o": 2, "ag": 3, "g": 3, "u": 1}
     rng = np.random.default_rng(0)
@@ -302,7 +302,7 @@ def test_prob_improvement_ci_checks_tasks_and_honours_alpha():
 
 
 def test_herebp_energy_keeps_the_wrapped_euler_angles_by_default():
-    from cher_sweep.selection.energy import trajectory_energy
+    from cher_sweep.learner.selection.energy import trajectory_energy
 
     ag = np.zeros((3, 7))
     ag[:, 3] = 1.0  # identity quaternions, then a yaw that crosses ±π between t = 1 and t = 2
@@ -316,7 +316,7 @@ def test_herebp_energy_keeps_the_wrapped_euler_angles_by_default():
 
 def test_cher_refuses_fewer_candidates_than_it_selects():
     from cher_sweep.config import CherConfig
-    from cher_sweep.selection import Candidates, CherSelector
+    from cher_sweep.learner.selection import Candidates, CherSelector
 
     sel = CherSelector(CherConfig(), rotation=False, stats_seed=np.random.SeedSequence(0))
     z = np.zeros((1, 10, 3))
@@ -332,7 +332,7 @@ def _ddpg(**kw):
     import torch
 
     from cher_sweep.config import DDPGConfig
-    from cher_sweep.ddpg import DDPG
+    from cher_sweep.learner.ddpg import DDPG
 
     return DDPG(3, 2, 2, DDPGConfig(**kw), gamma=0.9, gen=torch.Generator().manual_seed(0))
 
@@ -401,7 +401,7 @@ def test_proximity_names_a_bad_mode():
 
 def test_cher_may_select_all_its_candidates():
     from cher_sweep.config import CherConfig
-    from cher_sweep.selection import Candidates, CherSelector
+    from cher_sweep.learner.selection import Candidates, CherSelector
 
     sel = CherSelector(CherConfig(candidates=8, selected=8), rotation=False, stats_seed=np.random.SeedSequence(0))
     X = np.random.default_rng(1).normal(size=(1, 8, 3))
@@ -411,7 +411,7 @@ def test_cher_may_select_all_its_candidates():
 
 
 def test_energy_of_float32_goals_is_computed_in_float64():
-    from cher_sweep.selection.energy import trajectory_energy
+    from cher_sweep.learner.selection.energy import trajectory_energy
 
     ag = np.random.default_rng(0).normal(scale=0.05, size=(3, 11, 7)).astype(np.float32)
     np.testing.assert_array_equal(trajectory_energy(ag, rotational=True),

@@ -5,7 +5,7 @@ import pytest
 import torch
 
 from cher_sweep.config import DDPGConfig
-from cher_sweep.ddpg import DDPG, exploration_actions, td_target
+from cher_sweep.learner.ddpg import DDPG, exploration_actions, td_target
 
 
 def make(seed=0, **kw):

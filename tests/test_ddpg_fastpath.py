@@ -4,7 +4,7 @@ import numpy as np
 import torch
 
 from cher_sweep.config import DDPGConfig
-from cher_sweep.ddpg import DDPG, td_target
+from cher_sweep.learner.ddpg import DDPG, td_target
 
 
 def reference_update(agent: DDPG, batch) -> None:

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cher_sweep import decide as D
+from cher_sweep.sweep import decide as D
 
 ROOT = Path(__file__).resolve().parents[1]
 PLANS = sorted((ROOT / "reports/plans").glob("*.yaml"))
@@ -173,7 +173,7 @@ def test_only_decide_imports_analysis_in_cher_sweep():
                      [node.module or ""] if isinstance(node, ast.ImportFrom) and node.level == 0 else [])
             if any(n == "analysis" or n.startswith("analysis.") for n in names):
                 importers.append(f.relative_to(ROOT).as_posix())
-    assert sorted(set(importers)) == ["cher_sweep/decide.py"]
+    assert sorted(set(importers)) == ["cher_sweep/sweep/decide.py"]
 
 
 # ---- the runner end to end, at smoke scale -------------------------------------------------------

@@ -1,4 +1,4 @@
-"""One driver per sweep folder (cher_sweep.driver_lock): a second driver, plain, --resume or
+"""One driver per sweep folder (cher_sweep.sweep.driver_lock): a second driver, plain, --resume or
 --overwrite, is refused in one line naming the holder, before Ray starts and before anything is
 deleted; on local storage by an OS lock held by another process, on S3 (moto's server on
 loopback) by a lock object."""
@@ -11,8 +11,8 @@ from pathlib import Path
 
 import pytest
 
-from cher_sweep import driver_lock as DL
-from cher_sweep import run
+from cher_sweep.sweep import driver_lock as DL
+from cher_sweep.sweep import run
 from test_storage_uri import BUCKET, s3  # noqa: F401  (the fixture)
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -24,7 +24,7 @@ SWEEP_FILES = {"sweep.json": "{}", "tuner.pkl": "", "experiment_state-2026.json"
 
 def _hold(exp: Path) -> subprocess.Popen:
     """Another process taking exp's lock and keeping it until its stdin closes."""
-    p = subprocess.Popen([sys.executable, "-c", "import sys; from cher_sweep.driver_lock import acquire; "
+    p = subprocess.Popen([sys.executable, "-c", "import sys; from cher_sweep.sweep.driver_lock import acquire; "
                           "lock = acquire(sys.argv[1]); print('held', flush=True); sys.stdin.read()", str(exp)],
                          cwd=ROOT, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
     assert p.stdout.readline().strip() == "held"

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from cher_sweep.config import PAPER_ENVS, ConfigError
-from cher_sweep.envs import RewardFn, check_env_id, env_spec, make_env
+from cher_sweep.learner.envs import RewardFn, check_env_id, env_spec, make_env
 
 PEN = "HandManipulatePenRotate-v1"
 
@@ -40,7 +40,7 @@ def test_legacy_pen_reward_reproduces_the_upstream_batch_bug():
     legacy = RewardFn(env, PEN, legacy_pen_reward=True)
     np.testing.assert_array_equal(legacy(ag, g), env.compute_reward(ag, g, None))
     with pytest.raises(IndexError):
-        legacy(ag[:2], g[:2])  # B < 3 raises upstream (ALGORITHM.md D)
+        legacy(ag[:2], g[:2])  # B < 3 raises upstream (docs/algorithm.md D)
     assert RewardFn(env, PEN)(ag[:2], g[:2]).shape == (2,)
 
 

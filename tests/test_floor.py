@@ -4,10 +4,10 @@ import numpy as np
 
 from cher_sweep import metrics as M
 from cher_sweep.config import TrainConfig
-from cher_sweep.envs import make_env
-from cher_sweep.floor import main, met_at_reset
-from cher_sweep.seeding import int_seeds
-from cher_sweep.train import run_training
+from cher_sweep.learner.envs import make_env
+from cher_sweep.learner.floor import main, met_at_reset
+from cher_sweep.learner.seeding import int_seeds
+from cher_sweep.learner.train import run_training
 
 
 def hand(**kw):
@@ -65,4 +65,4 @@ def test_pen_with_the_legacy_reward_reports_the_true_floor_on_few_envs():
 def test_cli_bounds_the_seed_count(capsys):
     assert main(["--seeds", str(10**9)]) == 2
     assert capsys.readouterr().err.strip() == ("error: command line: --seeds: got 1000000000; allowed: a count ≥ 1 "
-                                               "and ≤ 1,000 (cher_sweep.floor.MAX_SEEDS)")
+                                               "and ≤ 1,000 (cher_sweep.learner.floor.MAX_SEEDS)")

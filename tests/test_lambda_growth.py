@@ -9,8 +9,8 @@ import pytest
 
 from cher_sweep.config import (AUTHORS_ETA, AUTHORS_LAMBDA_GROWTH_PER_EPOCH, ConfigError, TrainConfig,
                                lambda_steps_per_epoch)
-from cher_sweep.selection import Candidates, make_selector
-from cher_sweep.train import Learner, train_epoch
+from cher_sweep.learner.selection import Candidates, make_selector
+from cher_sweep.learner.train import Learner, train_epoch
 
 
 def _cands(rng, W, C=128, dg=3):

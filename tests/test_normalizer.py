@@ -1,6 +1,6 @@
 import numpy as np
 
-from cher_sweep.normalizer import Normalizer
+from cher_sweep.learner.normalizer import Normalizer
 
 
 def test_matches_plain_running_statistics():

@@ -1,9 +1,9 @@
-"""The pooled normaliser of an N-worker run equals baselines' MPI normaliser (ALGORITHM.md A5)."""
+"""The pooled normaliser of an N-worker run equals baselines' MPI normaliser (docs/algorithm.md A5)."""
 
 import numpy as np
 import pytest
 
-from cher_sweep.normalizer import Normalizer
+from cher_sweep.learner.normalizer import Normalizer
 
 
 def mpi_normaliser_stats(groups_per_cycle: list[list[np.ndarray]], eps: float = 0.01):
@@ -43,11 +43,11 @@ def test_one_pseudo_count_would_be_wrong_at_20_workers():
     _, std = mpi_normaliser_stats([groups])
     old = Normalizer(1, eps=0.01, workers=1)
     old.update(np.concatenate(groups))
-    assert abs(old.std[0] / std[0] - 1) > 0.05  # ≈ 6.6 % (ALGORITHM.md A5)
+    assert abs(old.std[0] / std[0] - 1) > 0.05  # ≈ 6.6 % (docs/algorithm.md A5)
 
 
 def test_learner_normalisers_start_at_the_worker_count():
     from cher_sweep.config import TrainConfig
-    from cher_sweep.train import Learner
+    from cher_sweep.learner.train import Learner
     L = Learner(TrainConfig.from_dict({"env": "FetchReach-v4", "scale": "smoke", "workers": 3}))
     assert L.agent.o_norm.count[0] == 3 and L.agent.g_norm.count[0] == 3

@@ -1,4 +1,4 @@
-"""CHER's paper variant, Eq. 4 (ALGORITHM.md B5.1, B5.7): relabel the whole pool, and a bandwidth that fits
+"""CHER's paper variant, Eq. 4 (docs/algorithm.md B5.1, B5.7): relabel the whole pool, and a bandwidth that fits
 goal-to-desired distances, so λ no longer buys unrelabelled transitions.
 
 The measurement of the issue, on real FetchReach data: fill a learner's replay with real episodes, then
@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 
 from cher_sweep.config import TrainConfig
-from cher_sweep.selection import cher as ch
-from cher_sweep.selection import make_selector
-from cher_sweep.train import Learner, train_epoch
+from cher_sweep.learner.selection import cher as ch
+from cher_sweep.learner.selection import make_selector
+from cher_sweep.learner.train import Learner, train_epoch
 
 LAMBDAS = (0.0, 1.0, 10.0, np.inf)
 

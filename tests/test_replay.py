@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
 
-from cher_sweep.replay import ReplayBuffers
-from cher_sweep.selection import Selector
+from cher_sweep.learner.replay import ReplayBuffers
+from cher_sweep.learner.selection import Selector
 
 T = 10
 DIMS = {"o": 2, "ag": 3, "g": 3, "u": 1}

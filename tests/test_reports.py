@@ -58,7 +58,8 @@ def test_claims_block_regenerates_exactly(committed):
     results, decided = committed
     readme = (REPORTS / "README.md").read_text()
     block = C.markdown(decided, results)
-    assert C.splice(readme, block) == readme, "reports/README.md: rerun python -m analysis.claims reports/data --readme reports/README.md"
+    assert C.splice(readme, block) == readme, \
+        "reports/README.md: rerun python -m analysis.claims reports/data --readme reports/README.md"
     for d in decided:  # each claim's forest plot, linked from the block, is committed beside it
         if any(o.expect != "spread" for o in d.outcomes):
             assert f"({C.FOREST_DIR}/{C.slug(d.claim)}.png)" in block

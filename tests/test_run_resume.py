@@ -131,9 +131,9 @@ def test_sigkill_then_resume(tmp_path):
         assert sorted({r["epoch"] for r in lines}) == list(range(1, planned + 1)), d.name
     # The same values as an uninterrupted run: each trial's curve equals its learner run alone, in
     # this process without Ray (wall-clock columns aside), not only its epoch numbers.
-    from cher_sweep.spec import load_spec
-    from cher_sweep.train import Learner, train_epoch
-    from cher_sweep.trainable import METRIC_COLUMNS
+    from cher_sweep.sweep.spec import load_spec
+    from cher_sweep.learner.train import Learner, train_epoch
+    from cher_sweep.sweep.trainable import METRIC_COLUMNS
 
     clock = {M.TIME_S, M.EPOCH_TIME_S, M.STEPS_PER_S, M.SELECT_TIME_S}
     sweep = load_spec(spec)

@@ -1,4 +1,4 @@
-"""CHER selection: batched kernels vs. plain-loop oracles (ALGORITHM.md B3), properties, selector state."""
+"""CHER selection: batched kernels vs. plain-loop oracles (docs/algorithm.md B3), properties, selector state."""
 
 from __future__ import annotations
 
@@ -14,8 +14,8 @@ import pytest
 
 from cher_sweep import metrics as M
 from cher_sweep.config import TrainConfig
-from cher_sweep.selection import Candidates, CherSelector, make_selector
-from cher_sweep.selection import cher as ch
+from cher_sweep.learner.selection import Candidates, CherSelector, make_selector
+from cher_sweep.learner.selection import cher as ch
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "bench"))
 from selection_loops import loop_fl, loop_graph, loop_positions, loop_select  # noqa: E402

@@ -1,4 +1,4 @@
-"""HEREBP: trajectory energy vs. a per-step oracle (ALGORITHM.md C2), energy-proportional sampling (C1, C3)."""
+"""HEREBP: trajectory energy vs. a per-step oracle (docs/algorithm.md C2), energy-proportional sampling (C1, C3)."""
 
 from __future__ import annotations
 
@@ -12,8 +12,8 @@ import pytest
 from scipy.stats import chisquare
 
 from cher_sweep.config import TrainConfig
-from cher_sweep.selection import HerebpSelector, Selector, make_selector
-from cher_sweep.selection.energy import trajectory_energy
+from cher_sweep.learner.selection import HerebpSelector, Selector, make_selector
+from cher_sweep.learner.selection.energy import trajectory_energy
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "bench"))
 from selection_loops import loop_energy  # noqa: E402

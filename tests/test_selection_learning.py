@@ -12,7 +12,7 @@ import pytest
 
 from cher_sweep import metrics as M
 from cher_sweep.config import TrainConfig
-from cher_sweep.train import run_training
+from cher_sweep.learner.train import run_training
 
 
 @pytest.mark.slow

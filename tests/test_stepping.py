@@ -11,11 +11,11 @@ import torch
 
 from cher_sweep import metrics as M
 from cher_sweep.config import PAPER_ENVS, DDPGConfig, TrainConfig
-from cher_sweep.ddpg import DDPG, NonFiniteError, exploration_actions
-from cher_sweep.envs import make_env
-from cher_sweep.rollout import MAX_REGENERATIONS, Rollouts
-from cher_sweep.stepping import GymnasiumStepper, MujocoStepper, make_stepper
-from cher_sweep.train import Learner, main
+from cher_sweep.learner.ddpg import DDPG, NonFiniteError, exploration_actions
+from cher_sweep.learner.envs import make_env
+from cher_sweep.learner.rollout import MAX_REGENERATIONS, Rollouts
+from cher_sweep.learner.stepping import GymnasiumStepper, MujocoStepper, make_stepper
+from cher_sweep.learner.train import Learner, main
 from conftest import TIMING
 
 
@@ -202,7 +202,7 @@ def test_env_backend_is_recorded_and_validated():
 
 
 def test_checkpoint_of_one_backend_continues_on_the_other():
-    from cher_sweep.train import run_training
+    from cher_sweep.learner.train import run_training
     base = {"env": "FetchReach-v4", "scale": "smoke", "epochs": 2}
     whole = run_training(TrainConfig.from_dict({**base, "env_backend": "gymnasium"}))
     states = []

@@ -17,7 +17,7 @@ import pytest
 
 from analysis import load_sweeps
 from analysis.synthetic import make_sweep, paper_like
-from cher_sweep import run
+from cher_sweep.sweep import run
 
 ROOT = Path(__file__).resolve().parents[1]
 BUCKET = "cher-test"
@@ -126,7 +126,7 @@ def test_make_ablation_passes_storage_through():
     ("/tmp/odd?name", "/tmp/odd?name/x/sweep.json"),  # a local path: '?' is part of a file name
 ])
 def test_join_keeps_the_query_after_the_path(root, want):
-    from cher_sweep import storage as S
+    from cher_sweep.sweep import storage as S
     from cher_sweep.uri import join
     assert join(S.experiment_path(S.resolve_storage(root), "x"), "sweep.json") == want
 
@@ -155,8 +155,8 @@ def test_resume_command_is_quoted_and_redacted():
 def test_query_uri_and_credentials_on_s3(tmp_path, s3, capsys):
     """A storage URI with a query (endpoint and scheme, as pyarrow reads them) and credentials in it:
     files land under the sweep's path, and neither sweep.json nor the console shows the secret."""
-    from cher_sweep import storage as S
-    from cher_sweep.spec import load_spec
+    from cher_sweep.sweep import storage as S
+    from cher_sweep.sweep.spec import load_spec
     port = os.environ["AWS_ENDPOINT_URL"].rsplit(":", 1)[1]
     uri = f"s3://testing:SECRET123@{BUCKET}/sweeps?endpoint_override=127.0.0.1:{port}&scheme=http"
     spec_file = tmp_path / "q.yaml"

@@ -13,11 +13,11 @@ from pathlib import Path
 import pytest
 
 from cher_sweep import metrics as M
-from cher_sweep import run, storage
+from cher_sweep.sweep import run, storage
 from cher_sweep.config import ConfigError
-from cher_sweep.plan import LOOP_OVERHEAD, _Rates, estimate_seconds, plan
-from cher_sweep.seed_groups import aggregate
-from cher_sweep.spec import heldout_spec, load_spec
+from cher_sweep.sweep.plan import LOOP_OVERHEAD, _Rates, estimate_seconds, plan
+from cher_sweep.sweep.seed_groups import aggregate
+from cher_sweep.sweep.spec import heldout_spec, load_spec
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -205,15 +205,15 @@ def _strict_loads(text: str):
 
 def test_inf_is_strict_json_and_reads_back(tmp_path):
     obj = {"cher": {"fixed_lambda": math.inf, "lambda0": 1.0}, "xs": [-math.inf, math.nan]}
-    back = _strict_loads(storage.to_json(obj))
+    back = _strict_loads(M.to_json(obj))
     assert back == {"cher": {"fixed_lambda": "inf", "lambda0": 1.0}, "xs": ["-inf", None]}
-    assert storage.from_strict(back)["cher"]["fixed_lambda"] == math.inf
+    assert M.from_strict(back)["cher"]["fixed_lambda"] == math.inf
     # The training config and the analysis read it back as ∞.
     from cher_sweep.config import TrainConfig
     cfg = TrainConfig.from_dict({"method": "cher", "cher": {"lambda_schedule": "fixed", "fixed_lambda": "inf"}})
     assert cfg.cher.fixed_lambda == math.inf
     from analysis.load import _read_json
-    (tmp_path / "provenance.json").write_text(storage.to_json({"train_configs": {"0": cfg.to_dict()}}))
+    (tmp_path / "provenance.json").write_text(M.to_json({"train_configs": {"0": cfg.to_dict()}}))
     _strict_loads((tmp_path / "provenance.json").read_text())
     assert _read_json(tmp_path / "provenance.json")["train_configs"]["0"]["cher"]["fixed_lambda"] == math.inf
 
@@ -240,7 +240,7 @@ def test_aggregate_of_three_skewed_seeds():
 
 
 def test_aggregate_and_spec_modules_import_neither_ray_nor_torch():
-    code = ("import sys, cher_sweep.seed_groups, cher_sweep.spec, cher_sweep.storage, cher_sweep.plan; "
+    code = ("import sys, cher_sweep.sweep.seed_groups, cher_sweep.sweep.spec, cher_sweep.sweep.storage, cher_sweep.sweep.plan; "
             "print(sorted(m for m in ('ray', 'torch') if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, check=True)
     assert out.stdout.strip() == "[]"
@@ -256,7 +256,7 @@ class _GivenRates(_Rates):
         self.times = times
 
     def measure(self, cfg):
-        from cher_sweep.envs import env_spec
+        from cher_sweep.learner.envs import env_spec
         self._spec = {cfg.env: env_spec(cfg.env)}
         return self.times[cfg.method]
 
@@ -285,7 +285,7 @@ def test_dry_run_estimate_follows_its_formula(tmp_path):
 
 
 def test_seeds_option_replaces_the_spec_seeds_and_is_recorded(tmp_path, capsys):
-    from cher_sweep.storage import sweep_record
+    from cher_sweep.sweep.storage import sweep_record
     p = write(tmp_path, "name: t\nscale: smoke\ngrid: {method: [her, cher]}\nseeds: 5\n")
     assert run.parse_seeds("3") == 3 and run.parse_seeds("4,7") == [4, 7] and run.parse_seeds(None) is None
     assert run.parse_seeds("7,") == [7] and run.parse_seeds("0,") == [0]  # one seed by name (cher_sweep.decide)

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import csv
 import json
-import os
 import sys
 import textwrap
 from pathlib import Path
@@ -20,11 +19,11 @@ import pytest
 from ray import cloudpickle
 
 from cher_sweep import metrics as M
-from cher_sweep import run
-from cher_sweep import trainable as T
-from cher_sweep.spec import load_spec
-from cher_sweep.trainable import METRIC_COLUMNS, PROVENANCE_COLUMNS
-from cher_sweep.tuner import build_tuner, restore_tuner, search_components, tracker_callback
+from cher_sweep.sweep import run
+from cher_sweep.sweep import trainable as T
+from cher_sweep.sweep.spec import load_spec
+from cher_sweep.sweep.trainable import METRIC_COLUMNS, PROVENANCE_COLUMNS
+from cher_sweep.sweep.tuner import build_tuner, restore_tuner, search_components, tracker_callback
 
 # The wrapped trainables below travel to Ray's workers by value (this module is not importable there).
 cloudpickle.register_pickle_by_value(sys.modules[__name__])
@@ -56,7 +55,7 @@ def last_per_epoch(path: Path) -> list[dict[str, str]]:
 
 def _with_epoch_hook(config: dict, after_epoch) -> None:
     """train_trial with every train_epoch followed by after_epoch(learner, config)."""
-    from cher_sweep import trainable
+    from cher_sweep.sweep import trainable
 
     original = trainable.train_epoch
 
@@ -84,7 +83,7 @@ def failing_once_trial(config: dict) -> None:
 
 
 def _diverge(learner, config) -> None:
-    from cher_sweep.train import TrainingError
+    from cher_sweep.learner.train import TrainingError
 
     if learner.epoch == config["_diverge_at"] and learner.cfg.seed == config["_diverge_seed"]:
         with open(config["_attempts"], "a") as f:

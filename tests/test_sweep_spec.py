@@ -8,10 +8,10 @@ from pathlib import Path
 
 import pytest
 
-from cher_sweep import run
+from cher_sweep.sweep import run
 from cher_sweep.config import ConfigError
-from cher_sweep.plan import plan
-from cher_sweep.spec import SpecError, load_spec
+from cher_sweep.sweep.plan import plan
+from cher_sweep.sweep.spec import SpecError, load_spec
 
 ROOT = Path(__file__).resolve().parents[1]
 SPECS = sorted((ROOT / "search_spaces").glob("*.yaml"))
@@ -288,12 +288,12 @@ def test_trial_count_is_bounded(tmp_path, capsys):
     wide = "name: t\nscale: smoke\ngrid:\n" + "".join(f"  k{i}: [{', '.join(map(str, range(10)))}]\n" for i in range(6))
     line = _fast_error(capsys, [str(write(tmp_path, wide)), "--dry-run"])
     assert line.endswith("grid: got '1,000,000 grid points'; allowed: at most 100,000 trials "
-                         "(cher_sweep.spec.MAX_TRIALS)"), line
+                         "(cher_sweep.sweep.spec.MAX_TRIALS)"), line
     # 100 points × 2,000 seeds: refused before any point is validated.
     line = _fast_error(capsys, [str(write(tmp_path, GOOD.replace("[her, cher]", str(list(range(1, 101)))).replace(
         "method:", "epochs:"))), "--seeds", "2000", "--dry-run"])
     assert line.endswith("grid: got '100 grid points × 2,000 seeds'; allowed: at most 100,000 trials "
-                         "(cher_sweep.spec.MAX_TRIALS)"), line
+                         "(cher_sweep.sweep.spec.MAX_TRIALS)"), line
     line = _fast_error(capsys, [str(write(tmp_path, "name: t\nsearch: {num_samples: 1000000, space: "
                                                     "{cher.lambda0: {type: uniform, low: 0, high: 1}}}\n")), "--dry-run"])
     assert "search.num_samples: got 1000000; allowed: at most 100,000 trials" in line, line

@@ -11,8 +11,8 @@ from ray.tune.search import ConcurrencyLimiter
 from ray.tune.search.optuna import OptunaSearch
 
 from cher_sweep import metrics as M
-from cher_sweep.spec import TUNE_RESULT_KEYS, load_spec
-from cher_sweep.tuner import param_space, progress_reporter, search_components, startup_trials
+from cher_sweep.sweep.spec import TUNE_RESULT_KEYS, load_spec
+from cher_sweep.sweep.tuner import param_space, progress_reporter, search_components, startup_trials
 
 
 def _spec(tmp_path, text):

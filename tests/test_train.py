@@ -7,7 +7,7 @@ import pytest
 
 from cher_sweep import metrics as M
 from cher_sweep.config import TrainConfig
-from cher_sweep.train import TrainingError, run_training
+from cher_sweep.learner.train import TrainingError, run_training
 from conftest import untimed
 
 

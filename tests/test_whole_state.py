@@ -15,11 +15,10 @@ import sys
 
 import numpy as np
 import pytest
-import torch
 
 from cher_sweep import metrics as M
 from cher_sweep.config import TrainConfig
-from cher_sweep.train import run_training
+from cher_sweep.learner.train import run_training
 from conftest import TIMING, assert_same, untimed  # noqa: E402
 
 METHODS = {

@@ -14,12 +14,12 @@ import pytest
 
 from cher_sweep import metrics as M
 from cher_sweep.config import TrainConfig
-from cher_sweep.envs import make_env
-from cher_sweep.replay import ReplayBuffers
-from cher_sweep.selection import CherSelector, HerebpSelector, Selector
-from cher_sweep.selection import cher as ch
-from cher_sweep.selection.energy import trajectory_energy
-from cher_sweep.train import Learner
+from cher_sweep.learner.envs import make_env
+from cher_sweep.learner.replay import ReplayBuffers
+from cher_sweep.learner.selection import CherSelector, HerebpSelector, Selector
+from cher_sweep.learner.selection import cher as ch
+from cher_sweep.learner.selection.energy import trajectory_energy
+from cher_sweep.learner.train import Learner
 
 T = 6
 DIMS = {"o": 4, "ag": 3, "g": 3, "u": 2}
@@ -274,7 +274,7 @@ def test_learner_cher_selection_stats_are_reported():
 # A5: what the normaliser is fed, once per cycle
 
 # Where the running count starts, in pooled units. Today's code: 1 (one zero-valued
-# pseudo-sample). ALGORITHM.md A5's exact single-process equivalent of N MPI workers starts
+# pseudo-sample). docs/algorithm.md A5's exact single-process equivalent of N MPI workers starts
 # at N; issue 9 item 5 changes the code to that, and with it this one expectation.
 def count_start(cfg):
     # A5: N per-worker totals start at count 1 and are averaged as MPI did, i.e. pooled from N

@@ -34,7 +34,7 @@ range go through TrainConfig.from_dict. An error is one line naming the file, th
 key, the bad value and what is allowed (ConfigError / SpecError). Grid points that give the same
 training config (canonical_config: another method's section dropped) are merged, the first kept.
 
-cher_sweep.tuner turns a SweepSpec into a Tuner; cher_sweep.plan prices it (--dry-run).
+cher_sweep.sweep.tuner turns a SweepSpec into a Tuner; cher_sweep.sweep.plan prices it (--dry-run).
 """
 
 from __future__ import annotations
@@ -51,10 +51,10 @@ from typing import Any, Mapping
 
 import yaml
 
-from . import metrics as M
-from .config import (MAX_SEED, ConfigError, TrainConfig, YAMLTooBig, _deep_merge, flatten, load_yaml,
+from .. import metrics as M
+from ..config import (MAX_SEED, METHOD_SECTIONS, ConfigError, TrainConfig, YAMLTooBig, _deep_merge, flatten, load_yaml,
                      unflatten)
-from .config import parse_sets as config_parse_sets
+from ..config import parse_sets as config_parse_sets
 from .seed_groups import SPREAD_METRICS
 
 
@@ -72,7 +72,7 @@ SCALES = ("paper", "laptop", "smoke")
 # Keys that belong to the sweep, not to a training config (set them with the spec's own keys).
 RESERVED = {"seed": "seeds", "scale": "scale"}
 METRIC_NAMES = tuple(v for k, v in vars(M).items() if k.isupper() and isinstance(v, str))
-# What a trial reports besides the metrics: the seed spread (cher_sweep.seed_groups) and the counters
+# What a trial reports besides the metrics: the seed spread (cher_sweep.sweep.seed_groups) and the counters
 # Tune adds to every result (ray.tune.result's AUTO_RESULT_KEYS; tests/test_sweep_tuner.py checks this list).
 SPREAD_NAMES = tuple(f"seed_{b}/{m}" for m in SPREAD_METRICS for b in ("min", "max"))
 TUNE_RESULT_KEYS = ("training_iteration", "time_total_s", "time_this_iter_s", "time_since_restore",
@@ -81,12 +81,8 @@ STOP_KEYS = METRIC_NAMES + SPREAD_NAMES + TUNE_RESULT_KEYS
 # The most trials a spec may expand to (grid points × seeds, or a search's num_samples): generous
 # (the paper's largest sweep is a few hundred), and small enough that listing them costs seconds.
 MAX_TRIALS = 100_000
-_TRIALS_ALLOWED = f"allowed: at most {MAX_TRIALS:,} trials (cher_sweep.spec.MAX_TRIALS)"
+_TRIALS_ALLOWED = f"allowed: at most {MAX_TRIALS:,} trials (cher_sweep.sweep.spec.MAX_TRIALS)"
 _SEEDS_ALLOWED = f"allowed: a list of integers ≥ 0 and ≤ 2**32 - 1, or a count ≥ 1 and ≤ {MAX_TRIALS:,}"
-
-# A train-config section that only its method reads: another method's copy changes nothing about a run.
-METHOD_SECTIONS = ("cher", "herebp")
-
 
 @dataclass(frozen=True)
 class SearchSpec:
@@ -221,7 +217,7 @@ def _attribute(e: ConfigError, layers: list[tuple[str, str | None, Mapping[str, 
 
 def _validate_train(d: dict[str, Any], envs_checked: set[str]) -> TrainConfig:
     """TrainConfig.from_dict plus the env registry check (gymnasium; no Ray). Raises ConfigError."""
-    from .envs import check_env_id  # noqa: PLC0415
+    from ..learner.envs import check_env_id  # noqa: PLC0415
     cfg = TrainConfig.from_dict(d)
     if cfg.env not in envs_checked:
         check_env_id(cfg.env)

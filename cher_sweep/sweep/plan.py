@@ -8,7 +8,7 @@ import time
 from dataclasses import dataclass
 from typing import Any
 
-from .config import TrainConfig
+from ..config import TrainConfig
 from .spec import SweepSpec
 
 
@@ -55,13 +55,13 @@ class _Rates:
         import numpy as np  # noqa: PLC0415
         import torch  # noqa: PLC0415
 
-        from .ddpg import DDPG  # noqa: PLC0415
-        from .envs import env_spec, make_env  # noqa: PLC0415
+        from ..learner.ddpg import DDPG  # noqa: PLC0415
+        from ..learner.envs import env_spec, make_env  # noqa: PLC0415
         torch.set_num_threads(1)
         env_id = cfg.env
         skey_env = (env_id, cfg.env_backend)
         if skey_env not in self.step:
-            from .stepping import make_stepper  # noqa: PLC0415
+            from ..learner.stepping import make_stepper  # noqa: PLC0415
             env = make_env(env_id)
             sp = env_spec(env_id, env)
             rng = np.random.default_rng(0)
@@ -105,7 +105,7 @@ class _Rates:
             return 0.0
         import numpy as np  # noqa: PLC0415
 
-        from .selection import Candidates, make_selector  # noqa: PLC0415
+        from ..learner.selection import Candidates, make_selector  # noqa: PLC0415
         try:
             sel = make_selector(cfg, sp.T)
         except (NotImplementedError, ImportError) as e:
@@ -142,7 +142,7 @@ def estimate_seconds(cfg: TrainConfig, T: int, t_step: float, t_act: float, t_up
 def plan(spec: SweepSpec, measure: bool = True, rates: _Rates | None = None) -> tuple[list[TrialBudget], list[str]]:
     """Every trial's budget and estimated single-core seconds. Search mode: num_samples trials at
     the base budget (an upper bound: pruning stops some early)."""
-    from .envs import env_spec  # noqa: PLC0415
+    from ..learner.envs import env_spec  # noqa: PLC0415
     rates = rates or _Rates()
     out: list[TrialBudget] = []
     for point, seeds in spec.trials():

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from .. import seeding
-from ..config import TrainConfig, env_family, rotation_slice_default
+from ...config import TrainConfig, env_family, rotation_slice_default
 from .base import Candidates, Selector
 from .cher import CherSelector
 from .energy import HerebpSelector

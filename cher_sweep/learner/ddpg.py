@@ -1,4 +1,4 @@
-"""The DDPG learner of baselines' HER (ALGORITHM.md A2–A4): act, update, polyak, state."""
+"""The DDPG learner of baselines' HER (docs/algorithm.md A2–A4): act, update, polyak, state."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ from typing import Mapping
 import numpy as np
 import torch
 
-from .config import DDPGConfig
+from ..config import DDPGConfig
 from .networks import Actor, Critic
 from .normalizer import Normalizer
 

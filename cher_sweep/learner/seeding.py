@@ -10,7 +10,7 @@ import zlib
 
 import numpy as np
 
-# Test envs reuse the "envs" seeds, as the reference evaluator did (ALGORITHM.md A10).
+# Test envs reuse the "envs" seeds, as the reference evaluator did (docs/algorithm.md A10).
 STREAMS = ("envs", "exploration", "sampling", "selection", "torch")
 
 

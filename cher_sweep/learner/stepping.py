@@ -35,7 +35,7 @@ from gymnasium_robotics.envs.shadow_dexterous_hand.manipulate import MujocoManip
 from gymnasium_robotics.envs.shadow_dexterous_hand.reach import FINGERTIP_SITE_NAMES, MujocoHandReachEnv
 from gymnasium_robotics.utils import rotations
 
-from .config import EnvBackend
+from ..config import EnvBackend
 
 
 class Stepper(Protocol):

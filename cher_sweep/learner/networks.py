@@ -1,4 +1,4 @@
-"""Actor and critic (ALGORITHM.md A2): separate 3×256 ReLU MLPs, Xavier-uniform weights, zero biases."""
+"""Actor and critic (docs/algorithm.md A2): separate 3×256 ReLU MLPs, Xavier-uniform weights, zero biases."""
 
 from __future__ import annotations
 

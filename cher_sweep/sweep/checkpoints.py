@@ -14,7 +14,7 @@ folder (``num_to_keep``) therefore never deletes a chunk that a newer checkpoint
 
 A chunk holds (worker, slot) pairs and those slots' episodes as they are at save time: the slots
 written since the previous checkpoint. While the buffer fills, those are the new episodes; once it
-is full and new episodes overwrite random slots (ALGORITHM.md A7), they are the slots overwritten,
+is full and new episodes overwrite random slots (docs/algorithm.md A7), they are the slots overwritten,
 each once. So applying a chain in order reproduces the buffers bit for bit in both regimes.
 
 When a chain's chunks add up to more than ``compact_ratio`` × the live buffer (only possible in the
@@ -43,7 +43,7 @@ import numpy as np
 import pyarrow.fs as pafs
 import torch
 
-from .replay import ReplayBuffers
+from ..learner.replay import ReplayBuffers
 
 CHUNK_DIR = "replay"
 STATE_FILE = "state.pt"
@@ -102,7 +102,7 @@ def read_state(path: str | Path) -> dict[str, Any]:
     return state
 
 
-class _Learner(Protocol):  # cher_sweep.train.Learner, as far as checkpoints need it
+class _Learner(Protocol):  # cher_sweep.learner.train.Learner, as far as checkpoints need it
     epoch: int
     buffers: ReplayBuffers
 

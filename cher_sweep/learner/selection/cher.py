@@ -1,4 +1,4 @@
-"""CHER: curriculum-guided hindsight selection (ALGORITHM.md B2–B5; paper Eq. 1–7, Alg. 1).
+"""CHER: curriculum-guided hindsight selection (docs/algorithm.md B2–B5; paper Eq. 1–7, Alg. 1).
 
 Per call and virtual worker w, C relabelled candidates (B2 step 1) are reduced to k
 selected ones by stochastic greedy maximisation of
@@ -51,8 +51,8 @@ import numpy as np
 from numba import njit
 from scipy.spatial import cKDTree
 
-from .. import metrics as M
-from ..config import CherConfig
+from ... import metrics as M
+from ...config import CherConfig
 from .base import Candidates, Selector
 
 # Up to this many candidates the kNN graph comes from a compiled scan over all pairs;

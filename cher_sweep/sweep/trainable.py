@@ -1,6 +1,6 @@
 """The Ray Tune adapter: one Tune trial = one configuration trained on one seed or a seed group.
 
-    config (from cher_sweep.tuner.param_space)
+    config (from cher_sweep.sweep.tuner.param_space)
       sweep, scale      the sweep's name and budget preset
       base, overrides   nested training-config dicts: the spec's ``base`` and the ``--set`` values
       point             flat dotted keys → values: one grid point, or Optuna's suggestion
@@ -9,8 +9,8 @@
       checkpoint_every  epochs between checkpoints
 
 Seed groups (Optuna): one Learner per seed, stepped in lockstep, one epoch each in turn. Each
-epoch reports the seed *median* of every metric to Tune (cher_sweep.seed_groups.aggregate) (plus ``seed_min/…``, ``seed_max/…``
-for the success rates), so ASHA / median pruning and Optuna's objective act on the median,
+epoch reports the seed *median* of every metric to Tune (cher_sweep.sweep.seed_groups.aggregate)
+(plus ``seed_min/…``, ``seed_max/…`` for the success rates), so ASHA / median pruning and Optuna's objective act on the median,
 never on one lucky seed. A grid trial is the same code with a group of one.
 
 Per trial, in the trial's working directory (synced to ``<storage>/<sweep>/<trial>/`` on
@@ -31,7 +31,7 @@ since the restored checkpoint (read them with the last row per epoch winning, as
 A TrainingError (non-finite values: the run diverged) ends the trial, once: its last result says
 ``diverged: True`` with the reason, provenance.json lists the seed, and the trial ends as finished,
 so neither Tune's retries nor ``--resume`` trains it again (a resumed run is bit-exact and would
-diverge at the same epoch). A checkpoint that cannot be read (cher_sweep.checkpoints.CheckpointError:
+diverge at the same epoch). A checkpoint that cannot be read (cher_sweep.sweep.checkpoints.CheckpointError:
 corrupt, or a state.pt that is no checkpoint) fails the trial without a retry, since every retry
 would restore the same file. Any other exception is a real failure: Tune retries it from the last
 checkpoint, up to the spec's max_failures.
@@ -47,18 +47,18 @@ import tempfile
 from pathlib import Path
 from typing import Any, Mapping
 
-import torch
 from ray import tune
 
 from . import checkpoints as CK
-from . import metrics as M
-from .config import TrainConfig
+from .. import metrics as M
+from ..config import TrainConfig
 from .seed_groups import aggregate
 from .spec import group_id, train_dict
-from .storage import strict, to_json, versions
-from .train import Learner, TrainingError, train_epoch
+from ..metrics import strict, to_json
+from .storage import versions
+from ..learner.train import Learner, TrainingError, train_epoch
 
-CHECKPOINT_FORMAT = 2  # 2: replay in incremental chunks (cher_sweep.checkpoints)
+CHECKPOINT_FORMAT = 2  # 2: replay in incremental chunks (cher_sweep.sweep.checkpoints)
 CURVES_FILE = "curves.csv"
 PROVENANCE_FILE = "provenance.json"
 
@@ -161,7 +161,7 @@ def _write_json(path: Path, obj: Any) -> None:
 def save_state(directory: Path, learners: list[Learner], seeds: list[int], rows: list[dict[str, Any]],
                replay: CK.ReplayCheckpointer) -> None:
     """Write the trial's state into ``directory`` (Tune then persists it as a checkpoint); the replay
-    episodes new since the last checkpoint go to ``replay``'s chunks (cher_sweep.checkpoints)."""
+    episodes new since the last checkpoint go to ``replay``'s chunks (cher_sweep.sweep.checkpoints)."""
     replay.save(str(directory), learners, {"format": CHECKPOINT_FORMAT, "seeds": seeds,
                                            "epoch": learners[0].epoch, "curves": rows})
 

@@ -4,7 +4,7 @@ The learner's sampler (``replay.ReplayBuffers.sample``) does, per worker and cal
 
 1. draw ``n_candidates(k)`` (episode, t) pairs — episodes via ``sample_episodes``
    (uniform unless a strategy weights them, e.g. HEREBP), t uniform;
-2. relabel with the "future" strategy (ALGORITHM.md A8 steps 1–3);
+2. relabel with the "future" strategy (docs/algorithm.md A8 steps 1–3);
 3. hand the candidates to ``select`` → indices (W, k_out);
 4. gather those rows and recompute their rewards.
 

@@ -1,16 +1,15 @@
 """SweepSpec → ray.tune.Tuner: the param space, the search (Optuna TPE + pruner), building and
-restoring the Tuner, and the closing summary table. Imports Ray; see cher_sweep.trainable for
+restoring the Tuner, and the closing summary table. Imports Ray; see cher_sweep.sweep.trainable for
 what one trial does with its config."""
 
 from __future__ import annotations
 
-import math
 import os
 from typing import Any, Callable, Mapping
 
 from ray import tune
 
-from . import metrics as M
+from .. import metrics as M
 from . import trainable as T
 from .seed_groups import SPREAD_METRICS
 from .spec import SweepSpec
@@ -28,18 +27,12 @@ def _domain(dom: Mapping[str, Any]):
     return tune.choice(dom["values"])
 
 
-def _inf_as_text(v: Any) -> Any:
-    # Tune writes the config to params.json as it is: λ = ∞ as the string "inf", which
-    # TrainConfig.from_dict reads back as ∞ and strict JSON readers accept.
-    return "inf" if isinstance(v, float) and math.isinf(v) and v > 0 else v
-
-
 def param_space(spec: SweepSpec, extra: Mapping[str, Any] | None = None) -> dict[str, Any]:
-    """Tune's param_space; see cher_sweep.trainable for the keys."""
+    """Tune's param_space; see cher_sweep.sweep.trainable for the keys."""
     ps: dict[str, Any] = {"sweep": spec.name, "scale": spec.scale, "base": spec.base, "overrides": spec.overrides,
                           "checkpoint_every": spec.checkpoint_every}
     if spec.search is None:
-        ps["point"] = tune.grid_search([{k: _inf_as_text(v) for k, v in p.items()} for p in spec.points])
+        ps["point"] = tune.grid_search([M.strict(dict(p)) for p in spec.points])  # params.json: λ = ∞ as "inf"
         ps["seed"] = tune.grid_search(spec.seeds)
     else:
         ps["point"] = {k: _domain(d) for k, d in spec.search.space.items()}

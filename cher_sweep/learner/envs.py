@@ -16,7 +16,7 @@ with contextlib.redirect_stderr(io.StringIO()):
     import gymnasium_robotics
 from gymnasium_robotics.utils import rotations
 
-from .config import PAPER_ENVS, ConfigError, _suggest
+from ..config import PAPER_ENVS, ConfigError, _suggest
 
 gym.register_envs(gymnasium_robotics)
 
@@ -68,7 +68,7 @@ def is_pen(env_id: str) -> bool:
 
 
 class RewardFn:
-    """r = compute_reward(ag', g) over any leading batch shape → float32 (ALGORITHM.md A8 step 4).
+    """r = compute_reward(ag', g) over any leading batch shape → float32 (docs/algorithm.md A8 step 4).
 
     gymnasium 1.x wrappers do not forward compute_reward, so it goes through the raw
     env. Block/Egg assert on 3-D batches, hence the flattening. Pen's batched reward

@@ -1,4 +1,4 @@
-"""Running mean/std normaliser with clipping (ALGORITHM.md A5)."""
+"""Running mean/std normaliser with clipping (docs/algorithm.md A5)."""
 
 from __future__ import annotations
 

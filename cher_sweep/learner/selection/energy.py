@@ -1,4 +1,4 @@
-"""HEREBP: episodes drawn in proportion to trajectory energy (ALGORITHM.md C, "energy" mode).
+"""HEREBP: episodes drawn in proportion to trajectory energy (docs/algorithm.md C, "energy" mode).
 
 Only the episode index changes (C1): P(i) ∝ score_i^(1/(τ+0.01)) with replacement over
 the stored episodes; t stays uniform and relabelling is standard HER (A8). Energies are
@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 from scipy.stats import rankdata
 
-from ..config import HerebpConfig
+from ...config import HerebpConfig
 from .base import Selector
 
 DT = 0.04  # C2 constants

@@ -123,7 +123,7 @@ class ReplayBuffers:
             self.data[k][:, :n] = s[k]
         self.n_stored = n
 
-    # ---- incremental state (cher_sweep.checkpoints) ----------------------------------
+    # ---- incremental state (cher_sweep.sweep.checkpoints) ----------------------------------
     @property
     def write_mark(self) -> int:
         """The number of store() calls so far (0 again after load_state_dict)."""

@@ -5,15 +5,14 @@ No Ray: pyarrow's filesystems (a Ray Tune dependency) reach local disks and s3:/
 
 from __future__ import annotations
 
-import json
-import math
 import platform
 import time
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 from .spec import SweepSpec
-from .uri import join, split_query
+from ..metrics import to_json
+from ..uri import join, split_query
 
 
 def resolve_storage(storage: str | None) -> str:
@@ -70,7 +69,7 @@ def versions() -> dict[str, str]:
     """The package versions a result depends on, from the installed distributions (imports none of them)."""
     from importlib import metadata  # noqa: PLC0415
 
-    from . import __version__  # noqa: PLC0415
+    from .. import __version__  # noqa: PLC0415
     out = {"python": platform.python_version()}
     for name, dist in (("torch", "torch"), ("ray", "ray"), ("gymnasium_robotics", "gymnasium-robotics"),
                        ("mujoco", "mujoco"), ("numpy", "numpy")):
@@ -96,41 +95,6 @@ def write_sweep_json(spec: SweepSpec, storage: str) -> str:
 
 
 # --------------------------------------------------------------------------------------
-# strict JSON: λ = ∞ (cher.fixed_lambda: inf) is a legal value, and JSON has no spelling for it
-
-
-def strict(obj: Any) -> Any:
-    """±inf → the strings "inf" / "-inf" (TrainConfig.from_dict and from_strict read them back), NaN → null,
-    recursively, so that jq and JavaScript accept the file."""
-    if isinstance(obj, float):
-        if math.isnan(obj):
-            return None
-        if math.isinf(obj):
-            return "inf" if obj > 0 else "-inf"
-        return obj
-    if isinstance(obj, Mapping):
-        return {k: strict(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [strict(v) for v in obj]
-    return obj
-
-
-def from_strict(obj: Any) -> Any:
-    """The inverse of ``strict`` for ±inf: "inf" / "-inf" strings → floats, recursively."""
-    if isinstance(obj, str) and obj in ("inf", "-inf"):
-        return float(obj)
-    if isinstance(obj, Mapping):
-        return {k: from_strict(v) for k, v in obj.items()}
-    if isinstance(obj, list):
-        return [from_strict(v) for v in obj]
-    return obj
-
-
-def to_json(obj: Any, **kw) -> str:
-    return json.dumps(strict(obj), allow_nan=False, default=str, **kw)
-
-
-# --------------------------------------------------------------------------------------
 # a new sweep's folder
 
 
@@ -152,7 +116,7 @@ _TUNE_STATE = ("tuner.pkl", "trainable.pkl", "experiment_state", "basic-variant-
 
 
 def _listing(exp: str) -> list | None:
-    """The entries of ``exp`` less the driver lock (cher_sweep.driver_lock), or None if it does not exist."""
+    """The entries of ``exp`` less the driver lock (cher_sweep.sweep.driver_lock), or None if it does not exist."""
     import pyarrow.fs  # noqa: PLC0415
     from .driver_lock import LOCK_FILE  # noqa: PLC0415
     fs, path = _fs(exp)
@@ -199,7 +163,7 @@ def check_new(exp: str, overwrite: bool) -> None:
 def prepare_new(exp: str, overwrite: bool) -> None:
     """Make ``exp`` ready for a new sweep (check_new's rules); ``overwrite`` deletes a sweep's
     folder's contents so the sweep starts clean: everything but the driver lock, which the caller
-    holds (cher_sweep.driver_lock)."""
+    holds (cher_sweep.sweep.driver_lock)."""
     check_new(exp, overwrite)
     if overwrite:
         import pyarrow.fs  # noqa: PLC0415

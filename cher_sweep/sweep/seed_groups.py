@@ -1,5 +1,5 @@
 """One configuration trained on several seeds inside one trial: the per-epoch aggregate a trial
-reports (no Ray, no torch; cher_sweep.trainable reports it through Tune)."""
+reports (no Ray, no torch; cher_sweep.sweep.trainable reports it through Tune)."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from . import metrics as M
+from .. import metrics as M
 
 # Metrics whose seed spread (seed_min/…, seed_max/…) is reported next to the median.
 SPREAD_METRICS = (M.TEST_SUCCESS, M.TRAIN_SUCCESS, M.TEST_MEAN_Q)

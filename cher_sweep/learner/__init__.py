@@ -1,0 +1,1 @@
+"""One training run, no Ray: envs, stepping, DDPG, replay, the selectors and run_training()."""

@@ -1,0 +1,1 @@
+"""The sweep layer: specs, plans, storage, checkpoints and the Ray Tune driver."""
