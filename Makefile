@@ -47,7 +47,7 @@ sweep: $(STAMP)
 	$(PY) -m cher_sweep.run $(SPEC) --scale $(SCALE) $(ARGS)
 
 # The paper's ablations (Fig. 4, 5 and the learning pace η), then their tables: on FetchReach, whose
-# laptop budget learns (README "Budgets that learn"), and on the hand envs, which need SCALE=paper on
+# laptop budget learns (reports/budgets.md), and on the hand envs, which need SCALE=paper on
 # a cluster to learn. ABLATIONS=... picks a subset, e.g. ABLATIONS='lambda0 fixed_lambda eta'.
 ABLATIONS ?= fetchreach_lambda0 fetchreach_fixed_lambda fetchreach_eta lambda0 fixed_lambda eta
 ablation: $(STAMP)

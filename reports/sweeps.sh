@@ -28,7 +28,7 @@ for row in "${ROWS[@]}"; do
   snaps=(); [ "$row" = fig2a ] && snaps=(--snapshots)   # Fig. 2b/c: CHER's selection
   "$PY" -m analysis.export "$STORAGE/$spec" --to reports/data "${snaps[@]}"
   "$PY" -m analysis "reports/data/$spec" --out reports --quiet
-  if [ "$row" = calibration ]; then   # every epoch read as a budget: README "Budgets that learn"
+  if [ "$row" = calibration ]; then   # every epoch read as a budget: reports/budgets.md
     "$PY" -m analysis.calibration "reports/data/$spec" > "reports/$spec/budgets.md"
   fi
 done

@@ -1,7 +1,7 @@
 name: fetchreach_cher_variants
 description: >
   The authors' code against the paper's equations (docs/algorithm.md B5) on FetchReach, where the
-  calibrated laptop budget learns (README "Budgets that learn"): one switch at a time from the
+  calibrated laptop budget learns (reports/budgets.md): one switch at a time from the
   authors' variant, then all of them (cher.variant = paper): coverage quirk off, self-coverage, a
   K = 7 graph, RBF proximity to the desired goal (with the graph's bandwidth, then with one fitted
   to goal-to-desired distances), every candidate relabelled (Alg. 2), the per-episode and the

@@ -2,7 +2,7 @@ name: fetchreach_fixed_lambda
 description: >
   Fig. 5 on FetchReach: DDPG+CHER with lambda fixed at {0, 0.1, 1, 10, inf} against HER and the
   curriculum CHER (once per seed each), 5 seeds (7 x 5 = 35 trials), at the calibrated laptop
-  budget (README "Budgets that learn"). About 40 s per trial, about 12 min on this 2-core machine.
+  budget (reports/budgets.md). About 40 s per trial, about 12 min on this 2-core machine.
 scale: laptop
 base:
   env: FetchReach-v4

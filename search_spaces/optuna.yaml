@@ -1,7 +1,7 @@
 name: optuna
 description: >
   Optuna TPE over CHER's lambda0 and lambda's growth per epoch on FetchReach-v4 at the calibrated
-  laptop budget, where HER is half-way to 1.0 (README "Budgets that learn"; HandReach's laptop
+  laptop budget, where HER is half-way to 1.0 (reports/budgets.md; HandReach's laptop
   budget learns but costs about 32 core-min per trial, and Block/Egg/Pen's learn nothing, where TPE
   would optimise a flat zero). Each suggestion trains 3
   seeds in lockstep inside one trial; the objective and ASHA's pruning use the seed median of

@@ -1,6 +1,6 @@
 """Sweep specs: YAML → a validated SweepSpec (no Ray, no torch).
 
-A spec (README "Sweeps"; one per experiment in search_spaces/):
+A spec (docs/sweeps.md; one per experiment in search_spaces/):
 
     name: lambda0                      # folder under the storage: <storage>/<name>/
     description: Fig. 4 ...
