@@ -24,7 +24,8 @@ import socket
 import time
 from typing import Any
 
-LOCK_FILE = ".driver.lock"
+from .storage import LOCK_FILE, _fs
+
 
 
 class LockHeld(Exception):
@@ -47,7 +48,6 @@ class DriverLock:
     """The lock of one sweep folder; ``release()`` (or leaving a ``with`` block) gives it up."""
 
     def __init__(self, exp: str):
-        from .storage import _fs  # noqa: PLC0415  (the same URI handling as every other storage access)
         self.exp = exp
         self._fs, path = _fs(exp)
         self._path = f"{path.rstrip('/')}/{LOCK_FILE}"

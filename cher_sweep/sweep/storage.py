@@ -15,6 +15,9 @@ from ..metrics import to_json
 from ..uri import join, split_query
 
 
+# The lock a driver holds in its sweep folder (cher_sweep.sweep.driver_lock): not part of the sweep.
+LOCK_FILE = ".driver.lock"
+
 def resolve_storage(storage: str | None) -> str:
     """A local path (made absolute; Tune requires it) or a URI Tune accepts (s3://, gs://, file://)."""
     storage = storage or "results"
@@ -118,7 +121,6 @@ _TUNE_STATE = ("tuner.pkl", "trainable.pkl", "experiment_state", "basic-variant-
 def _listing(exp: str) -> list | None:
     """The entries of ``exp`` less the driver lock (cher_sweep.sweep.driver_lock), or None if it does not exist."""
     import pyarrow.fs  # noqa: PLC0415
-    from .driver_lock import LOCK_FILE  # noqa: PLC0415
     fs, path = _fs(exp)
     info = fs.get_file_info(path)
     if info.type == pyarrow.fs.FileType.NotFound:
