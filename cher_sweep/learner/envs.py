@@ -16,7 +16,7 @@ with contextlib.redirect_stderr(io.StringIO()):
     import gymnasium_robotics
 from gymnasium_robotics.utils import rotations
 
-from ..config import PAPER_ENVS, ConfigError, _suggest
+from ..config import PAPER_ENVS, ConfigError, TrainConfig, _suggest, parse_sets, unflatten
 
 gym.register_envs(gymnasium_robotics)
 
@@ -39,6 +39,14 @@ def check_env_id(env_id: str) -> None:
         robotics = [k for k in gym.registry if k.startswith(("Fetch", "Hand"))]
         raise ConfigError("env", env_id, "allowed: a gymnasium-robotics goal env id such as "
                           + ", ".join(PAPER_ENVS) + _suggest(env_id, robotics))
+
+
+def cli_config(flags: dict[str, Any], sets: list[str]) -> TrainConfig:
+    """A CLI's TrainConfig: its flags, then its ``--set KEY=VALUE`` list, then the env id checked.
+    Raises ConfigError (one line, naming the flag or dotted key)."""
+    cfg = TrainConfig.from_dict(unflatten({**flags, **parse_sets(sets)}), source="command line")
+    check_env_id(cfg.env)
+    return cfg
 
 
 def make_env(env_id: str) -> gym.Env:

@@ -23,8 +23,8 @@ from typing import Any
 
 import numpy as np
 
-from ..config import ConfigError, TrainConfig, parse_sets, unflatten
-from .envs import RewardFn, check_env_id, make_env
+from ..config import ConfigError, TrainConfig, unflatten
+from .envs import RewardFn, cli_config, make_env
 from .seeding import int_seeds
 
 # Each seed resets every test env once per test episode of its whole run: a mistyped count
@@ -73,9 +73,7 @@ def main(argv: list[str] | None = None) -> int:
               "(cher_sweep.learner.floor.MAX_SEEDS)", file=sys.stderr)
         return 2
     try:
-        d.update(parse_sets(a.set))
-        base = TrainConfig.from_dict(unflatten(d), source="command line")
-        check_env_id(base.env)
+        base = cli_config(d, a.set)
     except ConfigError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2

@@ -20,9 +20,9 @@ import torch
 
 from .. import metrics as M
 from ..metrics import to_json
-from ..config import ConfigError, TrainConfig, parse_sets, unflatten
+from ..config import ConfigError, TrainConfig
 from .ddpg import DDPG, NonFiniteError, exploration_actions
-from .envs import RewardFn, env_spec, make_env, rng_state, set_rng_state
+from .envs import RewardFn, cli_config, env_spec, make_env, rng_state, set_rng_state
 from .replay import ReplayBuffers
 from .rollout import Rollouts
 from .stepping import make_stepper
@@ -276,10 +276,7 @@ def main(argv: list[str] | None = None) -> int:
         if getattr(a, k) is not None:
             d[k] = getattr(a, k)
     try:
-        from .envs import check_env_id
-        d.update(parse_sets(a.set))
-        cfg = TrainConfig.from_dict(unflatten(d), source="command line")
-        check_env_id(cfg.env)
+        cfg = cli_config(d, a.set)
     except ConfigError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
