@@ -385,11 +385,6 @@ def core_hours(results) -> list[tuple[str, int, int, float]]:
     return out
 
 
-def decide_all(data: Sequence[str | Path], reps: int = stats.BOOT_RESAMPLES, claims: Sequence[Claim] = CLAIMS,
-               seed: int = 0) -> list[Decided]:
-    return decide_results(load_sweeps(data), reps, claims, seed)
-
-
 def decide_results(results, reps: int = stats.BOOT_RESAMPLES, claims: Sequence[Claim] = CLAIMS,
                    seed: int = 0) -> list[Decided]:
     """Each claim on its sweep's own tests (``tables.pairwise`` with the same seed and resamples as

@@ -87,10 +87,6 @@ class ConfigCurve:
     def sweep(self) -> str:
         return self.key["sweep"]
 
-    def at_epoch(self, epoch: int) -> np.ndarray:
-        """(runs,) values at one of the common epochs."""
-        return self.runs[:, int(np.flatnonzero(self.epochs == epoch)[0])]
-
     @property
     def final(self) -> np.ndarray:
         """(runs,) "final" values: at the final common epoch, or (final_epochs = k > 1) the mean over

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from analysis import claims as C
-from analysis.load import AnalysisError
+from analysis.load import AnalysisError, load_sweeps
 from analysis.stats import PairTest
 from analysis.synthetic import TrialSpec, make_sweep
 
@@ -84,7 +84,7 @@ def fig2a(tmp_path, slow_cher=False):
     # 40 seeds: "alike" needs the CI of P(X > Y) inside (0.29, 0.71), about ±0.18 wide at 20 seeds
     trials = [TrialSpec(method=m, seeds=(s,)) for m in MID for s in range(40)]
     make_sweep(tmp_path / "data", "fetchreach", trials, epochs=10, curve=known(slow_cher))
-    return C.decide_all([tmp_path / "data"], reps=1000)
+    return C.decide_results(load_sweeps([tmp_path / "data"]), reps=1000)
 
 
 def test_a_known_answer_is_found(tmp_path):
@@ -117,13 +117,13 @@ def test_a_pick_that_matches_nothing_is_a_clear_error(tmp_path):
     make_sweep(tmp_path / "data", "fetchreach", [TrialSpec(method="her", seeds=(s,)) for s in range(3)],
                epochs=4, curve=known())
     with pytest.raises(AnalysisError, match="a check picks 0 X and 1 Y"):
-        C.decide_all([tmp_path / "data"], reps=200)
+        C.decide_results(load_sweeps([tmp_path / "data"]), reps=200)
 
 
 def test_fig2a_cannot_tell_with_few_seeds(tmp_path):
     trials = [TrialSpec(method=m, seeds=(s,)) for m in MID for s in range(6)]
     make_sweep(tmp_path / "data", "fetchreach", trials, epochs=10, curve=known())
-    d = C.decide_all([tmp_path / "data"], reps=1000)[0]
+    d = C.decide_results(load_sweeps([tmp_path / "data"]), reps=1000)[0]
     auc = {(o.x, o.y): o for o in d.outcomes}
     assert auc[("HEREBP", "HER")].result == "cannot tell" and "too few for alike" in auc[("HEREBP", "HER")].needs
     assert d.verdict == C.OPEN
@@ -144,7 +144,7 @@ def fixed_lambda(tmp_path, mids: dict[str, float], seeds: int = 8, noise: float 
     trials += [TrialSpec(method="cher", seeds=(s,), cher={"lambda_schedule": "per_call_epoch_reset"}) for s in range(seeds)]
     make_sweep(tmp_path / "data", "fetchreach_fixed_lambda", trials, epochs=10, curve=curve)
     fig5 = next(c for c in C.CLAIMS if c.figure == "Fig. 5")
-    return C.decide_all([tmp_path / "data"], reps=1000, claims=(fig5,))[0]
+    return C.decide_results(load_sweeps([tmp_path / "data"]), reps=1000, claims=(fig5,))[0]
 
 
 FAST, SLOW = 3.0, 8.0
@@ -177,7 +177,7 @@ def lambda0_sweep(tmp_path, mids: dict[float, float], seeds: int = 8, noise: flo
     trials += [TrialSpec(method="her", seeds=(s,)) for s in range(seeds)]
     make_sweep(tmp_path / "data", "fetchreach_lambda0", trials, epochs=10, curve=curve)
     fig4 = next(c for c in C.CLAIMS if c.figure == "Fig. 4")
-    return C.decide_all([tmp_path / "data"], reps=1000, claims=(fig4,))[0]
+    return C.decide_results(load_sweeps([tmp_path / "data"]), reps=1000, claims=(fig4,))[0]
 
 
 @pytest.mark.parametrize("mids, seeds, noise, want", [

@@ -112,13 +112,6 @@ class _Learner(Protocol):  # cher_sweep.learner.train.Learner, as far as checkpo
     def state_dict(self, buffers: bool = True) -> dict: ...
 
 
-def filesystem(uri_or_path: str) -> tuple[pafs.FileSystem, str]:
-    """(pyarrow filesystem, path in it) for a local path or a storage URI (s3://bucket/x?endpoint_override=…)."""
-    if "://" not in uri_or_path:
-        return pafs.LocalFileSystem(), str(Path(uri_or_path).resolve())
-    return pafs.FileSystem.from_uri(uri_or_path)
-
-
 # --------------------------------------------------------------------------------------
 # chunks: MAGIC, uint64 header length, JSON header (name, dtype, shape per array), raw arrays
 

@@ -31,7 +31,8 @@ from typing import Any, Sequence
 import numpy as np
 
 from ..config import ConfigError
-from .spec import SpecError, _suggest, group_id, load_spec
+from ..config import _suggest
+from .spec import SpecError, group_id, load_spec
 
 MEASURES = ("auc", "final")
 EXPECTS = (">", "≈", "≤")

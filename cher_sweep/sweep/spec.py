@@ -39,7 +39,6 @@ cher_sweep.sweep.tuner turns a SweepSpec into a Tuner; cher_sweep.sweep.plan pri
 
 from __future__ import annotations
 
-import difflib
 import hashlib
 import itertools
 import json
@@ -52,8 +51,8 @@ from typing import Any, Mapping
 import yaml
 
 from .. import metrics as M
-from ..config import (MAX_SEED, METHOD_SECTIONS, ConfigError, TrainConfig, YAMLTooBig, _deep_merge, flatten, load_yaml,
-                     unflatten)
+from ..config import (MAX_SEED, METHOD_SECTIONS, ConfigError, TrainConfig, YAMLTooBig, _deep_merge, _suggest, flatten,
+                     load_yaml, unflatten)
 from ..config import parse_sets as config_parse_sets
 from .seed_groups import SPREAD_METRICS
 
@@ -164,11 +163,6 @@ def group_id(cfg: TrainConfig) -> str:
 
 # --------------------------------------------------------------------------------------
 # loading and validation
-
-
-def _suggest(word: str, options) -> str:
-    close = difflib.get_close_matches(word, list(options), n=1, cutoff=0.6)
-    return f" (did you mean {close[0]!r}?)" if close else ""
 
 
 def _err(key: str, value: Any, allowed: str) -> ConfigError:
