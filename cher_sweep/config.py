@@ -16,6 +16,8 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import hashlib
+import json
 import math
 import re
 import reprlib
@@ -452,6 +454,35 @@ def _resolve_eta(cfg: TrainConfig, cher_user: Mapping[str, Any]) -> TrainConfig:
                           f"allowed: only with cher.eta_form: per_epoch (with per_call, the growth = {growth:.6g} "
                           f"follows from cher.eta = {c.eta:.6g} over {steps} λ steps per epoch)")
     return dataclasses.replace(cfg, cher=dataclasses.replace(c, lambda_growth_per_epoch=growth))
+
+
+# --------------------------------------------------------------------------------------
+# one trial's config, as the sweep layer builds and names it
+
+
+def train_dict(base: Mapping, point: Mapping, overrides: Mapping, scale: str, seed: int) -> dict[str, Any]:
+    """The training-config dict of one run: base ← grid point (dotted keys) ← --set overrides, + scale, seed."""
+    d = _deep_merge(dict(base), unflatten(dict(point)))
+    d = _deep_merge(d, overrides)
+    d["scale"], d["seed"] = scale, int(seed)
+    return d
+
+
+def canonical_config(cfg: TrainConfig) -> dict[str, Any]:
+    """The training config as it acts, without its seed: another method's section is dropped, so
+    `method: [her, cher] × cher.lambda0: [...]` gives one HER configuration, not one per λ0."""
+    d = cfg.to_dict()
+    d.pop("seed")
+    for section in METHOD_SECTIONS:
+        if d.get("method") != section:
+            d.pop(section, None)
+    return d
+
+
+def group_id(cfg: TrainConfig) -> str:
+    """Identifies a configuration: the same for every seed of it (a hash of its canonical config)."""
+    blob = json.dumps(canonical_config(cfg), sort_keys=True, default=str)
+    return hashlib.sha1(blob.encode()).hexdigest()[:12]
 
 
 def _build(cls, d: Any, prefix: str):

@@ -31,8 +31,8 @@ from typing import Any, Sequence
 import numpy as np
 
 from ..config import ConfigError
-from ..config import _suggest
-from .spec import SpecError, group_id, load_spec
+from ..config import _suggest, group_id
+from .spec import SpecError, load_spec
 
 MEASURES = ("auc", "final")
 EXPECTS = (">", "≈", "≤")

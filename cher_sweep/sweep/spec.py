@@ -39,9 +39,7 @@ cher_sweep.sweep.tuner turns a SweepSpec into a Tuner; cher_sweep.sweep.plan pri
 
 from __future__ import annotations
 
-import hashlib
 import itertools
-import json
 import math
 import re
 from dataclasses import dataclass, field
@@ -51,8 +49,8 @@ from typing import Any, Mapping
 import yaml
 
 from .. import metrics as M
-from ..config import (MAX_SEED, METHOD_SECTIONS, ConfigError, TrainConfig, YAMLTooBig, _deep_merge, _suggest, flatten,
-                     load_yaml, unflatten)
+from ..config import (MAX_SEED, ConfigError, TrainConfig, YAMLTooBig, _deep_merge, _suggest, flatten, group_id,
+                     train_dict, load_yaml, unflatten)
 from ..config import parse_sets as config_parse_sets
 from .seed_groups import SPREAD_METRICS
 
@@ -134,31 +132,6 @@ class SweepSpec:
         if self.search is None:
             return [(p, [s]) for p in self.points for s in self.seeds]
         return [({}, self.trial_seed_groups[0]) for _ in range(self.search.num_samples)]
-
-
-def train_dict(base: Mapping, point: Mapping, overrides: Mapping, scale: str, seed: int) -> dict[str, Any]:
-    """The training-config dict of one run: base ← grid point (dotted keys) ← --set overrides, + scale, seed."""
-    d = _deep_merge(dict(base), unflatten(dict(point)))
-    d = _deep_merge(d, overrides)
-    d["scale"], d["seed"] = scale, int(seed)
-    return d
-
-
-def canonical_config(cfg: TrainConfig) -> dict[str, Any]:
-    """The training config as it acts, without its seed: another method's section is dropped, so
-    `method: [her, cher] × cher.lambda0: [...]` gives one HER configuration, not one per λ0."""
-    d = cfg.to_dict()
-    d.pop("seed")
-    for section in METHOD_SECTIONS:
-        if d.get("method") != section:
-            d.pop(section, None)
-    return d
-
-
-def group_id(cfg: TrainConfig) -> str:
-    """Identifies a configuration: the same for every seed of it (a hash of its canonical config)."""
-    blob = json.dumps(canonical_config(cfg), sort_keys=True, default=str)
-    return hashlib.sha1(blob.encode()).hexdigest()[:12]
 
 
 # --------------------------------------------------------------------------------------

@@ -51,9 +51,8 @@ from ray import tune
 
 from . import checkpoints as CK
 from .. import metrics as M
-from ..config import TrainConfig
+from ..config import TrainConfig, group_id, train_dict
 from .seed_groups import aggregate
-from .spec import group_id, train_dict
 from ..metrics import strict, to_json
 from .storage import versions
 from ..learner.train import Learner, TrainingError, train_epoch
