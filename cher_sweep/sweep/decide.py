@@ -55,7 +55,7 @@ class Source:
 class Arm:
     name: str
     spec: str
-    group_id: str  # the configuration's id (``cher_sweep.sweep.spec.group_id``): which runs are this arm's
+    group_id: str  # the configuration's id (``cher_sweep.config.group_id``): which runs are this arm's
     spec_name: str  # the sweep's folder name under <storage>/<plan>/look<k>/
     existing: tuple[Source, ...]
 
