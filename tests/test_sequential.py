@@ -141,9 +141,10 @@ def test_power_at_a_real_effect_exceeds_the_null():
 
 
 def test_sequential_imports_neither_torch_nor_ray():
+    """Nor the learner or the sweep layer: analysis reads only cher_sweep's stdlib contract."""
     import subprocess
     import sys
-    code = ("import sys, analysis.sequential; "
-            "print(sorted(m for m in ('torch', 'ray', 'cher_sweep.config') if m in sys.modules))")
+    code = ("import sys, analysis.sequential; print(sorted(m for m in sys.modules if m.split('.')[0] in "
+            "('torch', 'ray') or m.startswith(('cher_sweep.learner', 'cher_sweep.sweep'))))")
     r = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=120, check=False)
     assert r.returncode == 0 and r.stdout.strip() == "[]", r.stdout + r.stderr
