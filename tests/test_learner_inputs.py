@@ -1,4 +1,4 @@
-"""What the selectors and the learner really receive (issue 8 items 1 and 2).
+"""What the selectors, the normaliser and the critic of the learner really receive.
 
 The selectors are fed through ``ReplayBuffers.sample`` with data where every quantity they
 could be handed differs: the relabelled goal, the achieved goal at t and at t+1, the desired
