@@ -127,11 +127,10 @@ def artifact_dir() -> Path:
 
 
 def _cell(v: Any) -> Any:
+    """A curves.csv cell: None empty, ±inf as the sweep files spell it (metrics.strict); NaN stays "nan"."""
     if v is None:
         return ""
-    if isinstance(v, float) and math.isinf(v):
-        return "inf" if v > 0 else "-inf"
-    return v
+    return M.strict(v) if isinstance(v, float) and math.isinf(v) else v
 
 
 def write_curves(path: Path, rows: list[dict[str, Any]]) -> None:
