@@ -62,6 +62,15 @@ def _epochs(path: Path) -> list[int]:
         return [int(r["epoch"]) for r in csv.DictReader(f)]
 
 
+def _end_driver(p: subprocess.Popen, recorded: dict[int, int]) -> None:
+    """Kill the driver if it still runs, then every process of its tree (its Ray, trial workers)."""
+    if p.poll() is None:
+        recorded = recorded or process_tree(p.pid)
+        p.kill()
+        p.wait(timeout=30)
+    end_processes(recorded)
+
+
 def test_sigkill_then_resume(tmp_path):
     spec = tmp_path / "killme.yaml"
     spec.write_text(textwrap.dedent(f"""
@@ -93,12 +102,8 @@ def test_sigkill_then_resume(tmp_path):
         os.kill(p.pid, signal.SIGKILL)
         p.wait(timeout=30)
     finally:
-        if p.poll() is None:
-            recorded = recorded or process_tree(p.pid)
-            p.kill()
-            p.wait(timeout=30)
         # The killed driver's Ray (agents, workers still training) must not run on beside the resume.
-        end_processes(recorded)
+        _end_driver(p, recorded)
 
     short_dir = next(d for d in exp.iterdir() if d.is_dir() and json.loads(
         (d / "params.json").read_text())["point"]["epochs"] == SHORT)
@@ -178,11 +183,7 @@ def test_ctrl_c_exits_130_with_the_resume_command(tmp_path):
         os.kill(p.pid, signal.SIGINT)
         rc = p.wait(timeout=120)
     finally:
-        if p.poll() is None:
-            recorded = recorded or process_tree(p.pid)
-            p.kill()
-            p.wait(timeout=30)
-        end_processes(recorded)
+        _end_driver(p, recorded)
     out = log.read_text()
     assert rc == 130, out[-3000:]
     assert f"continue with: python -m cher_sweep.run {spec} --resume --storage {storage}" in out, out[-3000:]
