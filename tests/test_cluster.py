@@ -35,7 +35,7 @@ pytestmark = [pytest.mark.cluster, pytest.mark.timeout(480)]
 ROOT = Path(__file__).resolve().parents[1]
 PREFIX = f"{BUCKET}/sweeps"
 EXP = f"{PREFIX}/smoke"
-EPOCHS = 3
+EPOCHS = 6
 
 
 def files(fs: pafs.FileSystem, root: str) -> dict[str, int]:
@@ -85,7 +85,9 @@ def test_smoke_sweep_on_two_nodes_with_s3_survives_losing_a_node(tmp_path, s3, m
         driver = subprocess.Popen(
             [sys.executable, "-m", "cher_sweep.run", "search_spaces/smoke.yaml", "--address", cluster.address,
              "--storage", f"s3://{PREFIX}", "--verbose", "1",
-             # Three epochs of 8 cycles: a smoke epoch alone (~0.5 s) ends before a kill can land.
+             # Six epochs of 8 cycles: a smoke epoch alone (~0.5 s) ends before a kill can land, and with
+             # three epochs a running trial could finish, and a fresh one start on the second node, between
+             # seeing two epoch-1 checkpoints and the kill (seen once in CI).
              "--set", f"epochs={EPOCHS}", "--set", "cycles=8"],
             cwd=ROOT, env={**os.environ, "PYTHONUNBUFFERED": "1"}, start_new_session=True,
             stdout=open(log, "w"), stderr=subprocess.STDOUT)
@@ -128,7 +130,7 @@ def test_smoke_sweep_on_two_nodes_with_s3_survives_losing_a_node(tmp_path, s3, m
     assert all(s == "TERMINATED" for s, _ in statuses.values()), statuses
     # The kill hit a running trial, which went on from its checkpoint in the bucket.
     assert sum(n for _, n in statuses.values()) >= 1, statuses
-    assert "from checkpoint: Checkpoint(filesystem=s3" in out
+    restored = {}
     for t in trials:
         planned = json.loads(read(s3, f"{EXP}/{t}/params.json"))
         rows = list(csv.DictReader(io.StringIO(read(s3, f"{EXP}/{t}/curves.csv"))))
@@ -138,6 +140,8 @@ def test_smoke_sweep_on_two_nodes_with_s3_survives_losing_a_node(tmp_path, s3, m
         assert progress == list(range(1, EPOCHS + 1)), (t, progress)
         prov = json.loads(read(s3, f"{EXP}/{t}/provenance.json"))
         assert prov["seeds"] == [0] and prov["versions"]["cher_sweep"] and planned["scale"] == "smoke"
+        if prov["restored"] is not None:
+            restored[t] = prov["restored"]
         # The replay lives in chunks beside the checkpoints; every kept checkpoint's chain is there.
         chunks = {p.rsplit("/", 1)[1] for p in everything if p.startswith(f"{t}/replay/")}
         manifests = [p for p in everything if p.startswith(f"{t}/checkpoint_") and p.endswith("/replay.json")]
@@ -145,3 +149,7 @@ def test_smoke_sweep_on_two_nodes_with_s3_survives_losing_a_node(tmp_path, s3, m
         for m in manifests:
             chain = json.loads(read(s3, f"{EXP}/{m}"))["learners"][0]["chain"]
             assert chain and set(chain) <= chunks, (m, chain, chunks)
+    # The failed trial's last attempt went on from a checkpoint it read back from the bucket (recorded by
+    # the trainable itself: Tune's "Restored ... from checkpoint" log line may reach the driver too late).
+    assert restored and all(r["epoch"] >= 1 and r["checkpoint"].startswith("checkpoint_") for r in restored.values()), \
+        restored

@@ -134,6 +134,13 @@ def test_sigkill_then_resume(tmp_path):
         assert sorted(set(_epochs(d / "progress.csv"))) == list(range(1, planned + 1)), d.name
         lines = [json.loads(x) for x in (d / "result.json").read_text().splitlines()]
         assert sorted({r["epoch"] for r in lines}) == list(range(1, planned + 1)), d.name
+        # The interrupted trial went on from its checkpoint (at least epoch 2 was checkpointed before
+        # the kill), not from scratch; the finished one was never restarted.
+        restored = json.loads((d / "provenance.json").read_text())["restored"]
+        if planned == LONG:
+            assert restored is not None and restored["epoch"] >= 2, restored
+        else:
+            assert restored is None, restored
     # The same values as an uninterrupted run: each trial's curve equals its learner run alone, in
     # this process without Ray (wall-clock columns aside), not only its epoch numbers.
     from cher_sweep.sweep.spec import load_spec

@@ -251,6 +251,9 @@ def train_trial(config: dict) -> None:
         "workers": c0.workers, "cher_variant": cher_variant, "env": c0.env, "method": c0.method,
         "seeds": seeds, "train_configs": {str(c.seed): c.to_dict() for c in cfgs}, "versions": versions(),
         "diverged": [],
+        # The record that this attempt went on from a checkpoint rather than from scratch (data, unlike
+        # Tune's own "Restored ... from checkpoint" log line, which a driver may exit before it receives).
+        "restored": None if ckpt is None else {"epoch": learners[0].epoch, "checkpoint": ckpt.path.rstrip("/").rsplit("/", 1)[-1]},
     }
     _write_json(out / PROVENANCE_FILE, provenance)
     tags = {"sweep": sweep, "group_id": prov[0]["group_id"], M.ENV: c0.env, M.METHOD: c0.method,
