@@ -253,7 +253,8 @@ def train_trial(config: dict) -> None:
         "diverged": [],
         # The record that this attempt went on from a checkpoint rather than from scratch (data, unlike
         # Tune's own "Restored ... from checkpoint" log line, which a driver may exit before it receives).
-        "restored": None if ckpt is None else {"epoch": learners[0].epoch, "checkpoint": ckpt.path.rstrip("/").rsplit("/", 1)[-1]},
+        "restored": None if ckpt is None else {"epoch": learners[0].epoch,
+                                               "checkpoint": ckpt.path.rstrip("/").rsplit("/", 1)[-1]},
     }
     _write_json(out / PROVENANCE_FILE, provenance)
     tags = {"sweep": sweep, "group_id": prov[0]["group_id"], M.ENV: c0.env, M.METHOD: c0.method,
