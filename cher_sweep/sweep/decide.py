@@ -30,6 +30,9 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from analysis.looks import outcome as _outcome  # the outcome's words, shared with analysis.claims' plans table
+from analysis.looks import seed_ranges
+
 from ..config import ConfigError
 from ..config import _suggest, group_id
 from .spec import SpecError, load_spec
@@ -442,19 +445,6 @@ def test_look(plan: Plan, state: dict[str, Any], k: int, per_check: dict[int, in
 # decision.md
 
 
-def _outcome(expect: str, rec: dict[str, Any]) -> str:
-    """``analysis.claims.outcome``'s words, from the sequential test."""
-    better = rec.get("p_improve", 0.5) > 0.5
-    if rec["stop"] == "separated":
-        if expect == "≈":
-            return "not supported"
-        return ("supported" if better else "contradicted") if expect == ">" else (
-            "contradicted" if better else "supported")
-    if rec["stop"] == "large effect ruled out":
-        return "not supported" if expect == ">" else "supported"
-    return "cannot tell" if rec["stop"] == "last look" else "open"
-
-
 def decision_markdown(plan: Plan, state: dict[str, Any]) -> str:
     looks = state["looks"]
     hyps = plan.hypotheses()
@@ -538,19 +528,6 @@ def _parser() -> argparse.ArgumentParser:
 
 def _missing(plan: Plan, per_arm: dict[str, int], runs: dict[str, dict[int, RunValue]]) -> dict[str, list[int]]:
     return {a: [s for s in plan.seeds[:n] if s not in runs[a]] for a, n in per_arm.items()}
-
-
-def seed_ranges(seeds: Sequence[int]) -> str:
-    """[0, 1, 2, 5, 7, 8] → "0–2, 5, 7–8"."""
-    out, run = [], []
-    for s in sorted(seeds):
-        if run and s != run[-1] + 1:
-            out.append(f"{run[0]}–{run[-1]}" if len(run) > 1 else str(run[0]))
-            run = []
-        run.append(s)
-    if run:
-        out.append(f"{run[0]}–{run[-1]}" if len(run) > 1 else str(run[0]))
-    return ", ".join(out)
 
 
 def _seeds_arg(seeds: Sequence[int]) -> str:

@@ -1,0 +1,364 @@
+"""The plans of ``python -m cher_sweep.decide``, read back: each plan file and its ``looks.json``, checked.
+
+A plan (``reports/plans/<plan>.yaml``) decides a claim with seeds added in looks; the runner records
+each look in ``<data>/<plan>/looks.json`` (the plan's SHA-256, per look the runs and one record per
+check × measure: its statistics and stop reason). This module reads both without the runner (analysis
+reads only ``cher_sweep``'s contract), refuses a ``looks.json`` the runner could not have written for
+that plan, and summarises each check at its latest look: looks taken, seeds per arm, the stop reason,
+P(X > Y) with its repeated CI and the adjusted p. ``analysis.claims`` renders the summaries into
+``reports/README.md``; ``cher_sweep.decide`` words each check's outcome with ``outcome`` here, so the
+two never disagree.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Sequence
+
+from .load import AnalysisError
+
+STOPS = ("open", "separated", "large effect ruled out", "last look")
+MEASURES = ("auc", "final")
+LOOKS_FILE = "looks.json"
+
+
+def seed_ranges(seeds: Sequence[int]) -> str:
+    """[0, 1, 2, 5, 7, 8] → "0–2, 5, 7–8"."""
+    out, run = [], []
+    for s in sorted(seeds):
+        if run and s != run[-1] + 1:
+            out.append(f"{run[0]}–{run[-1]}" if len(run) > 1 else str(run[0]))
+            run = []
+        run.append(s)
+    if run:
+        out.append(f"{run[0]}–{run[-1]}" if len(run) > 1 else str(run[0]))
+    return ", ".join(out)
+
+
+def outcome(expect: str, rec: dict[str, Any]) -> str:
+    """A hypothesis record's outcome in ``analysis.claims.outcome``'s words, from the sequential test
+    (its stop reason and the side P(X > Y) is on); "open" while it still takes seeds."""
+    better = rec.get("p_improve", 0.5) > 0.5
+    if rec["stop"] == "separated":
+        if expect == "≈":
+            return "not supported"
+        return ("supported" if better else "contradicted") if expect == ">" else (
+            "contradicted" if better else "supported")
+    if rec["stop"] == "large effect ruled out":
+        return "not supported" if expect == ">" else "supported"
+    return "cannot tell" if rec["stop"] == "last look" else "open"
+
+
+# --------------------------------------------------------------------------------------
+# the plan file
+
+
+@dataclass(frozen=True)
+class Source:
+    """Runs of an arm that existed before the plan (``existing:``): an exported folder and its seeds."""
+
+    data: str
+    seeds: tuple[int, ...]
+
+
+@dataclass(frozen=True)
+class PlanArm:
+    name: str
+    spec: str
+    existing: tuple[Source, ...]
+
+
+@dataclass(frozen=True)
+class PlanCheck:
+    x: str
+    y: str
+    expect: str
+    seeds_per_look: int
+    max_looks: int
+
+    @property
+    def max_seeds(self) -> int:
+        return self.seeds_per_look * self.max_looks
+
+    def label(self) -> str:
+        return f"{self.x} {self.expect} {self.y}"
+
+    def design(self) -> str:
+        """"looks of 20, up to 100 per arm"; "one look of 5" (a fixed design)."""
+        if self.max_looks == 1:
+            return f"one look of {self.seeds_per_look}"
+        return f"looks of {self.seeds_per_look}, up to {self.max_seeds} per arm"
+
+
+@dataclass(frozen=True)
+class PlanFile:
+    """What the claims and plans tables need of a plan: ``cher_sweep.decide.load_plan`` validates the
+    rest (the specs, the α) before a look runs."""
+
+    path: Path
+    sha256: str
+    name: str
+    claim: str
+    text: str
+    measures: tuple[str, ...]
+    combine: str
+    seeds: tuple[int, ...]
+    arms: tuple[PlanArm, ...]
+    checks: tuple[PlanCheck, ...]
+
+    @property
+    def max_looks(self) -> int:
+        return max(c.max_looks for c in self.checks)
+
+    def hypotheses(self) -> list[tuple[int, str]]:
+        """(check index, measure) of every test of the family, in the runner's order."""
+        return [(i, m) for i in range(len(self.checks)) for m in self.measures]
+
+    def first_look(self) -> dict[str, tuple[int, ...]]:
+        """Per arm, the seeds look 1 needs (the first seeds_per_look of the seed list, the most any of
+        its checks takes), in the plan's arm order."""
+        n: dict[str, int] = {}
+        for c in self.checks:
+            for a in (c.x, c.y):
+                n[a] = max(n.get(a, 0), c.seeds_per_look)
+        return {a.name: self.seeds[:n[a.name]] for a in self.arms if a.name in n}
+
+
+def _int(v: Any, lo: int) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool) and v >= lo
+
+
+def _seed_list(v: Any) -> tuple[int, ...] | None:
+    if isinstance(v, dict) and set(v) == {"start", "count"} and _int(v["start"], 0) and _int(v["count"], 1):
+        return tuple(range(v["start"], v["start"] + v["count"]))
+    if isinstance(v, list) and v and all(_int(s, 0) for s in v) and len(set(v)) == len(v):
+        return tuple(v)
+    return None
+
+
+def read_plan(path: str | Path) -> PlanFile:
+    """A plan file, read; one ``AnalysisError`` naming the file and the key for anything unreadable."""
+    import yaml  # noqa: PLC0415
+
+    path = Path(path)
+
+    def bad(key: str, why: str) -> AnalysisError:
+        return AnalysisError(f"{path}: not a plan cher_sweep.decide reads: {key}: {why}")
+
+    try:
+        blob = path.read_bytes()
+        raw = yaml.safe_load(blob)
+    except OSError as e:
+        raise AnalysisError(f"{path}: cannot read it: {e.strerror}") from None
+    except yaml.YAMLError:
+        raise bad("(file)", "not valid YAML") from None
+    if not isinstance(raw, dict):
+        raise bad("(top level)", "not a mapping")
+    for k in ("name", "claim", "seeds", "arms", "checks"):
+        if k not in raw:
+            raise bad(k, "missing")
+    if not isinstance(raw["name"], str) or not raw["name"]:
+        raise bad("name", f"{raw['name']!r}")
+    seeds = _seed_list(raw["seeds"])
+    if seeds is None:
+        raise bad("seeds", "allowed: a list of distinct integers ≥ 0, or {start: S, count: N}")
+    measures = raw.get("measures", list(MEASURES))
+    if not isinstance(measures, list) or not measures or any(m not in MEASURES for m in measures):
+        raise bad("measures", f"{measures!r}")
+    if not isinstance(raw["arms"], dict) or not raw["arms"]:
+        raise bad("arms", "allowed: a mapping of arm names to {spec, existing}")
+    arms = []
+    for an, a in raw["arms"].items():
+        if not isinstance(a, dict) or not isinstance(a.get("spec"), str):
+            raise bad(f"arms.{an}", "allowed: {spec: FILE, existing: [...]}")
+        existing = []
+        for j, s in enumerate(a.get("existing") or []):
+            ss = _seed_list(s.get("seeds")) if isinstance(s, dict) else None
+            if ss is None or not isinstance(s.get("data"), str):
+                raise bad(f"arms.{an}.existing[{j}]", "allowed: {data: FOLDER, seeds: [...]}")
+            existing.append(Source(s["data"], ss))
+        arms.append(PlanArm(str(an), a["spec"], tuple(existing)))
+    if not isinstance(raw["checks"], list) or not raw["checks"]:
+        raise bad("checks", "allowed: a non-empty list")
+    checks = []
+    for i, c in enumerate(raw["checks"]):
+        ok = (isinstance(c, dict) and c.get("x") in raw["arms"] and c.get("y") in raw["arms"]
+              and c.get("expect") in (">", "≈", "≤") and _int(c.get("seeds_per_look"), 1) and _int(c.get("max_looks"), 1))
+        if not ok:
+            raise bad(f"checks[{i}]", "allowed: {x: ARM, y: ARM, expect: > | ≈ | ≤, seeds_per_look: N, max_looks: K}")
+        checks.append(PlanCheck(c["x"], c["y"], c["expect"], c["seeds_per_look"], c["max_looks"]))
+    return PlanFile(path, hashlib.sha256(blob).hexdigest(), raw["name"], str(raw["claim"]), str(raw.get("text", "")),
+                    tuple(measures), str(raw.get("combine", "all")), seeds, tuple(arms), tuple(checks))
+
+
+# --------------------------------------------------------------------------------------
+# looks.json
+
+
+def _unit(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and 0 <= v <= 1
+
+
+def _number(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def _check_record(plan: PlanFile, k: int, h: int, rec: Any) -> str | None:
+    """Why hypothesis h's record at look k is not one the runner writes for this plan (None: it is)."""
+    if not isinstance(rec, dict):
+        return "not a mapping"
+    if rec.get("stop") not in STOPS:
+        return f"stop = {rec.get('stop')!r}; allowed: {', '.join(STOPS)}"
+    if not isinstance(rec.get("tested"), bool) or not isinstance(rec.get("rejected"), bool):
+        return "tested and rejected must be true or false"
+    if not _unit(rec.get("p_adjusted")):
+        return f"p_adjusted = {rec.get('p_adjusted')!r}; allowed: a number in [0, 1]"
+    if rec["rejected"] and rec["stop"] != "separated":
+        return f"rejected, yet stop = {rec['stop']!r} (a rejected hypothesis is separated)"
+    if "n_x" not in rec:  # never tested yet (its check had no seeds at this look)
+        return "tested, yet no statistics" if rec["tested"] or rec["stop"] != "open" else None
+    i, measure = plan.hypotheses()[h]
+    ch = plan.checks[i]
+    want = {"check": i, "x": ch.x, "y": ch.y, "expect": ch.expect, "measure": measure}
+    if diff := [f"{key} = {rec.get(key)!r} (the plan's: {v!r})" for key, v in want.items() if rec.get(key) != v]:
+        return "; ".join(diff)
+    for key in ("p_improve", "lo", "hi"):
+        if not _unit(rec.get(key)):
+            return f"{key} = {rec.get(key)!r}; allowed: a number in [0, 1]"
+    if not rec["lo"] <= rec["p_improve"] <= rec["hi"]:
+        return f"the CI [{rec['lo']}, {rec['hi']}] does not hold P(X > Y) = {rec['p_improve']}"
+    for key in ("z", "t", "bound", "se", "median_x", "median_y"):
+        if not _number(rec.get(key)):
+            return f"{key} = {rec.get(key)!r}; allowed: a finite number"
+    if not 0 < rec["t"] <= 1 or rec["bound"] <= 0 or rec["se"] <= 0:
+        return f"t = {rec['t']}, bound = {rec['bound']}, se = {rec['se']}; allowed: t in (0, 1], bound > 0, se > 0"
+    for key in ("n_x", "n_y"):
+        if not _int(rec.get(key), 1) or rec[key] > ch.max_seeds:
+            return f"{key} = {rec.get(key)!r}; allowed: 1 to the check's {ch.max_seeds} seeds"
+    if not _int(rec.get("look"), 1) or rec["look"] > k or (rec["tested"] and rec["look"] != k):
+        return f"look = {rec.get('look')!r} in look {k}"
+    if "stop_look" in rec and (not _int(rec["stop_look"], 1) or rec["stop_look"] > k):
+        return f"stop_look = {rec['stop_look']!r} in look {k}"
+    seeds = rec.get("seeds")
+    if not isinstance(seeds, list) or not all(s in plan.seeds for s in seeds) or len(set(seeds)) != len(seeds):
+        return "seeds: allowed: distinct seeds of the plan's seed list"
+    return None
+
+
+def read_looks(path: str | Path, plan: PlanFile) -> list[dict[str, Any]]:
+    """The looks of ``plan`` recorded in ``path``; one ``AnalysisError`` naming the file for a file the
+    runner did not write for this plan, or for impossible values (a p or a CI end outside [0, 1])."""
+    path = Path(path)
+    try:
+        state = json.loads(path.read_text())
+    except OSError as e:
+        raise AnalysisError(f"{path}: cannot read it: {e.strerror}") from None
+    except ValueError as e:
+        raise AnalysisError(f"{path}: not a looks.json cher_sweep.decide wrote: not JSON ({e})") from None
+
+    def bad(why: str) -> AnalysisError:
+        return AnalysisError(f"{path}: not a looks.json cher_sweep.decide wrote for {plan.path}: {why}")
+
+    if not isinstance(state, dict) or not isinstance(state.get("looks"), list) \
+            or not isinstance(state.get("plan_sha256"), str):
+        raise bad("it needs plan_sha256 and a list of looks")
+    if state["plan_sha256"] != plan.sha256:
+        raise AnalysisError(f"{path}: recorded for plan SHA-256 {state['plan_sha256'][:12]}…, but {plan.path} is now "
+                            f"{plan.sha256[:12]}…: the plan changed after its first look")
+    arms = {a.name for a in plan.arms}
+    H = len(plan.hypotheses())
+    for j, look in enumerate(state["looks"]):
+        k = j + 1
+        if not isinstance(look, dict) or look.get("look") != k:
+            raise bad(f"looks[{j}]: look = {look.get('look') if isinstance(look, dict) else look!r}; allowed: {k}")
+        runs = look.get("runs")
+        if not isinstance(runs, dict) or not set(runs) <= arms or not all(
+                isinstance(v, list) and all(s in plan.seeds for s in v) for v in runs.values()):
+            raise bad(f"looks[{j}].runs: allowed: per arm of the plan, seeds of its seed list")
+        hyps = look.get("hypotheses")
+        if not isinstance(hyps, list) or len(hyps) != H:
+            raise bad(f"looks[{j}].hypotheses: allowed: one record per check × measure ({H})")
+        for h, rec in enumerate(hyps):
+            if why := _check_record(plan, k, h, rec):
+                raise bad(f"looks[{j}].hypotheses[{h}]: {why}")
+    return state["looks"]
+
+
+# --------------------------------------------------------------------------------------
+# each check at its latest look
+
+
+@dataclass(frozen=True)
+class CheckState:
+    """One check × measure of a plan after its latest look (``looks`` = 0: not tested yet)."""
+
+    check: PlanCheck
+    measure: str
+    looks: int  # looks at which it was tested
+    stop: str  # one of STOPS
+    stop_look: int | None
+    outcome: str  # ``outcome``'s words
+    n_x: int = 0
+    n_y: int = 0
+    seeds: tuple[int, ...] = ()
+    p_improve: float = math.nan
+    lo: float = math.nan  # the repeated CI at the level in force when it was last tested
+    hi: float = math.nan
+    p_adjusted: float = math.nan  # at the latest look (α recycled from the others since)
+
+
+@dataclass(frozen=True)
+class PlanState:
+    plan: PlanFile
+    looks: int
+    checks: tuple[CheckState, ...]
+
+    @property
+    def open(self) -> bool:
+        return not self.looks or any(c.stop == "open" for c in self.checks)
+
+    def verdict(self) -> str:
+        """``analysis.claims.combine`` of the checks' outcomes by the plan's ``combine``, as decision.md
+        words it; "open" while a check takes seeds."""
+        from .claims import combine, truth  # noqa: PLC0415 (claims renders this module's states)
+
+        outs = [c.outcome for c in self.checks]
+        if not self.looks or "open" in outs:
+            return "open"
+        return combine(self.plan.combine, [truth(o) for o in outs])
+
+
+def plan_state(plan: PlanFile, looks: Sequence[dict[str, Any]]) -> PlanState:
+    out = []
+    for h, (i, m) in enumerate(plan.hypotheses()):
+        ch = plan.checks[i]
+        tested = [lk["hypotheses"][h] for lk in looks if lk["hypotheses"][h]["tested"]]
+        if not tested:
+            out.append(CheckState(ch, m, 0, "open", None, "open"))
+            continue
+        at, now = tested[-1], looks[-1]["hypotheses"][h]
+        out.append(CheckState(ch, m, len(tested), now["stop"], now.get("stop_look"), outcome(ch.expect, now),
+                              at["n_x"], at["n_y"], tuple(at["seeds"]), at["p_improve"], at["lo"], at["hi"],
+                              now["p_adjusted"]))
+    return PlanState(plan, len(looks), tuple(out))
+
+
+def load_plans(plans_dir: str | Path, data: Sequence[str | Path]) -> list[PlanState]:
+    """Every plan in ``plans_dir`` (``*.yaml``) with its looks: ``<D>/<plan name>/looks.json`` for the
+    first data folder D that holds one (none: no look yet). A ``looks.json`` under D whose plan is not in
+    ``plans_dir`` is an error: its claim could not be shown."""
+    plans = [read_plan(p) for p in sorted(Path(plans_dir).glob("*.yaml"))]
+    names = {p.name for p in plans}
+    for d in map(Path, data):
+        for f in sorted(d.glob(f"*/{LOOKS_FILE}")):
+            if f.parent.name not in names:
+                raise AnalysisError(f"{f}: no plan named {f.parent.name!r} in {plans_dir}")
+    out = []
+    for plan in plans:
+        found = [Path(d) / plan.name / LOOKS_FILE for d in data if (Path(d) / plan.name / LOOKS_FILE).is_file()]
+        out.append(plan_state(plan, read_looks(found[0], plan) if found else []))
+    return out
