@@ -56,7 +56,7 @@ from scipy import stats as sps
 
 from cher_sweep import metrics as M
 
-from . import stats, tables
+from . import looks, plan_tables, stats, tables
 from .load import AnalysisError, load_sweeps
 
 LARGE = 0.71
@@ -442,12 +442,24 @@ def write_forest_plots(decided: Sequence[Decided], out_dir: Path) -> list[Path]:
     return written
 
 
-def splice(readme: str, block: str) -> str:
-    """``readme`` with the text between the claims markers replaced by ``block``."""
-    pat = re.compile(re.escape(BEGIN) + r".*?" + re.escape(END), re.S)
+def splice(readme: str, block: str, markers: tuple[str, str] = (BEGIN, END)) -> str:
+    """``readme`` with the text between ``markers`` (the claims markers by default) replaced by ``block``."""
+    begin, end = markers
+    pat = re.compile(re.escape(begin) + r".*?" + re.escape(end), re.S)
     if not pat.search(readme):
-        raise AnalysisError(f"no {BEGIN} … {END} markers to write the claims between")
-    return pat.sub(lambda _: f"{BEGIN}\n{block}{END}", readme)
+        raise AnalysisError(f"no {begin} … {end} markers to write the {'claims' if begin == BEGIN else 'plans'} between")
+    return pat.sub(lambda _: f"{begin}\n{block}{end}", readme)
+
+
+def plan_blocks(plans_dir: Path | None, data: Sequence[str], base: Path) -> list[tuple[tuple[str, str], str]]:
+    """The plans' two tables (``plan_tables``) with their markers; none when there is no plans folder."""
+    if plans_dir is None or not plans_dir.is_dir():
+        return []
+    states = plan_tables.ordered(looks.load_plans(plans_dir, data), [c.figure for c in CLAIMS])
+    if not states:
+        return []
+    return [(plan_tables.LOOKS_MARKERS, plan_tables.looks_markdown(states)),
+            (plan_tables.PLANS_MARKERS, plan_tables.plans_markdown(states, base))]
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -457,19 +469,27 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--bootstrap", type=int, default=stats.BOOT_RESAMPLES,
                    help=f"bootstrap resamples per pair (default {stats.BOOT_RESAMPLES}, as python -m analysis)")
     p.add_argument("--seed", type=int, default=0, help="the seed every pair's draws derive from (default 0)")
+    p.add_argument("--plans", default=None, help="the plans of python -m cher_sweep.decide, their looks.json under "
+                   "DATA/<plan>/ (default: plans/ beside --readme, else reports/plans)")
     a = p.parse_args(argv)
     if a.bootstrap < 100:
         print(f"error: --bootstrap: got {a.bootstrap}; allowed: an integer ≥ 100", file=sys.stderr)
         return 2
     try:
+        base = Path(a.readme).parent if a.readme is not None else Path(".")
+        plans_dir = Path(a.plans) if a.plans is not None else base / "plans" if a.readme else Path("reports/plans")
+        blocks = plan_blocks(plans_dir, a.data, base)  # first: a bad looks.json is refused before the long part
         results = load_sweeps(a.data)
         decided = decide_results(results, a.bootstrap, seed=a.seed)
         block = markdown(decided, results)
         if a.readme is None:
-            print(block, end="")
+            print("\n".join([block, *(b for _, b in blocks)]), end="")
             return 0
         path = Path(a.readme)
-        path.write_text(splice(path.read_text(), block))
+        text = splice(path.read_text(), block)
+        for markers, b in blocks:
+            text = splice(text, b, markers)
+        path.write_text(text)
         for f in write_forest_plots(decided, path.parent / FOREST_DIR):
             print(f"wrote: {f}", file=sys.stderr)
     except AnalysisError as e:

@@ -14,6 +14,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from analysis import claims as C
+from analysis import looks as L
+from analysis import plan_tables as T
+from analysis.load import AnalysisError
 from cher_sweep.sweep import decide as D
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -163,6 +167,115 @@ def test_alike_arms_stop_when_a_large_effect_is_ruled_out(tmp_path):
     assert rec["n_x"] == 40 and rec["t"] == 1.0 and rec["hi"] < 0.71 and not rec["rejected"]
     md = D.decision_markdown(plan, state)
     assert "rules out a large effect: stopped, not supported" in md and "**Verdict: not supported.**" in md
+
+
+# ---- the plans' state in reports/README.md (analysis.looks, analysis.plan_tables) ------------------
+
+INTERLEAVED = np.arange(80) / 80  # P(X > Y) ≈ 0.5 between its even and odd values
+
+
+def _looked(tmp_path: Path, xs, ys, n_looks: int) -> tuple[Path, Path, Path]:
+    """A plan file in tmp/plans and, after n_looks looks of the runner's own test on these per-seed
+    values, its data folder holding <plan>/looks.json → (plans folder, data folder, looks.json)."""
+    plans, data = tmp_path / "plans", tmp_path / "data"
+    plans.mkdir()
+    path = plans / "t20.yaml"
+    path.write_text(GOOD)
+    plan = D.load_plan(path)
+    state = {"plan": str(path), "plan_sha256": plan.sha256, "looks": []}
+    for _ in range(n_looks):
+        k, per_check, _ = D.targets(plan, state)
+        state["looks"].append(D.test_look(plan, state, k, per_check, _runs(xs, ys, plan.seeds)))
+    D.write_state(plan, data, state)
+    return plans, data, D.state_path(plan, data)
+
+
+@pytest.mark.parametrize("xs, ys, n_looks, stop, outcome, seeds", [
+    (np.linspace(0.6, 0.9, 40), np.linspace(0.1, 0.4, 40), 1, "separated at look 1", "supported", "100–119"),
+    (INTERLEAVED[0::2], INTERLEAVED[1::2], 2, "large effect ruled out at look 2", "not supported", "100–139"),
+    (INTERLEAVED[0::2] + 0.1, INTERLEAVED[1::2], 2, "last look at look 2", "cannot tell", "100–139"),
+    (INTERLEAVED[0::2], INTERLEAVED[1::2], 1, "open", "open", "100–119"),
+], ids=["separated", "large effect ruled out", "last look", "open"])
+def test_the_readme_tables_show_each_stop_reason(tmp_path, xs, ys, n_looks, stop, outcome, seeds):
+    """Each check's row in the claims' plans table is its record in looks.json at the latest look: looks
+    taken of its most, seeds per arm, the stop reason, P(X > Y) [repeated CI], the adjusted p, and
+    decision.md's outcome."""
+    plans, data, looks = _looked(tmp_path, xs, ys, n_looks)
+    [state] = L.load_plans(plans, [data])
+    rec = json.loads(looks.read_text())["looks"][-1]["hypotheses"][0]
+    assert state.looks == n_looks and [c.outcome for c in state.checks] == [outcome, outcome]
+    rows = T.looks_markdown([state]).splitlines()[2:]
+    n = 20 * n_looks
+    assert rows[0] == (f"| Fig. 2a | t20 | cher > her | AUC | {n_looks} / 2 | {n} vs {n} (seeds {seeds}) | {stop} | "
+                       f"{rec['p_improve']:.2f} [{rec['lo']:.2f}, {rec['hi']:.2f}] | {rec['p_adjusted']:.3g} | {outcome} |")
+    assert rows[1].startswith("| Fig. 2a | t20 | cher > her | final |") and len(rows) == 2
+    plan_row = T.plans_markdown([state], tmp_path).splitlines()[2]
+    assert plan_row.startswith("| [`t20`](plans/t20.yaml) | Fig. 2a | cher > her (looks of 20, up to 40 per arm) | "
+                               "100–139 | ")
+    assert f"look {n_looks} of at most 2 taken: cher > her {stop} ({n} vs {n} seeds, {seeds}); " in plan_row
+    assert plan_row.endswith("verdict so far: open |" if outcome == "open" else f"verdict: {C.truth(outcome)} |")
+
+
+def test_a_plan_with_no_look_shows_what_its_first_look_takes(tmp_path):
+    plans = tmp_path / "plans"
+    plans.mkdir()
+    (plans / "t20.yaml").write_text(GOOD.replace(
+        "her: {spec: search_spaces/fetchreach_her.yaml}",
+        "her: {spec: search_spaces/fetchreach_her.yaml, existing: [{data: reports/data/x, seeds: [100, 101]}]}"))
+    [state] = L.load_plans(plans, [tmp_path / "data"])
+    assert state.looks == 0 and state.verdict() == "open"
+    assert T.looks_markdown([state]).splitlines()[2] == \
+        "| Fig. 2a | t20 | cher > her | AUC | 0 / 2 | — | no look yet | — | — | open |"
+    assert T.plans_markdown([state], tmp_path).splitlines()[2].endswith(
+        "| no look yet: look 1 takes cher, her seeds 100–119; of these it counts, where they finished, the runs the "
+        "plan lists as existing before it (her 100–101 in `reports/data/x`) and trains the rest (`--dry-run` lists "
+        "them) |")
+
+
+def _edit_record(key, value):
+    def edit(state):
+        state["looks"][0]["hypotheses"][0][key] = value
+    return edit
+
+
+@pytest.mark.parametrize("edit, words", [
+    (_edit_record("p_improve", 1.3), "p_improve = 1.3; allowed: a number in [0, 1]"),
+    (_edit_record("p_adjusted", -0.01), "p_adjusted = -0.01; allowed: a number in [0, 1]"),
+    (_edit_record("lo", 0.99), "does not hold P(X > Y)"),
+    (_edit_record("stop", "done"), "stop = 'done'; allowed: open, separated, large effect ruled out, last look"),
+    (_edit_record("measure", "speed"), "measure = 'speed' (the plan's: 'auc')"),
+    (_edit_record("n_x", 41), "n_x = 41; allowed: 1 to the check's 40 seeds"),
+    (_edit_record("rejected", True), "rejected, yet stop = 'open'"),
+    (lambda s: s["looks"][0]["hypotheses"].pop(), "one record per check × measure (2)"),
+    (lambda s: s["looks"][0].update(look=2), "looks[0]: look = 2; allowed: 1"),
+    (lambda s: s.update(plan_sha256="0" * 64), "the plan changed after its first look"),
+    (lambda s: s.pop("looks"), "it needs plan_sha256 and a list of looks"),
+])
+def test_a_looks_json_the_runner_did_not_write_is_refused_in_one_line(tmp_path, edit, words):
+    plans, data, looks = _looked(tmp_path, INTERLEAVED[0::2], INTERLEAVED[1::2], 1)
+    state = json.loads(looks.read_text())
+    edit(state)
+    looks.write_text(json.dumps(state))
+    with pytest.raises(AnalysisError) as e:
+        L.load_plans(plans, [data])
+    msg = str(e.value)
+    assert msg.startswith(f"{looks}: ") and words in msg and "\n" not in msg
+
+
+def test_the_claims_cli_refuses_a_bad_looks_json_without_traceback(tmp_path):
+    plans, data, looks = _looked(tmp_path, INTERLEAVED[0::2], INTERLEAVED[1::2], 1)
+    looks.write_text("{not json")
+    readme = tmp_path / "README.md"
+    readme.write_text(f"{C.BEGIN}\n{C.END}\n")
+    r = subprocess.run([sys.executable, "-m", "analysis.claims", str(data), "--readme", str(readme), "--plans",
+                        str(plans)], cwd=ROOT, capture_output=True, text=True, timeout=120, check=False)
+    assert r.returncode == 2 and "Traceback" not in r.stderr and r.stderr.count("\n") == 1
+    assert r.stderr.startswith(f"error: {looks}: not a looks.json cher_sweep.decide wrote: not JSON")
+    (data / "t20" / "looks.json").rename(data / "t20" / "kept.json")
+    (data / "other").mkdir()
+    (data / "other" / "looks.json").write_text("{}")
+    with pytest.raises(AnalysisError, match="no plan named 'other'"):
+        L.load_plans(plans, [data])
 
 
 def test_only_decide_imports_analysis_in_cher_sweep():

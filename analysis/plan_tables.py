@@ -1,0 +1,95 @@
+"""The plans' two README tables (``python -m analysis.claims``): each plan's checks at their latest look
+beside the claims, and where each plan stands. Generated from the plan files and their ``looks.json``
+(``analysis.looks``), so no plan's state in ``reports/README.md`` is typed by hand."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Sequence
+
+from .looks import CheckState, PlanState, seed_ranges
+
+LOOKS_MARKERS = ("<!-- looks:begin -->", "<!-- looks:end -->")
+PLANS_MARKERS = ("<!-- plans:begin -->", "<!-- plans:end -->")
+
+
+def ordered(states: Sequence[PlanState], figures: Sequence[str]) -> list[PlanState]:
+    """In the order of the claims they decide (``figures``), plans of other claims last; by name within."""
+    rank = {f: i for i, f in enumerate(figures)}
+    return sorted(states, key=lambda s: (rank.get(s.plan.claim, len(rank)), s.plan.name))
+
+
+def _stop(c: CheckState) -> str:
+    return c.stop + (f" at look {c.stop_look}" if c.stop_look else "")
+
+
+def _measure(m: str) -> str:
+    return "AUC" if m == "auc" else "final"
+
+
+def looks_markdown(states: Sequence[PlanState]) -> str:
+    """Per plan, check and measure: looks taken of its most, seeds per arm, the stop reason, P(X > Y)
+    with its repeated CI where it was last tested, the adjusted p at the latest look, the outcome."""
+    rows = ["| claim | plan | check | measure | looks | seeds per arm | stop | P(X > Y) [repeated CI] | adjusted p "
+            "| outcome |", "|---|---|---|---|---|---|---|---|---|---|"]
+    for s in states:
+        for c in s.checks:
+            head = f"| {s.plan.claim} | {s.plan.name} | {c.check.label()} | {_measure(c.measure)} | " \
+                   f"{c.looks} / {c.check.max_looks} |"
+            if not c.looks:
+                rows.append(f"{head} — | no look yet | — | — | open |")
+                continue
+            seeds = f"{c.n_x} vs {c.n_y} (seeds {seed_ranges(c.seeds)})" if c.seeds else f"{c.n_x} vs {c.n_y}"
+            rows.append(f"{head} {seeds} | {_stop(c)} | {c.p_improve:.2f} [{c.lo:.2f}, {c.hi:.2f}] | "
+                        f"{c.p_adjusted:.3g} | {c.outcome} |")
+    return "\n".join(rows) + "\n"
+
+
+def _link(path: Path, base: Path) -> str:
+    return Path(os.path.relpath(path.resolve(), base.resolve())).as_posix()
+
+
+def _first_look(s: PlanState) -> str:
+    """What look 1 takes, from the plan file: its seeds per arm, and the runs the plan lists as existing
+    (counted where they trained every epoch: ``cher_sweep.decide --dry-run`` says which it trains)."""
+    by_seeds: dict[tuple[int, ...], list[str]] = {}
+    for arm, seeds in s.plan.first_look().items():
+        by_seeds.setdefault(seeds, []).append(arm)
+    takes = "; ".join(f"{', '.join(arms)} seeds {seed_ranges(seeds)}" for seeds, arms in by_seeds.items())
+    existing = [f"{a.name} {seed_ranges(src.seeds)} in `{src.data}`" for a in s.plan.arms for src in a.existing]
+    if not existing:
+        return f"no look yet: look 1 trains {takes}"
+    return (f"no look yet: look 1 takes {takes}; of these it counts, where they finished, the runs the plan lists "
+            f"as existing before it ({'; '.join(existing)}) and trains the rest (`--dry-run` lists them)")
+
+
+def _standing(s: PlanState, base: Path) -> str:
+    if not s.looks:
+        return _first_look(s)
+    parts = []
+    for i, ch in enumerate(s.plan.checks):
+        cs = [c for c in s.checks if c.check == ch]
+        stops = {_stop(c) for c in cs}
+        stop = stops.pop() if len(stops) == 1 else ", ".join(f"{_measure(c.measure)} {_stop(c)}" for c in cs)
+        at = max(cs, key=lambda c: c.looks)
+        seeds = f"{at.n_x} vs {at.n_y} seeds, {seed_ranges(at.seeds)}" if at.looks else "no seeds yet"
+        parts.append(f"{ch.label()} {stop} ({seeds})")
+    verdict = s.verdict()
+    out = f"look {s.looks} of at most {s.plan.max_looks} taken: {'; '.join(parts)}; " + (
+        "verdict so far: open" if verdict == "open" else f"verdict: {verdict}")
+    decision = base / s.plan.name / "decision.md"
+    if decision.is_file():
+        out += f", see [`{s.plan.name}/decision.md`]({_link(decision, base)})"
+    return out
+
+
+def plans_markdown(states: Sequence[PlanState], base: Path) -> str:
+    """One row per plan: its claim, checks and design, seed list, and where it stands. Links are
+    relative to ``base`` (the README's folder)."""
+    rows = ["| plan | claim | its checks | seeds | where it stands |", "|---|---|---|---|---|"]
+    for s in states:
+        checks = ", ".join(f"{c.label()} ({c.design()})" for c in s.plan.checks)
+        rows.append(f"| [`{s.plan.name}`]({_link(s.plan.path, base)}) | {s.plan.claim} | {checks} | "
+                    f"{seed_ranges(s.plan.seeds)} | {_standing(s, base)} |")
+    return "\n".join(rows) + "\n"
