@@ -10,6 +10,7 @@ import pytest
 from analysis import __main__ as analysis_cli
 from analysis import calibration as calibration_cli
 from analysis import claims as C
+from analysis import plan_tables
 from analysis.load import load_sweeps
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -64,6 +65,20 @@ def test_claims_block_regenerates_exactly(committed):
         if any(o.expect != "spread" for o in d.outcomes):
             assert f"({C.FOREST_DIR}/{C.slug(d.claim)}.png)" in block
             assert (REPORTS / C.FOREST_DIR / f"{C.slug(d.claim)}.png").stat().st_size > 0
+
+
+def test_plans_tables_regenerate_exactly():
+    """The plans' per-check table and the plans table in reports/README.md are analysis.claims' output from
+    reports/plans and each plan's committed looks.json (which it checks are the runner's)."""
+    readme = (REPORTS / "README.md").read_text()
+    blocks = C.plan_blocks(REPORTS / "plans", [REPORTS / "data"], REPORTS)
+    assert [m for m, _ in blocks] == [plan_tables.LOOKS_MARKERS, plan_tables.PLANS_MARKERS]
+    text = readme
+    for markers, block in blocks:
+        text = C.splice(text, block, markers)
+    assert text == readme, "reports/README.md: rerun python -m analysis.claims reports/data --readme reports/README.md"
+    for plan in sorted((REPORTS / "plans").glob("*.yaml")):
+        assert f"[`{plan.stem}`](plans/{plan.name})" in readme
 
 
 def test_every_claim_check_is_its_sweeps_decision(committed):
