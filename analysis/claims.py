@@ -37,7 +37,10 @@ seeds per arm that would decide it (80 % power at the observed effect and its Ho
 
 The Markdown goes between the ``<!-- claims:begin -->`` / ``<!-- claims:end -->`` markers of
 ``--readme`` (or to stdout), with one forest plot per claim beside it (``claims/<claim>.png``), so
-every number in it is regenerated from the committed data.
+every number in it is regenerated from the committed data. The same step writes the plans of
+``python -m cher_sweep.decide`` (``--plans``, their ``looks.json`` under the data folders) between the
+``looks`` and ``plans`` markers: each plan's checks at their latest look, and where each plan stands
+(``plan_tables``, read and checked by ``looks``); a bad ``looks.json`` is refused before the claims run.
 """
 
 from __future__ import annotations
