@@ -59,7 +59,7 @@ def outcome(expect: str, rec: dict[str, Any]) -> str:
 
 @dataclass(frozen=True)
 class Source:
-    """Runs of an arm that existed before the plan (``existing:``): an exported folder and its seeds."""
+    """Runs of an arm that existed before the plan (``existing:``): an exported folder and the seeds it counts."""
 
     data: str
     seeds: tuple[int, ...]
@@ -74,9 +74,11 @@ class PlanArm:
 
 @dataclass(frozen=True)
 class PlanCheck:
+    """One check of a plan: X against Y in the direction expected, in looks of seeds_per_look seeds per arm."""
+
     x: str
     y: str
-    expect: str
+    expect: str  # ">", "≈" or "≤"
     seeds_per_look: int
     max_looks: int
 
@@ -264,8 +266,8 @@ def read_looks(path: str | Path, plan: PlanFile) -> list[dict[str, Any]]:
         return AnalysisError(f"{path}: not a looks.json cher_sweep.decide wrote for {plan.path}: {why}")
 
     if not isinstance(state, dict) or not isinstance(state.get("looks"), list) \
-            or not isinstance(state.get("plan_sha256"), str):
-        raise bad("it needs plan_sha256 and a list of looks")
+            or not isinstance(state.get("plan_sha256"), str) or not isinstance(state.get("plan"), str):
+        raise bad("it needs plan, plan_sha256 and a list of looks")
     if state["plan_sha256"] != plan.sha256:
         raise AnalysisError(f"{path}: recorded for plan SHA-256 {state['plan_sha256'][:12]}…, but {plan.path} is now "
                             f"{plan.sha256[:12]}…: the plan changed after its first look")

@@ -249,7 +249,7 @@ def _edit_record(key, value):
     (lambda s: s["looks"][0]["hypotheses"].pop(), "one record per check × measure (2)"),
     (lambda s: s["looks"][0].update(look=2), "looks[0]: look = 2; allowed: 1"),
     (lambda s: s.update(plan_sha256="0" * 64), "the plan changed after its first look"),
-    (lambda s: s.pop("looks"), "it needs plan_sha256 and a list of looks"),
+    (lambda s: s.pop("looks"), "it needs plan, plan_sha256 and a list of looks"),
 ])
 def test_a_looks_json_the_runner_did_not_write_is_refused_in_one_line(tmp_path, edit, words):
     plans, data, looks = _looked(tmp_path, INTERLEAVED[0::2], INTERLEAVED[1::2], 1)

@@ -13,7 +13,9 @@ middle of a look: the same command continues it, and a finished trial is never t
 plan's SHA-256 is recorded before look 1 trains; a plan edited afterwards is refused.
 
 The one module of ``cher_sweep`` that imports ``analysis``: it reads what the sweeps wrote through
-``analysis.load`` and tests it with ``analysis.sequential``; training stays a subprocess.
+``analysis.load`` and tests it with ``analysis.sequential``, and shares ``analysis.looks``' pieces of a
+plan (its checks, the outcome's words), which ``analysis.claims`` reads back for the README; training
+stays a subprocess.
 """
 
 from __future__ import annotations
@@ -30,14 +32,15 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from analysis.looks import outcome as _outcome  # the outcome's words, shared with analysis.claims' plans table
-from analysis.looks import seed_ranges
+# The plan's checks and sources, the outcome's words and the seed ranges are analysis.looks', which reads
+# plans back for analysis.claims' README tables: one definition, so the two never disagree.
+from analysis.looks import MEASURES, PlanCheck, Source, seed_ranges
+from analysis.looks import outcome as _outcome
 
 from ..config import ConfigError
 from ..config import _suggest, group_id
 from .spec import SpecError, load_spec
 
-MEASURES = ("auc", "final")
 EXPECTS = (">", "≈", "≤")
 _NAME = re.compile(r"^[a-z0-9][a-z0-9_]*$")
 
@@ -47,36 +50,12 @@ _NAME = re.compile(r"^[a-z0-9][a-z0-9_]*$")
 
 
 @dataclass(frozen=True)
-class Source:
-    """Runs of an arm that existed before the plan: an exported sweep folder and the seeds it counts."""
-
-    data: str
-    seeds: tuple[int, ...]
-
-
-@dataclass(frozen=True)
 class Arm:
     name: str
     spec: str
     group_id: str  # the configuration's id (``cher_sweep.config.group_id``): which runs are this arm's
     spec_name: str  # the sweep's folder name under <storage>/<plan>/look<k>/
     existing: tuple[Source, ...]
-
-
-@dataclass(frozen=True)
-class PlanCheck:
-    x: str
-    y: str
-    expect: str  # one of EXPECTS
-    seeds_per_look: int
-    max_looks: int
-
-    @property
-    def max_seeds(self) -> int:
-        return self.seeds_per_look * self.max_looks
-
-    def label(self) -> str:
-        return f"{self.x} {self.expect} {self.y}"
 
 
 @dataclass(frozen=True)
