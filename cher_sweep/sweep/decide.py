@@ -13,7 +13,9 @@ middle of a look: the same command continues it, and a finished trial is never t
 plan's SHA-256 is recorded before look 1 trains; a plan edited afterwards is refused.
 
 The one module of ``cher_sweep`` that imports ``analysis``: it reads what the sweeps wrote through
-``analysis.load`` and tests it with ``analysis.sequential``; training stays a subprocess.
+``analysis.load`` and tests it with ``analysis.sequential``, and shares ``analysis.looks``' pieces of a
+plan (its checks, the outcome's words), which ``analysis.claims`` reads back for the README; training
+stays a subprocess.
 """
 
 from __future__ import annotations
@@ -30,11 +32,15 @@ from typing import Any, Sequence
 
 import numpy as np
 
+# The plan's checks and sources, the outcome's words and the seed ranges are analysis.looks', which reads
+# plans back for analysis.claims' README tables: one definition, so the two never disagree.
+from analysis.looks import MEASURES, PlanCheck, Source, seed_ranges
+from analysis.looks import outcome as _outcome
+
 from ..config import ConfigError
 from ..config import _suggest, group_id
 from .spec import SpecError, load_spec
 
-MEASURES = ("auc", "final")
 EXPECTS = (">", "≈", "≤")
 _NAME = re.compile(r"^[a-z0-9][a-z0-9_]*$")
 
@@ -44,36 +50,12 @@ _NAME = re.compile(r"^[a-z0-9][a-z0-9_]*$")
 
 
 @dataclass(frozen=True)
-class Source:
-    """Runs of an arm that existed before the plan: an exported sweep folder and the seeds it counts."""
-
-    data: str
-    seeds: tuple[int, ...]
-
-
-@dataclass(frozen=True)
 class Arm:
     name: str
     spec: str
     group_id: str  # the configuration's id (``cher_sweep.config.group_id``): which runs are this arm's
     spec_name: str  # the sweep's folder name under <storage>/<plan>/look<k>/
     existing: tuple[Source, ...]
-
-
-@dataclass(frozen=True)
-class PlanCheck:
-    x: str
-    y: str
-    expect: str  # one of EXPECTS
-    seeds_per_look: int
-    max_looks: int
-
-    @property
-    def max_seeds(self) -> int:
-        return self.seeds_per_look * self.max_looks
-
-    def label(self) -> str:
-        return f"{self.x} {self.expect} {self.y}"
 
 
 @dataclass(frozen=True)
@@ -442,19 +424,6 @@ def test_look(plan: Plan, state: dict[str, Any], k: int, per_check: dict[int, in
 # decision.md
 
 
-def _outcome(expect: str, rec: dict[str, Any]) -> str:
-    """``analysis.claims.outcome``'s words, from the sequential test."""
-    better = rec.get("p_improve", 0.5) > 0.5
-    if rec["stop"] == "separated":
-        if expect == "≈":
-            return "not supported"
-        return ("supported" if better else "contradicted") if expect == ">" else (
-            "contradicted" if better else "supported")
-    if rec["stop"] == "large effect ruled out":
-        return "not supported" if expect == ">" else "supported"
-    return "cannot tell" if rec["stop"] == "last look" else "open"
-
-
 def decision_markdown(plan: Plan, state: dict[str, Any]) -> str:
     looks = state["looks"]
     hyps = plan.hypotheses()
@@ -538,19 +507,6 @@ def _parser() -> argparse.ArgumentParser:
 
 def _missing(plan: Plan, per_arm: dict[str, int], runs: dict[str, dict[int, RunValue]]) -> dict[str, list[int]]:
     return {a: [s for s in plan.seeds[:n] if s not in runs[a]] for a, n in per_arm.items()}
-
-
-def seed_ranges(seeds: Sequence[int]) -> str:
-    """[0, 1, 2, 5, 7, 8] → "0–2, 5, 7–8"."""
-    out, run = [], []
-    for s in sorted(seeds):
-        if run and s != run[-1] + 1:
-            out.append(f"{run[0]}–{run[-1]}" if len(run) > 1 else str(run[0]))
-            run = []
-        run.append(s)
-    if run:
-        out.append(f"{run[0]}–{run[-1]}" if len(run) > 1 else str(run[0]))
-    return ", ".join(out)
 
 
 def _seeds_arg(seeds: Sequence[int]) -> str:
