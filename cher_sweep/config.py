@@ -14,6 +14,7 @@ naming the dotted key, the value and what is allowed.
 
 from __future__ import annotations
 
+import collections.abc
 import dataclasses
 import difflib
 import hashlib
@@ -23,7 +24,7 @@ import re
 import reprlib
 import typing
 from dataclasses import dataclass, field
-from typing import Any, Literal, Mapping
+from typing import Any, Callable, Literal, Mapping
 
 Method = Literal["ddpg", "her", "cher", "herebp"]
 Scale = Literal["paper", "laptop", "smoke"]
@@ -399,7 +400,7 @@ def _resolve(user: dict[str, Any]) -> TrainConfig:
             if isinstance(cand, int) and cand > 1:
                 layered = _deep_merge(layered, {"cher": {"graph_k": max(1, math.ceil(math.log2(cand)))}})
     layered = _deep_merge(layered, user)
-    cfg = _build(TrainConfig, layered, "")
+    cfg = from_mapping(TrainConfig, layered)
     cfg._check()
     cfg = _resolve_eta(cfg, cher_user if isinstance(cher_user, Mapping) else {})
     return cfg
@@ -485,31 +486,85 @@ def group_id(cfg: TrainConfig) -> str:
     return hashlib.sha1(blob.encode()).hexdigest()[:12]
 
 
-def _build(cls, d: Any, prefix: str):
+@dataclass(frozen=True)
+class Allowed:
+    """What a field allows beyond its type: ``Annotated[T, Allowed(...), ...]``.
+
+    ``text`` follows "allowed: " in the error. The first Allowed of a field also speaks for a value
+    that is not a T, so "not an integer" and "an integer < 1" read as one rule; then each Allowed with
+    ``ok`` (a predicate) or ``among`` (the values it may take; a near miss gets a did-you-mean) checks
+    the coerced value, in order. Its error shows the value as written ("[0, 1]", not "(0, 1)").
+    """
+
+    text: str
+    ok: Callable[[Any], bool] | None = None
+    among: tuple[str, ...] = ()
+
+    def check(self, key: str, written: Any, value: Any) -> None:
+        if self.among and value not in self.among:
+            hint = _suggest(value, self.among) if isinstance(value, str) else ""
+            raise ConfigError(key, written, f"allowed: {self.text}{hint}")
+        if self.ok is not None and not self.ok(value):
+            raise ConfigError(key, written, f"allowed: {self.text}")
+
+
+def from_mapping(cls, d: Any, prefix: str = ""):
+    """Build the frozen dataclass ``cls`` from a mapping, every value coerced to its field's type.
+
+    The one validator of every configuration section (TrainConfig's, the sweep spec's): an unknown
+    key gets a did-you-mean, a missing field without a default is read as None (so its type's own
+    error names it), a nested dataclass is built the same way one dotted level down. A class may say
+    what a value that is no mapping should be with ``MAPPING_ALLOWED: ClassVar[str]`` ("{keys}": its
+    keys in order). Cross-field rules stay with the caller (TrainConfig._check). Raises ConfigError.
+    """
+    fields = {f.name: f for f in dataclasses.fields(cls)}
     if not isinstance(d, Mapping):
-        raise ConfigError(prefix.rstrip(".") or "<root>", d, "allowed: a mapping of keys")
-    hints = typing.get_type_hints(cls)
-    names = {f.name for f in dataclasses.fields(cls)}
+        what = getattr(cls, "MAPPING_ALLOWED", "a mapping of keys").format(keys=", ".join(fields))
+        raise ConfigError(prefix.rstrip(".") or "<root>", d, f"allowed: {what}")
+    hints = typing.get_type_hints(cls, include_extras=True)
     kwargs = {}
     for k, v in d.items():
-        if k not in names:
-            raise ConfigError(prefix + str(k), v, "unknown key" + _suggest(str(k), names, always_list=True))
-        t = hints[k]
-        if dataclasses.is_dataclass(t):
-            kwargs[k] = _build(t, v, prefix + k + ".")
-        else:
-            kwargs[k] = _coerce(prefix + k, v, t)
+        if k not in fields:
+            raise ConfigError(prefix + str(k), v, "unknown key" + _suggest(str(k), fields, always_list=True))
+        kwargs[k] = coerce(prefix + k, v, hints[k])
+    for name, f in fields.items():
+        if name not in kwargs and f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
+            kwargs[name] = coerce(prefix + name, None, hints[name])
     return cls(**kwargs)
 
 
-def _coerce(key: str, v: Any, t: Any) -> Any:
+def _about_itself(error_key: str, key: str) -> bool:
+    """Whether an error is about the value at ``key`` (or an item of its list), not a named part of it."""
+    return error_key == key or error_key.startswith(key + "[")
+
+
+def coerce(key: str, v: Any, t: Any) -> Any:
+    """``v`` as the type ``t`` (a field's annotation), or a ConfigError naming ``key``."""
     origin = typing.get_origin(t)
     args = typing.get_args(t)
+    if t is Any:
+        return v
+    if dataclasses.is_dataclass(t):
+        return from_mapping(t, v, key + ".")
+    if origin is typing.Annotated:
+        rules = [a for a in t.__metadata__ if isinstance(a, Allowed)]
+        try:
+            out = coerce(key, v, args[0])
+        except ConfigError as e:
+            if rules and _about_itself(e.key, key):
+                raise ConfigError(key, v, f"allowed: {rules[0].text}") from None
+            raise
+        for r in rules:
+            r.check(key, v, out)
+        return out
     if origin is typing.Union or (origin is not None and str(origin) == "<class 'types.UnionType'>"):
+        if type(None) in args:  # Optional: null is "not given"; any other value must be the one type
+            rest = tuple(a for a in args if a is not type(None))
+            return None if v is None else coerce(key, v, rest[0] if len(rest) == 1 else typing.Union[rest])
         errors = []
         for a in args:
             try:
-                return _coerce(key, v, a)
+                return coerce(key, v, a)
             except ConfigError as e:
                 errors.append(e.allowed.removeprefix("allowed: "))
         raise ConfigError(key, v, "allowed: " + " or ".join(errors))
@@ -542,7 +597,15 @@ def _coerce(key: str, v: Any, t: Any) -> Any:
     if origin is tuple:
         if not isinstance(v, (list, tuple)):
             raise ConfigError(key, v, "allowed: a list of integers")
-        return tuple(_coerce(f"{key}[{i}]", x, args[0]) for i, x in enumerate(v))
+        return tuple(coerce(f"{key}[{i}]", x, args[0]) for i, x in enumerate(v))
+    if origin is list:
+        if not isinstance(v, list):
+            raise ConfigError(key, v, "allowed: a list")
+        return [coerce(f"{key}[{i}]", x, args[0]) for i, x in enumerate(v)]
+    if origin is collections.abc.Mapping:
+        if not isinstance(v, Mapping):
+            raise ConfigError(key, v, "allowed: a mapping")
+        return {k: coerce(f"{key}.{k}", x, args[1]) for k, x in v.items()}
     raise TypeError(f"config type {t!r} of {key} is not handled")  # a bug in this module, not user input
 
 
