@@ -29,28 +29,31 @@ A spec (docs/sweeps.md; one per experiment in search_spaces/):
         cher.lambda0: {type: loguniform, low: 0.01, high: 10}
         cher.lambda_growth_per_epoch: {type: choice, values: [1.0, 1.227, 10.0]}
 
-Everything is validated before Ray starts: every grid point and both ends of every search
-range go through TrainConfig.from_dict. An error is one line naming the file, the dotted
-key, the bad value and what is allowed (ConfigError / SpecError). Grid points that give the same
-training config (canonical_config: another method's section dropped) are merged, the first kept.
+Everything is validated before Ray starts. The spec's sections are frozen dataclasses (SpecFile,
+SearchSpec, Resources, the search domains) read by cher_sweep.config.from_mapping, TrainConfig's own
+validator; every grid point and both ends of every search range go through TrainConfig.from_dict.
+An error is one line naming the file, the dotted key, the bad value and what is allowed
+(ConfigError / SpecError). Grid points that give the same training config (canonical_config:
+another method's section dropped) are merged, the first kept.
 
 cher_sweep.sweep.tuner turns a SweepSpec into a Tuner; cher_sweep.sweep.plan prices it (--dry-run).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import math
 import re
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Annotated, Any, ClassVar, Literal, Mapping
 
 import yaml
 
 from .. import metrics as M
-from ..config import (MAX_SEED, ConfigError, TrainConfig, YAMLTooBig, _deep_merge, _suggest, flatten, group_id,
-                     train_dict, load_yaml, unflatten)
+from ..config import (MAX_SEED, Allowed, ConfigError, Scale, TrainConfig, YAMLTooBig, _deep_merge, _suggest, coerce,
+                      flatten, from_mapping, group_id, train_dict, load_yaml, unflatten)
 from ..config import parse_sets as config_parse_sets
 from .seed_groups import SPREAD_METRICS
 
@@ -59,13 +62,11 @@ class SpecError(ValueError):
     """A spec problem that is not about one key (missing file, invalid YAML): one line."""
 
 
-SPEC_KEYS = ("name", "description", "scale", "base", "grid", "seeds", "resources", "stop", "max_failures",
-             "checkpoint_every", "search")
-SEARCH_KEYS = ("algorithm", "metric", "mode", "num_samples", "space", "seeds_per_trial", "pruner", "grace_period",
-               "reduction_factor", "seed", "max_concurrent", "heldout_seeds")
-SPACE_TYPES = ("uniform", "loguniform", "int", "choice")
-PRUNERS = ("asha", "median", "none")
-SCALES = ("paper", "laptop", "smoke")
+SpaceType = Literal["uniform", "loguniform", "int", "choice"]
+Pruner = Literal["asha", "median", "none"]
+SPACE_TYPES = SpaceType.__args__
+PRUNERS = Pruner.__args__
+SCALES = Scale.__args__
 # Keys that belong to the sweep, not to a training config (set them with the spec's own keys).
 RESERVED = {"seed": "seeds", "scale": "scale"}
 METRIC_NAMES = tuple(v for k, v in vars(M).items() if k.isupper() and isinstance(v, str))
@@ -78,23 +79,156 @@ STOP_KEYS = METRIC_NAMES + SPREAD_NAMES + TUNE_RESULT_KEYS
 # The most trials a spec may expand to (grid points × seeds, or a search's num_samples): generous
 # (the paper's largest sweep is a few hundred), and small enough that listing them costs seconds.
 MAX_TRIALS = 100_000
-_TRIALS_ALLOWED = f"allowed: at most {MAX_TRIALS:,} trials (cher_sweep.sweep.spec.MAX_TRIALS)"
-_SEEDS_ALLOWED = f"allowed: a list of integers ≥ 0 and ≤ 2**32 - 1, or a count ≥ 1 and ≤ {MAX_TRIALS:,}"
+_TRIALS = f"at most {MAX_TRIALS:,} trials (cher_sweep.sweep.spec.MAX_TRIALS)"
+_TRIALS_ALLOWED = f"allowed: {_TRIALS}"
+_SEEDS = f"a list of integers ≥ 0 and ≤ 2**32 - 1, or a count ≥ 1 and ≤ {MAX_TRIALS:,}"
+_DOMAIN = "{type: uniform|loguniform|int|choice, low, high | values}"
+_GRID = "a mapping of dotted keys to non-empty lists"
+
+
+# --------------------------------------------------------------------------------------
+# the spec's sections as written, validated by cher_sweep.config.from_mapping
+#
+# A field's type says what the YAML may hold; Allowed says the rest, in the words of the error.
+# A field whose default is None but whose type has no None is optional yet refuses an explicit null
+# (from_mapping coerces only what is given): its value is derived below when it is not given.
+
+
+def _at_least(lo: int) -> Allowed:
+    return Allowed(f"an integer ≥ {lo}", ok=lambda v: v >= lo)
+
+
+# A number as written: an int stays an int (a bound reads back as "high = 1", a stop threshold as 1).
+Number = Annotated[int | float, Allowed("a number")]
+
+
+def _seeds_in_range(v: int | tuple[int, ...]) -> bool:
+    if isinstance(v, int):
+        return 1 <= v <= MAX_TRIALS  # before range() builds the list
+    return 0 < len(v) <= MAX_TRIALS and all(0 <= s <= MAX_SEED for s in v)
+
+
+def _distinct(v: Any) -> bool:
+    return not isinstance(v, tuple) or len(set(v)) == len(v)
+
+
+# Rules with a predicate are named here, not written in a field's annotation: typing.get_type_hints
+# evaluates a class's annotations with the class namespace as globals, where a lambda finds no module names.
+Seeds = Annotated[int | tuple[int, ...], Allowed(_SEEDS, ok=_seeds_in_range), Allowed("distinct seeds", ok=_distinct)]
+NumSamples = Annotated[int, _at_least(1), Allowed(_TRIALS, ok=lambda v: v <= MAX_TRIALS)]
+SearchSeed = Annotated[int, _at_least(0), Allowed("an integer in [0, 2**32 - 1]", ok=lambda v: v <= MAX_SEED)]
+_INT_BOUND = 2**62
+IntHigh = Annotated[int, _at_least(-_INT_BOUND), Allowed("an integer ≤ 2**62", ok=lambda v: v <= _INT_BOUND)]
+CpuShare = Annotated[Number, Allowed("a number > 0", ok=lambda v: v > 0),
+                     Allowed("a number in (0, 1]: a trial uses one CPU (parallelism comes from running trials at once)",
+                             ok=lambda v: v <= 1)]
+GpuCount = Annotated[Number, Allowed("a number ≥ 0", ok=lambda v: v >= 0)]
+HeldoutSeeds = Annotated[tuple[int, ...], Allowed(
+    f"at most {MAX_TRIALS:,} distinct integers in [0, 2**32 - 1]",
+    ok=lambda v: all(0 <= x <= MAX_SEED for x in v) and _distinct(v) and len(v) <= MAX_TRIALS)]
+
+
+@dataclass(frozen=True, kw_only=True)
+class SearchSpec:
+    """The spec's ``search`` block: Optuna TPE over seed groups (docs/sweeps.md).
+
+    Read as written by from_mapping; _resolve_search then fills in seeds_per_trial (default: all the
+    spec's seeds) and heldout_seeds (default: the seeds the search leaves out) and checks ``space``,
+    which it leaves as {dotted key: {type, low, high} or {type, values}}.
+    """
+
+    MAPPING_ALLOWED: ClassVar[str] = "a mapping"
+
+    algorithm: Literal["optuna"] = "optuna"
+    metric: Annotated[str, Allowed(f"a metric name of cher_sweep.metrics, e.g. {M.TEST_SUCCESS}",
+                                   among=METRIC_NAMES)] = M.TEST_SUCCESS
+    mode: Literal["max", "min"] = "max"
+    num_samples: NumSamples = 10
+    space: Annotated[Mapping[str, Any], Allowed(f"a non-empty mapping of dotted keys to {_DOMAIN}", ok=bool)]
+    seeds_per_trial: Annotated[int, _at_least(1)] = None  # type: ignore[assignment]
+    pruner: Pruner = "asha"
+    grace_period: Annotated[int, _at_least(1)] = 1
+    reduction_factor: Annotated[int, _at_least(2)] = 2
+    seed: SearchSeed = 0
+    max_concurrent: Annotated[int, _at_least(1)] | None = None  # suggestions trained at once (None: what the CPUs allow)
+    heldout_seeds: HeldoutSeeds = None  # type: ignore[assignment]  # the follow-up's seeds: best configuration vs the defaults
+
 
 @dataclass(frozen=True)
-class SearchSpec:
-    algorithm: str
-    metric: str
-    mode: str
-    num_samples: int
-    space: dict[str, dict[str, Any]]
-    seeds_per_trial: int
-    pruner: str
-    grace_period: int
-    reduction_factor: int
-    seed: int
-    max_concurrent: int | None = None       # suggestions trained at once (None: as many as the CPUs allow)
-    heldout_seeds: tuple[int, ...] = ()     # the follow-up's seeds: best configuration vs the defaults
+class _Choice:
+    type: Literal["choice"]
+    values: Annotated[list[Any], Allowed("a non-empty list", ok=bool)]
+
+    def _check(self, p: str) -> None:  # a choice has no rule across its keys
+        pass
+
+
+@dataclass(frozen=True)
+class _IntRange:
+    type: Literal["int"]
+    low: Annotated[int, _at_least(-_INT_BOUND)]
+    high: IntHigh
+
+    def _check(self, p: str) -> None:
+        if self.low > self.high:
+            raise ConfigError(f"{p}low", self.low, f"allowed: low ≤ high (high = {self.high})")
+
+
+@dataclass(frozen=True)
+class _RealRange:
+    type: Literal["uniform", "loguniform"]
+    low: Number
+    high: Number
+
+    def _check(self, p: str) -> None:
+        if not (math.isfinite(self.low) and math.isfinite(self.high)):
+            raise ConfigError(f"{p}high", self.high, "allowed: finite bounds")
+        if self.low >= self.high:
+            raise ConfigError(f"{p}low", self.low, f"allowed: low < high (high = {self.high})")
+        if self.type == "loguniform" and self.low <= 0:
+            raise ConfigError(f"{p}low", self.low, "allowed: low > 0 for loguniform")
+
+
+DOMAINS = {"choice": _Choice, "int": _IntRange, "uniform": _RealRange, "loguniform": _RealRange}
+
+
+@dataclass(frozen=True)
+class Resources:
+    """Per trial. A learner runs on one torch thread and steps its envs in turn: a second CPU would sit idle."""
+
+    MAPPING_ALLOWED: ClassVar[str] = "a mapping"
+
+    cpu: CpuShare = 1
+    gpu: GpuCount = 0
+
+
+def _is_folder_name(s: str) -> bool:
+    return re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9_.-]*", s) is not None
+
+
+@dataclass(frozen=True, kw_only=True)
+class SpecFile:
+    """A spec file's top-level keys as written (the module docstring shows one); _load makes a SweepSpec of it."""
+
+    MAPPING_ALLOWED: ClassVar[str] = "a mapping with keys {keys}"
+
+    name: Annotated[str, Allowed("a folder name of letters, digits, '_', '-', '.'", ok=_is_folder_name)]
+    description: str = ""
+    scale: Scale = "paper"
+    base: Annotated[Mapping[str, Any], Allowed("a mapping of training-config keys")] = field(default_factory=dict)
+    grid: Any = None  # _grid_points reads it from the mapping as written, where `grid: null` is a mistake
+    seeds: Seeds | None = None
+    resources: Resources = field(default_factory=Resources)
+    stop: Annotated[Mapping[str, Number], Allowed("a mapping of result keys to thresholds")] = field(default_factory=dict)
+    max_failures: Annotated[int, _at_least(0)] = 3
+    checkpoint_every: Annotated[int, _at_least(1)] = 1
+    search: SearchSpec = None  # type: ignore[assignment]  # None: a grid sweep (an explicit null is refused)
+
+
+SPEC_KEYS = tuple(f.name for f in dataclasses.fields(SpecFile))
+SEARCH_KEYS = tuple(f.name for f in dataclasses.fields(SearchSpec))
+# `base:`, `resources:` and `stop:` left empty (null, or an empty list) read as not given.
+_EMPTY_IS_UNSET = ("base", "resources", "stop")
 
 
 @dataclass(frozen=True)
@@ -192,28 +326,6 @@ def _validate_train(d: dict[str, Any], envs_checked: set[str]) -> TrainConfig:
     return cfg
 
 
-def _check_mapping(key: str, v: Any, what: str = "a mapping") -> dict:
-    if not isinstance(v, Mapping):
-        raise _err(key, v, f"allowed: {what}")
-    return dict(v)
-
-
-def _number(key: str, v: Any, lo: float | None = None, lo_open: bool = False) -> float:
-    if isinstance(v, str) and v.strip().lower() in ("inf", ".inf", "+inf"):
-        v = math.inf
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or (isinstance(v, float) and math.isnan(v)):
-        raise _err(key, v, "allowed: a number")
-    if lo is not None and (v <= lo if lo_open else v < lo):
-        raise _err(key, v, f"allowed: a number {'>' if lo_open else '≥'} {lo:g}")
-    return v
-
-
-def _int(key: str, v: Any, lo: int) -> int:
-    if isinstance(v, bool) or not isinstance(v, int) or v < lo:
-        raise _err(key, v, f"allowed: an integer ≥ {lo}")
-    return v
-
-
 def _frozen(v: Any) -> Any:
     """A hashable stand-in for a YAML value that is equal where the values are equal (1 == 1.0)."""
     if isinstance(v, Mapping):
@@ -226,17 +338,15 @@ def _frozen(v: Any) -> Any:
 def _grid_points(grid: Any) -> list[dict[str, Any]]:
     blocks = grid if isinstance(grid, list) else [grid]
     if isinstance(grid, list) and not grid:
-        raise _err("grid", grid, "allowed: a mapping of dotted keys to non-empty lists, or a list of such "
-                   "mappings (omit grid for a single configuration)")
+        raise _err("grid", grid, f"allowed: {_GRID}, or a list of such mappings (omit grid for a single configuration)")
     points: list[dict[str, Any]] = []
     seen: set[frozenset] = set()
     total = 0
     for i, block in enumerate(blocks):
         where = f"grid[{i}]" if isinstance(grid, list) else "grid"
-        block = _check_mapping(where, block, "a mapping of dotted keys to non-empty lists")
+        block = coerce(where, block, Annotated[Mapping[str, Any], Allowed(_GRID)])
         if not block:
-            raise _err(where, block, "allowed: a mapping of dotted keys to non-empty lists "
-                       "(omit grid for a single configuration)")
+            raise _err(where, block, f"allowed: {_GRID} (omit grid for a single configuration)")
         flat = flatten(block)
         for k, vals in flat.items():
             if k in RESERVED:
@@ -256,88 +366,34 @@ def _grid_points(grid: Any) -> list[dict[str, Any]]:
     return points
 
 
-def _search(raw: Any, seeds: list[int] | None) -> tuple[SearchSpec, list[int]]:
-    s = _check_mapping("search", raw)
-    for k in s:
-        if k not in SEARCH_KEYS:
-            raise _err(f"search.{k}", s[k], "unknown key" + (_suggest(k, SEARCH_KEYS)
-                                                              or "; allowed keys: " + ", ".join(SEARCH_KEYS)))
-    algo = s.get("algorithm", "optuna")
-    if algo != "optuna":
-        raise _err("search.algorithm", algo, "allowed: optuna")
-    metric = s.get("metric", M.TEST_SUCCESS)
-    if metric not in METRIC_NAMES:
-        raise _err("search.metric", metric, "allowed: a metric name of cher_sweep.metrics, e.g. "
-                   f"{M.TEST_SUCCESS}" + (_suggest(str(metric), METRIC_NAMES) if isinstance(metric, str) else ""))
-    mode = s.get("mode", "max")
-    if mode not in ("max", "min"):
-        raise _err("search.mode", mode, "allowed: max | min")
-    num_samples = _int("search.num_samples", s.get("num_samples", 10), 1)
-    if num_samples > MAX_TRIALS:
-        raise _err("search.num_samples", num_samples, _TRIALS_ALLOWED)
-    default_spt = len(seeds) if seeds else 1
-    spt = _int("search.seeds_per_trial", s.get("seeds_per_trial", default_spt), 1)
+def _space(written: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
+    """search.space → {dotted key: {type, low, high} or {type, values}}, each domain checked."""
+    space: dict[str, dict[str, Any]] = {}
+    for k, dom in written.items():
+        key = f"search.space.{k}"
+        if k in RESERVED:
+            raise _err(key, dom, f"not a search key; use the spec's `{RESERVED[k]}`")
+        dom = coerce(key, dom, Annotated[Mapping[str, Any], Allowed(_DOMAIN)])
+        t = coerce(f"{key}.type", dom.get("type"), SpaceType)
+        d = from_mapping(DOMAINS[t], dom, key + ".")
+        d._check(key + ".")
+        space[k] = dataclasses.asdict(d)
+    return space
+
+
+def _resolve_search(s: SearchSpec, seeds: list[int] | None) -> tuple[SearchSpec, list[int]]:
+    """Fill in what the search block leaves to the spec's seeds; returns it with the seeds to use
+    (without a `seeds` key: the first seeds_per_trial)."""
+    spt = s.seeds_per_trial if s.seeds_per_trial is not None else (len(seeds) if seeds else 1)
     if seeds is None:
         seeds = list(range(spt))
     elif spt > len(seeds):
         raise _err("search.seeds_per_trial", spt, f"allowed: ≤ the number of seeds ({len(seeds)})")
-    pruner = s.get("pruner", "asha")
-    if pruner not in PRUNERS:
-        raise _err("search.pruner", pruner, "allowed: " + " | ".join(PRUNERS))
-    grace = _int("search.grace_period", s.get("grace_period", 1), 1)
-    rf = _int("search.reduction_factor", s.get("reduction_factor", 2), 2)
-    seed = _int("search.seed", s.get("seed", 0), 0)
-    if seed > MAX_SEED:
-        raise _err("search.seed", seed, "allowed: an integer in [0, 2**32 - 1]")
-    mc = s.get("max_concurrent")
-    max_concurrent = None if mc is None else _int("search.max_concurrent", mc, 1)
     searched = seeds[:spt]
-    ho = s.get("heldout_seeds", [x for x in seeds if x not in searched])
-    if not (isinstance(ho, list) and all(isinstance(x, int) and not isinstance(x, bool) and 0 <= x <= MAX_SEED
-                                         for x in ho) and len(set(ho)) == len(ho) and len(ho) <= MAX_TRIALS):
-        raise _err("search.heldout_seeds", ho, f"allowed: at most {MAX_TRIALS:,} distinct integers in [0, 2**32 - 1]")
+    ho = s.heldout_seeds if s.heldout_seeds is not None else tuple(x for x in seeds if x not in searched)
     if set(ho) & set(searched):
-        raise _err("search.heldout_seeds", ho, f"allowed: seeds the search does not train (it trains {searched})")
-    space_raw = s.get("space")
-    if not isinstance(space_raw, Mapping) or not space_raw:
-        raise _err("search.space", space_raw, "allowed: a non-empty mapping of dotted keys to "
-                   "{type: uniform|loguniform|int|choice, low, high | values}")
-    space: dict[str, dict[str, Any]] = {}
-    for k, dom in space_raw.items():
-        key = f"search.space.{k}"
-        if k in RESERVED:
-            raise _err(key, dom, f"not a search key; use the spec's `{RESERVED[k]}`")
-        dom = _check_mapping(key, dom, "{type: uniform|loguniform|int|choice, low, high | values}")
-        t = dom.get("type")
-        if t not in SPACE_TYPES:
-            raise _err(f"{key}.type", t, "allowed: " + " | ".join(SPACE_TYPES))
-        allowed_keys = ("type", "values") if t == "choice" else ("type", "low", "high")
-        for dk in dom:
-            if dk not in allowed_keys:
-                raise _err(f"{key}.{dk}", dom[dk], f"unknown key for type {t}; allowed keys: " + ", ".join(allowed_keys))
-        if t == "choice":
-            vals = dom.get("values")
-            if not isinstance(vals, list) or not vals:
-                raise _err(f"{key}.values", vals, "allowed: a non-empty list")
-            space[k] = {"type": t, "values": vals}
-            continue
-        if t == "int":
-            lo, hi = (_int(f"{key}.{b}", dom.get(b), -(2**62)) for b in ("low", "high"))
-            if hi > 2**62:
-                raise _err(f"{key}.high", hi, "allowed: an integer ≤ 2**62")
-            if lo > hi:
-                raise _err(f"{key}.low", lo, f"allowed: low ≤ high (high = {hi})")
-        else:
-            lo, hi = (_number(f"{key}.{b}", dom.get(b)) for b in ("low", "high"))
-            if not (math.isfinite(lo) and math.isfinite(hi)):
-                raise _err(f"{key}.high", hi, "allowed: finite bounds")
-            if lo >= hi:
-                raise _err(f"{key}.low", lo, f"allowed: low < high (high = {hi})")
-            if t == "loguniform" and lo <= 0:
-                raise _err(f"{key}.low", lo, "allowed: low > 0 for loguniform")
-        space[k] = {"type": t, "low": lo, "high": hi}
-    return SearchSpec(algo, metric, mode, num_samples, space, spt, pruner, grace, rf, seed, max_concurrent,
-                      tuple(ho)), seeds
+        raise _err("search.heldout_seeds", list(ho), f"allowed: seeds the search does not train (it trains {searched})")
+    return replace(s, seeds_per_trial=spt, heldout_seeds=tuple(ho), space=_space(s.space)), seeds
 
 
 def load_spec(path: str | Path, scale: str | None = None, sets: list[str] | None = None,
@@ -365,120 +421,126 @@ def load_spec(path: str | Path, scale: str | None = None, sets: list[str] | None
         raise (e if e.source else e.with_source(src)) from None
 
 
-def _load(raw: Any, src: str, scale_arg: str | None, overrides: dict[str, Any]) -> SweepSpec:
-    d = _check_mapping("<root>", raw, "a mapping with keys " + ", ".join(SPEC_KEYS))
-    for k in d:
-        if k not in SPEC_KEYS:
-            raise _err(str(k), d[k], "unknown key" + (_suggest(str(k), SPEC_KEYS)
-                                                       or "; allowed keys: " + ", ".join(SPEC_KEYS)))
-    name = d.get("name")
-    if not isinstance(name, str) or not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9_.-]*", name):
-        raise _err("name", name, "allowed: a folder name of letters, digits, '_', '-', '.'")
-    description = d.get("description", "")
-    if not isinstance(description, str):
-        raise _err("description", description, "allowed: a string")
-    scale = d.get("scale", "paper")
-    if scale not in SCALES:
-        raise _err("scale", scale, "allowed: " + " | ".join(SCALES))
-    if scale_arg is not None:
-        if scale_arg not in SCALES:
-            raise ConfigError("--scale", scale_arg, "allowed: " + " | ".join(SCALES), source="command line")
-        scale = scale_arg
+def _read_sections(raw: Any) -> SpecFile:
+    if isinstance(raw, Mapping):
+        raw = {k: v for k, v in raw.items() if v or k not in _EMPTY_IS_UNSET}
+    return from_mapping(SpecFile, raw)
 
-    base_raw = d.get("base") or {}
-    base = unflatten(_check_mapping("base", base_raw, "a mapping of training-config keys"))
+
+def _scale(written: str, scale_arg: str | None) -> str:
+    """The spec's scale, or --scale's."""
+    if scale_arg is None:
+        return written
+    try:
+        return coerce("--scale", scale_arg, Scale)
+    except ConfigError as e:
+        raise e.with_source("command line") from None
+
+
+def _base(written: Mapping[str, Any]) -> dict[str, Any]:
+    base = unflatten(written)
     for k in RESERVED:
         if k in base:
             raise _err(f"base.{k}", base[k], f"not a base key; use the spec's `{RESERVED[k]}`")
+    return base
 
-    seeds_raw = d.get("seeds")
-    seeds: list[int] | None
-    if seeds_raw is None:
-        seeds = None
-    elif isinstance(seeds_raw, int) and not isinstance(seeds_raw, bool):
-        if not 1 <= seeds_raw <= MAX_TRIALS:  # before range() builds the list
-            raise _err("seeds", seeds_raw, _SEEDS_ALLOWED)
-        seeds = list(range(seeds_raw))
-    elif (isinstance(seeds_raw, list) and 0 < len(seeds_raw) <= MAX_TRIALS
-          and all(isinstance(s, int) and not isinstance(s, bool) and 0 <= s <= MAX_SEED for s in seeds_raw)):
-        if len(set(seeds_raw)) != len(seeds_raw):
-            raise _err("seeds", seeds_raw, "allowed: distinct seeds")
-        seeds = list(seeds_raw)
-    else:
-        raise _err("seeds", seeds_raw, _SEEDS_ALLOWED)
 
-    res = _check_mapping("resources", d.get("resources") or {"cpu": 1})
-    for k in res:
-        if k not in ("cpu", "gpu"):
-            raise _err(f"resources.{k}", res[k], "unknown key; allowed keys: cpu, gpu")
-    resources = {"cpu": _number("resources.cpu", res.get("cpu", 1), 0, lo_open=True),
-                 "gpu": _number("resources.gpu", res.get("gpu", 0), 0)}
-    if resources["cpu"] > 1:
-        # A learner runs on one torch thread and steps its envs in turn: a second CPU would sit idle.
-        raise _err("resources.cpu", res["cpu"], "allowed: a number in (0, 1]: a trial uses one CPU "
-                   "(parallelism comes from running trials at once)")
-    stop = _check_mapping("stop", d.get("stop") or {}, "a mapping of result keys to thresholds")
-    for k, v in stop.items():
+def _seed_list(written: int | tuple[int, ...] | None) -> list[int] | None:
+    """`seeds`: a count n (seeds 0..n-1) or the seeds themselves; None when not given."""
+    if written is None:
+        return None
+    return list(range(written)) if isinstance(written, int) else list(written)
+
+
+def _stop(written: Mapping[str, Any]) -> dict[str, Any]:
+    for k, v in written.items():
         if k not in STOP_KEYS:
             raise _err(f"stop.{k}", v, "unknown result key" + (_suggest(str(k), STOP_KEYS) or
                        f"; allowed: a metric of cher_sweep.metrics (e.g. {M.TEST_SUCCESS}), seed_min/… or "
                        "seed_max/… of " + ", ".join(SPREAD_METRICS) + ", or Tune's " + ", ".join(TUNE_RESULT_KEYS)))
-        _number(f"stop.{k}", v)
-    max_failures = _int("max_failures", d.get("max_failures", 3), 0)
-    checkpoint_every = _int("checkpoint_every", d.get("checkpoint_every", 1), 1)
+    return dict(written)
 
-    search = None
-    if "search" in d:
-        if d.get("grid"):
-            raise _err("grid", d["grid"], "not allowed with search: Optuna cannot take a grid; "
-                       "put fixed values in base and searched ones in search.space")
-        search, seeds = _search(d["search"], seeds)
-        points: list[dict[str, Any]] = [{}]
-    else:
-        points = _grid_points(d["grid"]) if "grid" in d else [{}]
-        seeds = seeds if seeds is not None else [0]
-        if len(points) * len(seeds) > MAX_TRIALS:  # before every point is validated
-            raise _err("seeds" if len(points) == 1 else "grid", f"{len(points):,} grid points × {len(seeds):,} seeds",
-                       _TRIALS_ALLOWED)
 
-    # Every training config the sweep can build, validated before Ray starts.
-    layers_common = [("", "--set", flatten(overrides))]
-    envs_checked: set[str] = set()
-    base_flat = flatten(base)
+def _points(d: Mapping[str, Any], seeds: list[int]) -> list[dict[str, Any]]:
+    """The grid's points ([{}] without a grid), their count with the seeds' checked before any is validated."""
+    points = _grid_points(d["grid"]) if "grid" in d else [{}]
+    if len(points) * len(seeds) > MAX_TRIALS:
+        raise _err("seeds" if len(points) == 1 else "grid", f"{len(points):,} grid points × {len(seeds):,} seeds",
+                   _TRIALS_ALLOWED)
+    return points
+
+
+def _unique_points(points: list[dict[str, Any]], base: dict[str, Any], overrides: dict[str, Any], scale: str,
+                   src: str, envs_checked: set[str]) -> tuple[list[dict[str, Any]], TrainConfig | None]:
+    """Every grid point's training config, validated; the points that give distinct ones (the first of
+    each kept), and the last config (to check resources against)."""
+    set_flat, base_flat = flatten(overrides), flatten(base)
     cfg = None
     unique: dict[str, dict[str, Any]] = {}
     for p in points:
         try:
             cfg = _validate_train(train_dict(base, p, overrides, scale, 0), envs_checked)
         except ConfigError as e:
-            raise _attribute(e, layers_common + [("grid.", None, p), ("base.", None, base_flat)], src) from None
+            raise _attribute(e, [("", "--set", set_flat), ("grid.", None, p), ("base.", None, base_flat)], src) from None
         unique.setdefault(group_id(cfg), p)  # the first point of a training config stands for it
-    merged = len(points) - len(unique)
-    points = list(unique.values())
-    warnings: list[str] = []
-    if search is not None and search.seeds_per_trial < len(seeds):
-        unused = seeds[search.seeds_per_trial:]
-        warnings.append(f"warning: {src}: search.seeds_per_trial = {search.seeds_per_trial} trains seeds "
-                        f"{seeds[:search.seeds_per_trial]}; seeds {unused} of `seeds` are not trained by the search"
-                        + (" (they are the held-out seeds of its follow-up)" if set(unused) <= set(search.heldout_seeds)
-                           else ""))
+    return list(unique.values()), cfg
+
+
+def _check_search_ends(search: SearchSpec, base: dict[str, Any], overrides: dict[str, Any], scale: str, src: str,
+                       envs_checked: set[str]) -> None:
+    """Both ends of every searched range (every value of a choice) make a valid training config."""
+    layers = [("", "--set", flatten(overrides)), ("base.", None, flatten(base))]
+    for k, dom in search.space.items():
+        ends = dom["values"] if dom["type"] == "choice" else [dom["low"], dom["high"]]
+        names = [f"values[{i}]" for i in range(len(ends))] if dom["type"] == "choice" else ["low", "high"]
+        for v, nm in zip(ends, names):
+            try:
+                _validate_train(train_dict(base, {k: v}, overrides, scale, 0), envs_checked)
+            except ConfigError as e:
+                if _matches(e.key, {k: v}):
+                    raise ConfigError(f"search.space.{k}.{nm}", e.value, e.allowed, src) from None
+                raise _attribute(e, layers, src) from None
+
+
+def _search_warnings(search: SearchSpec | None, seeds: list[int], src: str) -> list[str]:
+    if search is None or search.seeds_per_trial >= len(seeds):
+        return []
+    unused = seeds[search.seeds_per_trial:]
+    return [f"warning: {src}: search.seeds_per_trial = {search.seeds_per_trial} trains seeds "
+            f"{seeds[:search.seeds_per_trial]}; seeds {unused} of `seeds` are not trained by the search"
+            + (" (they are the held-out seeds of its follow-up)" if set(unused) <= set(search.heldout_seeds) else "")]
+
+
+def _load(raw: Any, src: str, scale_arg: str | None, overrides: dict[str, Any]) -> SweepSpec:
+    f = _read_sections(raw)
+    d = dict(raw)
+    scale = _scale(f.scale, scale_arg)
+    base = _base(f.base)
+    seeds = _seed_list(f.seeds)
+    stop = _stop(f.stop)
+    search = f.search
     if search is not None:
-        for k, dom in search.space.items():
-            ends = dom["values"] if dom["type"] == "choice" else [dom["low"], dom["high"]]
-            names = [f"values[{i}]" for i in range(len(ends))] if dom["type"] == "choice" else ["low", "high"]
-            for v, nm in zip(ends, names):
-                try:
-                    _validate_train(train_dict(base, {k: v}, overrides, scale, 0), envs_checked)
-                except ConfigError as e:
-                    if _matches(e.key, {k: v}):
-                        raise ConfigError(f"search.space.{k}.{nm}", e.value, e.allowed, src) from None
-                    raise _attribute(e, layers_common + [("base.", None, base_flat)], src) from None
+        if d.get("grid"):
+            raise _err("grid", d["grid"], "not allowed with search: Optuna cannot take a grid; "
+                       "put fixed values in base and searched ones in search.space")
+        search, seeds = _resolve_search(search, seeds)
+        points: list[dict[str, Any]] = [{}]
+    else:
+        seeds = seeds if seeds is not None else [0]
+        points = _points(d, seeds)
+
+    # Every training config the sweep can build, validated before Ray starts.
+    envs_checked: set[str] = set()
+    unique, cfg = _unique_points(points, base, overrides, scale, src, envs_checked)
+    if search is not None:
+        _check_search_ends(search, base, overrides, scale, src, envs_checked)
+    resources = {"cpu": f.resources.cpu, "gpu": f.resources.gpu}
     if resources["gpu"] == 0 and cfg is not None and cfg.device == "cuda":
         raise _err("resources.gpu", 0, "allowed: > 0 when the training device is cuda")
-    return SweepSpec(name=name, description=description, scale=scale, base=base, points=points, seeds=seeds,
-                     resources=resources, stop=stop, max_failures=max_failures, search=search,
-                     checkpoint_every=checkpoint_every, overrides=overrides, spec_file=src, raw=dict(d),
-                     merged=merged, warnings=tuple(warnings))
+    return SweepSpec(name=f.name, description=f.description, scale=scale, base=base, points=unique, seeds=seeds,
+                     resources=resources, stop=stop, max_failures=f.max_failures, search=search,
+                     checkpoint_every=f.checkpoint_every, overrides=overrides, spec_file=src, raw=d,
+                     merged=len(points) - len(unique), warnings=tuple(_search_warnings(search, seeds, src)))
 
 
 def heldout_spec(spec: SweepSpec, best: Mapping[str, Any]) -> dict[str, Any]:
