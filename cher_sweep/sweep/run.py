@@ -18,9 +18,10 @@ import signal
 import subprocess
 import sys
 import tempfile
+from dataclasses import dataclass
 
 from ..config import ConfigError
-from .spec import SpecError, load_spec
+from .spec import SpecError, SweepSpec, load_spec
 from ..uri import has_credentials, join, redact
 
 # 128 + SIGINT: what a shell reports for a command stopped by Ctrl-C.
@@ -179,13 +180,40 @@ def comparison_table(exp: str, metric: str) -> str | None:
 
 
 def main(argv: list[str] | None = None) -> int:
+    a = _parser().parse_args(argv)
+    _set_environment(a)
     # The sweep folder's lock (cher_sweep.sweep.driver_lock), once taken, is held until main returns.
     with contextlib.ExitStack() as held:
-        return _main(argv, held)
+        try:  # every flag is checked before anything is deleted or written
+            spec = _spec(a)
+            if a.dry_run:
+                return _dry_run(spec)
+            folder = _folder(a, spec)
+            _check_run_flags(a, spec, folder)
+            callbacks = _tracker_callbacks(a, spec)
+            _take_folder(a, folder, held)
+        except _Refused as e:
+            print(f"error: {e}", file=sys.stderr)
+            return 2
+        fitted = _fit(a, spec, folder, callbacks)
+        return EXIT_INTERRUPTED if fitted is None else _close(a, spec, folder, *fitted)
 
 
-def _main(argv: list[str] | None, held: contextlib.ExitStack) -> int:
-    a = _parser().parse_args(argv)
+class _Refused(Exception):
+    """A run refused before anything starts: main prints "error: <message>" (one line) and exits 2."""
+
+
+@dataclass(frozen=True)
+class _Folder:
+    """Where a sweep's results go: the storage root, <storage>/<name> (exp), and exp as it may be shown."""
+
+    storage: str
+    exp: str
+    shown: str  # credentials redacted
+
+
+def _set_environment(a: argparse.Namespace) -> None:
+    """What Ray and Tune read from the environment, set before anything imports them."""
     _loopback_if_local(a.address)
     # Tune forces an experiment snapshot whenever a trial has made num_to_keep checkpoints (that keeps
     # a resume exact), and with one checkpoint per short epoch it warns about it every few seconds.
@@ -193,6 +221,10 @@ def _main(argv: list[str] | None, held: contextlib.ExitStack) -> int:
     os.environ.setdefault("TUNE_WARN_EXCESSIVE_EXPERIMENT_CHECKPOINT_SYNC_THRESHOLD_S", "0")
     # Tune's CLIReporter, whose columns we can title (cher_sweep.sweep.tuner.progress_reporter).
     os.environ.setdefault("RAY_AIR_NEW_OUTPUT", "0")
+
+
+def _spec(a: argparse.Namespace) -> SweepSpec:
+    """The validated spec with --scale, --set and --seeds applied, and the numeric flags checked; prints its notes."""
     try:
         spec = load_spec(a.spec, scale=a.scale, sets=a.set, seeds=parse_seeds(a.seeds))
         if a.max_concurrent is not None and a.max_concurrent < 1:
@@ -200,27 +232,27 @@ def _main(argv: list[str] | None, held: contextlib.ExitStack) -> int:
         if a.num_cpus is not None and a.num_cpus < 1:
             raise ConfigError("--num-cpus", a.num_cpus, "allowed: an integer ≥ 1", source="command line")
     except (ConfigError, SpecError) as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
+        raise _Refused(str(e)) from None
     for w in spec.warnings:
         print(w, file=sys.stderr)
     if spec.merged:
         print(f"note: {spec.merged} grid point(s) merged into an earlier one with the same training config "
               f"(e.g. another method's cher.* keys): {len(spec.points)} configurations", file=sys.stderr)
+    return spec
 
-    if a.dry_run:
-        from . import plan as P  # noqa: PLC0415
-        budgets, notes = P.plan(spec)
-        print(P.format_plan(spec, budgets, notes))
-        return 0
 
-    from . import driver_lock as DL  # noqa: PLC0415
+def _dry_run(spec: SweepSpec) -> int:
+    from . import plan as P  # noqa: PLC0415
+    budgets, notes = P.plan(spec)
+    print(P.format_plan(spec, budgets, notes))
+    return 0
+
+
+def _folder(a: argparse.Namespace, spec: SweepSpec) -> _Folder:
+    """--storage resolved to the sweep's folder; warns about credentials written into a storage URI."""
     from . import storage as S  # noqa: PLC0415
-    from . import tuner as TU  # noqa: PLC0415
-
     storage = S.resolve_storage(a.storage)
     exp = S.experiment_path(storage, spec.name)
-    shown = redact(exp)
     if has_credentials(storage):
         # Tune opens the storage from the URI itself, on every node, and writes it into its state
         # files: only the console and our own files can leave the credentials out.
@@ -228,19 +260,20 @@ def _main(argv: list[str] | None, held: contextlib.ExitStack) -> int:
               "state files there (tuner.pkl, basic-variant-state-*.json, experiment_state-*.json); put them "
               "in the environment (AWS_ACCESS_KEY_ID, AWS_SECRET_ACCESS_KEY) or ~/.aws/credentials instead",
               file=sys.stderr)
+    return _Folder(storage, exp, redact(exp))
+
+
+def _check_run_flags(a: argparse.Namespace, spec: SweepSpec, folder: _Folder) -> None:
+    """The flags only a run reads (not --dry-run): --resume/--overwrite, --tracker."""
+    from . import tuner as TU  # noqa: PLC0415
     if a.resume and a.overwrite:
-        print("error: --resume and --overwrite exclude each other", file=sys.stderr)
-        return 2
-    # Every flag is checked before anything is deleted or written.
+        raise _Refused("--resume and --overwrite exclude each other")
     if a.tracker and importlib.util.find_spec(a.tracker) is None:
         hint = "pip install -e '.[tracking]'" if a.tracker == "mlflow" else "pip install wandb"
-        print(f"error: command line: --tracker: got {a.tracker!r}; allowed: an installed tracker ({hint})",
-              file=sys.stderr)
-        return 2
+        raise _Refused(f"command line: --tracker: got {a.tracker!r}; allowed: an installed tracker ({hint})")
     if a.resume:
-        if not TU.can_restore(storage, spec.name):
-            print(f"error: {shown}: nothing to resume (no Tune experiment there)", file=sys.stderr)
-            return 2
+        if not TU.can_restore(folder.storage, spec.name):
+            raise _Refused(f"{folder.shown}: nothing to resume (no Tune experiment there)")
         ignored = [flag for flag, given in (("--set", a.set), ("--scale", a.scale), ("--seeds", a.seeds),
                                              ("--max-concurrent", a.max_concurrent is not None),
                                              ("--fresh-actors", a.fresh_actors)) if given]
@@ -248,47 +281,82 @@ def _main(argv: list[str] | None, held: contextlib.ExitStack) -> int:
             # Tune restores its TuneConfig and searcher with the run: a trial limit set at the start stays.
             print(f"note: --resume continues the stored configuration, trial limit and actor reuse; "
                   f"{'/'.join(ignored)} ignored", file=sys.stderr)
-    callbacks = [TU.tracker_callback(a.tracker, spec, a.tracker_uri)] if a.tracker else []
+
+
+def _tracker_callbacks(a: argparse.Namespace, spec: SweepSpec) -> list:
+    from . import tuner as TU  # noqa: PLC0415
+    return [TU.tracker_callback(a.tracker, spec, a.tracker_uri)] if a.tracker else []
+
+
+def _take_folder(a: argparse.Namespace, folder: _Folder, held: contextlib.ExitStack) -> None:
+    """Lock the sweep folder (into ``held``) and, for a new run, make it ready: before Ray starts, so a
+    second driver is refused at once."""
+    from . import driver_lock as DL  # noqa: PLC0415
+    from . import storage as S  # noqa: PLC0415
     try:
         if not a.resume:
-            S.refuse_foreign(exp, overwrite=a.overwrite)  # before the lock writes into a folder that is no sweep's
-        held.enter_context(DL.acquire(exp))  # before Ray starts: a second driver is refused at once
+            S.refuse_foreign(folder.exp, overwrite=a.overwrite)  # before the lock writes into a folder that is no sweep's
+        held.enter_context(DL.acquire(folder.exp))
         if not a.resume:
-            S.prepare_new(exp, overwrite=a.overwrite)  # checked again, now that no other driver changes it
+            S.prepare_new(folder.exp, overwrite=a.overwrite)  # checked again, now that no other driver changes it
     except (S.FolderRefused, DL.LockHeld) as e:
-        print(f"error: {redact(str(e))}", file=sys.stderr)
-        return 2
+        raise _Refused(redact(str(e))) from None
     except OSError as e:
-        print(f"error: {shown}: cannot prepare the sweep folder: {str(e).splitlines()[0] if str(e) else e!r}",
-              file=sys.stderr)
-        return 2
+        raise _Refused(f"{folder.shown}: cannot prepare the sweep folder: "
+                       f"{str(e).splitlines()[0] if str(e) else e!r}") from None
+
+
+def _tuner(a: argparse.Namespace, spec: SweepSpec, folder: _Folder, callbacks: list):
+    """The stored tuner (--resume), or a new one, after sweep.json is written."""
+    from . import storage as S  # noqa: PLC0415
+    from . import tuner as TU  # noqa: PLC0415
+    if a.resume:
+        return TU.restore_tuner(spec, folder.storage)
+    S.write_sweep_json(spec, folder.storage)
+    return TU.build_tuner(spec, folder.storage, max_concurrent=a.max_concurrent, verbose=a.verbose,
+                          callbacks=callbacks, reuse_actors=not a.fresh_actors)
+
+
+def _fit(a: argparse.Namespace, spec: SweepSpec, folder: _Folder, callbacks: list):
+    """Run the sweep on Ray (started here unless one is running). Returns (results, whether a Ctrl-C
+    arrived), or None after a second Ctrl-C (its message printed)."""
     started = _init_ray(a.address, a.num_cpus)
     try:
-        if a.resume:
-            tuner = TU.restore_tuner(spec, storage)
-        else:
-            S.write_sweep_json(spec, storage)
-            tuner = TU.build_tuner(spec, storage, max_concurrent=a.max_concurrent, verbose=a.verbose,
-                                   callbacks=callbacks, reuse_actors=not a.fresh_actors)
+        tuner = _tuner(a, spec, folder, callbacks)
         with SigintWatch() as sigint:
             results = tuner.fit()
     except KeyboardInterrupt:  # a second Ctrl-C: Tune skipped its last state snapshot; the one before stands
-        print(f"\ninterrupted: {shown}\ncontinue with: {resume_command(a)}", file=sys.stderr)
-        return EXIT_INTERRUPTED
+        print(f"\ninterrupted: {folder.shown}\ncontinue with: {resume_command(a)}", file=sys.stderr)
+        return None
     finally:
         if started:
             import ray  # noqa: PLC0415
             ray.shutdown()
+    return results, sigint.seen
 
+
+def _close(a: argparse.Namespace, spec: SweepSpec, folder: _Folder, results, interrupted: bool) -> int:
+    """The closing table, where the results are, what went wrong; the exit status."""
+    from . import tuner as TU  # noqa: PLC0415
     metric = spec.search.metric if spec.search else "test/success_rate"
-    if sigint.seen:
+    if interrupted:
         print("\n" + TU.summary(results, metric))
-        print(f"\ninterrupted: {shown}\ncontinue with: {resume_command(a)}", file=sys.stderr)
+        print(f"\ninterrupted: {folder.shown}\ncontinue with: {resume_command(a)}", file=sys.stderr)
         return EXIT_INTERRUPTED
     print()
-    print(comparison_table(exp, metric) or TU.summary(results, metric))
-    print(f"\nresults: {shown}")
+    print(comparison_table(folder.exp, metric) or TU.summary(results, metric))
+    print(f"\nresults: {folder.shown}")
     errors = [r for r in results if r.error is not None]
+    _report_unfinished(a, spec, results)
+    if spec.search is not None and not errors:
+        _write_heldout(spec, results, folder.exp)
+    for r in errors:
+        print(f"error: trial {r.path}: {str(r.error).strip().splitlines()[-1]}", file=sys.stderr)
+    return 1 if errors else 0
+
+
+def _report_unfinished(a: argparse.Namespace, spec: SweepSpec, results) -> None:
+    """The trials that stopped early without an error: diverged ones, and grid trials short of their epochs."""
     diverged = [r for r in results if r.error is None and (r.metrics or {}).get("diverged")]
     for r in diverged:
         m = r.metrics
@@ -300,13 +368,6 @@ def _main(argv: list[str] | None, held: contextlib.ExitStack) -> int:
         and (r.metrics or {}).get("epoch", 0) < (r.metrics or {}).get("epochs_planned", 1)]
     if unfinished:
         print(f"{len(unfinished)} trial(s) did not finish; continue with: {resume_command(a)}")
-    if spec.search is not None and not errors:
-        _write_heldout(spec, results, exp)
-    if errors:
-        for r in errors:
-            print(f"error: trial {r.path}: {str(r.error).strip().splitlines()[-1]}", file=sys.stderr)
-        return 1
-    return 0
 
 
 def _write_heldout(spec, results, exp: str) -> None:
