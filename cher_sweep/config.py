@@ -9,7 +9,9 @@ A run's configuration is built in layers, lowest first:
 4. the user's nested dict / YAML.
 
 ``TrainConfig.from_dict`` does the layering and raises one ``ConfigError``
-naming the dotted key, the value and what is allowed.
+naming the dotted key, the value and what is allowed. Its validator, ``from_mapping``
+(the types of a frozen dataclass's fields, ``Annotated[T, Allowed(...)]`` for the rest),
+also reads the sweep spec's sections (cher_sweep.sweep.spec).
 """
 
 from __future__ import annotations
