@@ -12,6 +12,7 @@ import argparse
 import os
 import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
 
@@ -38,6 +39,24 @@ STATE_VERSION = 2  # 2: the running test-success sum (test/success_auc)
 
 class TrainingError(RuntimeError):
     """The run cannot go on (non-finite values, bad restore state); the message says where."""
+
+
+@dataclass(frozen=True)
+class _TrainStats:
+    """What an epoch's training cycles leave for its metrics."""
+    success: list[np.ndarray]  # per cycle: (n_envs,) train success at the last step
+    loss_q: torch.Tensor       # (cycles · batches,) critic losses
+    loss_pi: torch.Tensor      # (cycles · batches,) actor losses
+    q: torch.Tensor            # (cycles · batches · batch rows, 1) Q of the updated batches
+    select_s: float            # seconds in buffers.sample (candidates, selection, reward)
+
+
+@dataclass(frozen=True)
+class _TestStats:
+    """Means over an epoch's test rollouts."""
+    success: float       # test/success_rate
+    mean_q: float        # test/mean_Q
+    met_at_reset: float  # share of episodes whose goal was already met at t = 0
 
 
 class Learner:
@@ -88,33 +107,56 @@ class Learner:
         return a.reshape((self.cfg.workers, self.cfg.rollouts_per_worker) + a.shape[1:])
 
     def run_epoch(self) -> dict[str, Any]:
-        cfg, agent, buf, sel = self.cfg, self.agent, self.buffers, self.selector
+        """One epoch: the training cycles, then the test rollouts, then their metrics.
+
+        The steps run in this order on purpose: each consumes the generators and env states the
+        next one starts from, so the same seed gives the same curve bit for bit (and a restored
+        run continues it).
+        """
         self.epoch += 1
         t0 = time.perf_counter()
-        select_s = 0.0
-        sel.on_epoch_start(self.epoch)
+        self.selector.on_epoch_start(self.epoch)
         self.rollouts.regenerated = self.test_rollouts.regenerated = 0
+        train = self._train_cycles()
+        test = self._evaluate()
+        # The epoch's wall time covers training and evaluation, not building the metrics.
+        epoch_s = time.perf_counter() - t0
+        self.counters[M.TIME_S] += epoch_s
+        self.test_success_sum += test.success
+        return self._epoch_metrics(train, test, epoch_s)
+
+    def _timed_sample(self, k: int, **kw) -> tuple[dict[str, np.ndarray], float]:
+        """buffers.sample(k, ...) with this run's selector, generators and reward; and its seconds
+        (selection's share of the epoch, metrics.SELECT_TIME_S)."""
+        cfg, ts = self.cfg, time.perf_counter()
+        batch = self.buffers.sample(k, self.selector, self.rng["sampling"], self.rng["selection"], cfg.future_p,
+                                    self.reward, **kw)
+        return batch, time.perf_counter() - ts
+
+    def _train_cycles(self) -> _TrainStats:
+        """cfg.cycles × (rollout → store → normaliser update → cfg.batches updates → polyak).
+
+        Raises NonFiniteError when a loss is not finite, before the test rollouts run.
+        """
+        cfg, agent, sel = self.cfg, self.agent, self.selector
+        select_s = 0.0
         train_success, losses_q, losses_pi, q_vals = [], [], [], []
         for _cycle in range(cfg.cycles):
             ep = self.rollouts.run(self._explore)
             train_success.append(ep["success"])
             stored = {k: self._per_worker(ep[k]) for k in ("o", "ag", "g", "u")}
-            slots = buf.store(stored, self.rng["sampling"])
+            slots = self.buffers.store(stored, self.rng["sampling"])
             sel.on_store(slots, stored["ag"])
             self.counters[M.ENV_STEPS] += cfg.n_envs * self.T
             self.counters[M.EPISODES] += cfg.n_envs
             # Normaliser: R·T relabelled samples per worker from its new episodes (A5), or CHER's selection (B2).
-            ts = time.perf_counter()
-            nb = buf.sample(cfg.rollouts_per_worker * self.T, sel, self.rng["sampling"], self.rng["selection"],
-                            cfg.future_p, self.reward, from_slots=slots)
-            select_s += time.perf_counter() - ts
+            nb, dt = self._timed_sample(cfg.rollouts_per_worker * self.T, from_slots=slots)
+            select_s += dt
             agent.update_normalizers(nb["o"], nb["g"])
             cyc_q = []
             for _ in range(cfg.batches):
-                ts = time.perf_counter()
-                batch = buf.sample(cfg.batch_size, sel, self.rng["sampling"], self.rng["selection"],
-                                   cfg.future_p, self.reward)
-                select_s += time.perf_counter() - ts
+                batch, dt = self._timed_sample(cfg.batch_size)
+                select_s += dt
                 out = agent.update(batch)
                 losses_q.append(out["loss_q"])
                 losses_pi.append(out["loss_pi"])
@@ -126,9 +168,13 @@ class Learner:
         for name, v in (("critic loss", lq), ("actor loss", lpi)):
             if not torch.isfinite(v).all():
                 raise NonFiniteError(name)
-        q_all = torch.cat(q_vals)
+        return _TrainStats(train_success, lq, lpi, torch.cat(q_vals), select_s)
 
+    def _evaluate(self) -> _TestStats:
+        """cfg.test_rollouts deterministic rollouts of the current policy on the test envs (A10)."""
+        cfg, agent = self.cfg, self.agent
         test_success, test_q, test_met = [], [], []
+
         def act_test(o, g):
             return agent.act(o, g, with_q=True, target=cfg.ddpg.test_with_polyak)
 
@@ -138,29 +184,30 @@ class Learner:
             test_q.append(te["mean_q"])
             test_met.append(self.goal_met(te["ag"][:, 0], te["g"][:, 0]) == 0)
             self.counters[M.TEST_ENV_STEPS] += cfg.n_envs * self.T
-        epoch_s = time.perf_counter() - t0
-        self.counters[M.TIME_S] += epoch_s
+        return _TestStats(float(np.mean(test_success)), float(np.mean(test_q)), float(np.mean(test_met)))
 
-        success = float(np.mean(test_success))
-        self.test_success_sum += success
+    def _epoch_metrics(self, train: _TrainStats, test: _TestStats, epoch_s: float) -> dict[str, Any]:
+        """The epoch's metrics dict, keyed by cher_sweep.metrics names."""
+        cfg, agent = self.cfg, self.agent
+        lq, lpi, q_all = train.loss_q, train.loss_pi, train.q
         res: dict[str, Any] = {
             M.EPOCH: self.epoch,
-            M.TEST_SUCCESS: success,
+            M.TEST_SUCCESS: test.success,
             M.TEST_SUCCESS_AUC: self.test_success_sum / self.epoch,
-            M.TRAIN_SUCCESS: float(np.mean(train_success)),
-            M.TEST_MEAN_Q: float(np.mean(test_q)),
-            M.TEST_MET_AT_RESET: float(np.mean(test_met)),
+            M.TRAIN_SUCCESS: float(np.mean(train.success)),
+            M.TEST_MEAN_Q: test.mean_q,
+            M.TEST_MET_AT_RESET: test.met_at_reset,
             **self.counters,
             M.EPOCH_TIME_S: epoch_s,
             M.STEPS_PER_S: cfg.cycles * cfg.n_envs * self.T / epoch_s,
-            M.SELECT_TIME_S: select_s,
+            M.SELECT_TIME_S: train.select_s,
             M.REGENERATED: self.rollouts.regenerated + self.test_rollouts.regenerated,
             M.LOSS_Q: float(lq.mean()), M.LOSS_PI: float(lpi.mean()),
             M.Q_MEAN: float(q_all.mean()), M.Q_MIN: float(q_all.min()), M.Q_MAX: float(q_all.max()),
             M.STATS_O_MEAN: float(agent.o_norm.mean.mean()), M.STATS_O_STD: float(agent.o_norm.std.mean()),
             M.STATS_G_MEAN: float(agent.g_norm.mean.mean()), M.STATS_G_STD: float(agent.g_norm.std.mean()),
         }
-        res.update(sel.epoch_stats())
+        res.update(self.selector.epoch_stats())
         return res
 
     # ---- state -------------------------------------------------------------------
