@@ -3,7 +3,7 @@
     .venv/bin/python bench/selection.py [--quick]
 
 Side by side in one run, for |B| ∈ {128, 1024, 8192} with k = |B|/2, m = 3, workers 1 and 20:
-  (a) ``bench/selection_loops.authors_loop_select``: the reference's structure (kd-tree
+  (a) ``tests/oracles/selection_loops.authors_loop_select``: the reference's structure (kd-tree
       1-NN graph, full-scan ``fa`` over numpy arrays, a numpy norm per evaluation),
       one worker after another; "(a) lists" is the same loop over Python lists;
   (b) ``cher_sweep.learner.selection.cher.cher_select``: all workers in one call, graph included.
@@ -24,9 +24,12 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from selection_loops import authors_loop_select  # noqa: E402
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+# The authors-style loop is a test oracle and lives with the tests (tests/oracles/); tests/ is on
+# sys.path under pytest, so here too, to import it by the same name.
+sys.path.insert(0, str(ROOT / "tests"))
+from oracles.selection_loops import authors_loop_select  # noqa: E402
 
 from cher_sweep.learner.selection.cher import cher_select, greedy_uniforms  # noqa: E402
 

@@ -5,9 +5,7 @@ from __future__ import annotations
 import itertools
 import math
 import pickle
-import sys
 import zlib
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -17,8 +15,7 @@ from cher_sweep.config import TrainConfig
 from cher_sweep.learner.selection import Candidates, CherSelector, make_selector
 from cher_sweep.learner.selection import cher as ch
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "bench"))
-from selection_loops import loop_fl, loop_graph, loop_positions, loop_select  # noqa: E402
+from oracles.selection_loops import loop_fl, loop_graph, loop_positions, loop_select
 
 AUTHORS = dict(graph_k=1, self_similarity=False, proximity="distance_penalty", coverage_quirk=True)
 PAPER = dict(graph_k=5, self_similarity=True, proximity="rbf_to_desired", coverage_quirk=False)

@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import math
 import pickle
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -15,8 +13,7 @@ from cher_sweep.config import TrainConfig
 from cher_sweep.learner.selection import HerebpSelector, Selector, make_selector
 from cher_sweep.learner.selection.energy import trajectory_energy
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "bench"))
-from selection_loops import loop_energy  # noqa: E402
+from oracles.selection_loops import loop_energy
 
 
 def _quat(roll, pitch, yaw):
