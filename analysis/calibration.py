@@ -24,7 +24,7 @@ import pandas as pd
 from cher_sweep import metrics as M
 
 from .load import AnalysisError, load_sweeps
-from .tables import ConfigCurve, config_curves
+from .curves import ConfigCurve, config_curves
 
 LO, HI = 0.2, 0.8
 

@@ -57,6 +57,7 @@ from scipy import stats as sps
 from cher_sweep import metrics as M
 
 from . import stats, tables
+from .curves import ConfigCurve, fmt_value
 from .load import AnalysisError, load_sweeps
 
 LARGE = 0.71
@@ -74,11 +75,11 @@ class Pick:
     where: tuple[tuple[str, Any], ...] = ()
     others_than: "Pick | None" = None
 
-    def select(self, curves: Sequence[tables.ConfigCurve]) -> list[tables.ConfigCurve]:
+    def select(self, curves: Sequence[ConfigCurve]) -> list[ConfigCurve]:
         if self.others_than is not None:
             not_these = {id(c) for c in self.others_than.select(curves)}
             return [c for c in curves if id(c) not in not_these]
-        return [c for c in curves if all(k in c.key and tables.fmt_value(c.key[k]) == tables.fmt_value(v)
+        return [c for c in curves if all(k in c.key and fmt_value(c.key[k]) == fmt_value(v)
                                          for k, v in self.where)]
 
 
@@ -267,7 +268,7 @@ def rule_text(claim: Claim, r: "Rule | int | None" = None) -> str:
     return f"{r.op} of ({inner})" if len(r.parts) > 1 else inner
 
 
-def what_ran(results, sweep: str, env: str, curves: Sequence[tables.ConfigCurve]) -> str:
+def what_ran(results, sweep: str, env: str, curves: Sequence[ConfigCurve]) -> str:
     """env, budget, seeds, backend and variant, from the runs' own provenance."""
     s = results.sweep(sweep)
     cfgs = [cfg for p in s.provenance.values() for cfg in (p.get("train_configs") or {}).values()
@@ -306,7 +307,7 @@ def _row(pw: pd.DataFrame, env: str, measure: str, x: str, y: str) -> tuple[stat
                         f"against its references (tables.references)")
 
 
-def _needs(expect: str, t: stats.PairTest, result: str, x: tables.ConfigCurve, y: tables.ConfigCurve) -> str:
+def _needs(expect: str, t: stats.PairTest, result: str, x: ConfigCurve, y: ConfigCurve) -> str:
     """What an open check would need: the seeds per arm and their core-hours."""
     if expect == "≈":
         if result == "not supported":  # separated: decided, whatever more seeds would add

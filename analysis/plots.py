@@ -30,7 +30,8 @@ import numpy as np  # noqa: E402
 
 from cher_sweep import metrics as M  # noqa: E402
 
-from .tables import FLOOR_SHOWN, ConfigCurve, _sort_value, env_floor  # noqa: E402
+from .curves import ConfigCurve, _sort_value  # noqa: E402
+from .tables import FLOOR_SHOWN, env_floor  # noqa: E402
 
 METHOD_COLORS = {"ddpg": "#7f7f7f", "her": "#1f77b4", "herebp": "#ff7f0e", "cher": "#d62728"}
 METRIC_LABELS = {M.TEST_SUCCESS: "median test success rate", M.TRAIN_SUCCESS: "median train success rate"}

@@ -24,7 +24,8 @@ import pandas as pd
 
 from cher_sweep import metrics as M
 
-from . import plots, stats, tables
+from . import plots, render, stats, tables
+from .curves import CURRICULUM, FACTOR_NAMES, ConfigCurve, config_curves, fmt_value, varying_factors
 from .load import AnalysisError, Results, Sweep, iter_snapshot_runs, load_snapshot
 
 
@@ -32,7 +33,7 @@ from .load import AnalysisError, Results, Sweep, iter_snapshot_runs, load_snapsh
 class SweepAnalysis:
     sweep: Sweep
     frame: pd.DataFrame
-    curves: list[tables.ConfigCurve]
+    curves: list[ConfigCurve]
     summary: pd.DataFrame
     factors: list[str]  # CHER settings that vary (ablation columns)
     iqm: pd.DataFrame
@@ -50,12 +51,12 @@ class SweepAnalysis:
 
 
 def sweep_curves(results: Results, sweep: Sweep, metric: str = M.TEST_SUCCESS,
-                 final_epochs: int = 1) -> list[tables.ConfigCurve]:
+                 final_epochs: int = 1) -> list[ConfigCurve]:
     """One sweep's configurations, its permanently failed runs left out: what its tables and its claims
     both decide on."""
     d = results.frame[results.frame["sweep"] == sweep.name]
-    return tables.config_curves(d, metric, results.config_columns, final_epochs=final_epochs,
-                                drop_runs=tables.failed_runs(d, sweep.errored_trials))
+    return config_curves(d, metric, results.config_columns, final_epochs=final_epochs,
+                         drop_runs=tables.failed_runs(d, sweep.errored_trials))
 
 
 def analyse(results: Results, metric: str = M.TEST_SUCCESS, rng: np.random.Generator | None = None,
@@ -81,7 +82,7 @@ def analyse(results: Results, metric: str = M.TEST_SUCCESS, rng: np.random.Gener
         curves = sweep_curves(results, s, metric, final_epochs)
         # a child stream: the per-run CIs leave the IQM and comparison bootstraps' draws as they were
         summary = tables.summarize(curves, rng.spawn(1)[0], reps)
-        factors = tables.varying_factors(c for c in curves if c.method == "cher")
+        factors = varying_factors(c for c in curves if c.method == "cher")
         iqm = tables.iqm_table(curves, rng, reps)
         comps, cl = tables.comparisons(curves, rng, reps=reps)
         # Per env, CHER against HER is pairwise's (Holm-adjusted) decision; only the aggregate over envs,
@@ -102,8 +103,8 @@ def _ablation_rows(a: SweepAnalysis) -> pd.DataFrame:
 
 def stats_text(a: SweepAnalysis) -> str:
     """stats.md: IQM and CHER-vs-HER (as before), per-run AUC and epochs to 0.9, then every pairwise decision."""
-    parts = [tables.stats_markdown(a.iqm, a.comparisons)]
-    runs = tables.runs_markdown(a.summary)
+    parts = [render.stats_markdown(a.iqm, a.comparisons)]
+    runs = render.runs_markdown(a.summary)
     if runs:
         parts.append("Per run, over seeds (95 % bootstrap CIs): AUC = the mean of a run's test curve (mean AUC: its mean "
                      "over seeds; not the tables' AUC of median); epochs to 0.9 = its first epoch at ≥ 0.9 (never = not "
@@ -117,7 +118,7 @@ def stats_text(a: SweepAnalysis) -> str:
                      "test when there are ties), Holm-adjusted within each env × measure. Where the seeds cannot "
                      "separate a pair: the seeds per arm that would with 80 % power at its observed P(X > Y) and "
                      "its Holm level (Noether), and their core-hours at its runs' mean time.\n\n"
-                     + tables.pairwise_markdown(a.pairwise, a.decisions))
+                     + render.pairwise_markdown(a.pairwise, a.decisions))
     return "\n".join(p for p in parts if p)
 
 
@@ -129,13 +130,13 @@ def write_tables(a: SweepAnalysis, out: Path, formats: Sequence[str]) -> None:
     if not a.curves:
         return
     d = sweep_dir(out, a.name)
-    a.files["main"] = tables.write_table(a.summary, d / "main", formats,
+    a.files["main"] = render.write_table(a.summary, d / "main", formats,
                                          caption=f"{a.name}: {_metric_caption(a)}")
     if a.factors:
         abl = _ablation_rows(a)
-        a.files["ablation"] = tables.write_table(abl, d / "ablation", formats, factors=a.factors, ablation=True,
+        a.files["ablation"] = render.write_table(abl, d / "ablation", formats, factors=a.factors, ablation=True,
                                                  caption=f"{a.name}: ablation over "
-                                                         f"{', '.join(tables.FACTOR_NAMES.get(f, f) for f in a.factors)}")
+                                                         f"{', '.join(FACTOR_NAMES.get(f, f) for f in a.factors)}")
     d.mkdir(parents=True, exist_ok=True)
     (d / "stats.md").write_text(stats_text(a))
     a.iqm.to_csv(d / "iqm.csv", index=False)
@@ -182,15 +183,15 @@ def write_figures(a: SweepAnalysis, out: Path, metric: str = M.TEST_SUCCESS) -> 
 def _factor_words(factors: Sequence[str]) -> str:
     if len(factors) > 3:  # cher_variants: one switch at a time; the legend names each
         return "configuration"
-    return ", ".join(tables.FACTOR_NAMES.get(f, f) for f in factors)
+    return ", ".join(FACTOR_NAMES.get(f, f) for f in factors)
 
 
 def _default_words(a: SweepAnalysis) -> str:
     """"CHER: λ0=1; ": what the default CHER's line stands for, where its legend names no value."""
     for c in a.curves:
-        if c.method == "cher" and c.label in ("CHER", f"CHER {tables.CURRICULUM}") and c.factors:
+        if c.method == "cher" and c.label in ("CHER", f"CHER {CURRICULUM}") and c.factors:
             fs = [f for f in a.factors if f in c.factors and f != "fixed_lambda"][:1 if len(a.factors) > 3 else None]
-            vals = ", ".join(f"{tables.FACTOR_NAMES.get(f, f.split('.')[-1])}={tables.fmt_value(c.key[f])}" for f in fs)
+            vals = ", ".join(f"{FACTOR_NAMES.get(f, f.split('.')[-1])}={fmt_value(c.key[f])}" for f in fs)
             return f"{c.label}: {vals}; " if vals else ""
     return ""
 
@@ -207,9 +208,9 @@ def print_tables(a: SweepAnalysis, file=None) -> None:
     print(f"## {a.name}\n", file=file)
     for line in tables.env_lines(a.curves):
         print(line + "\n", file=file)
-    print(tables.to_markdown(a.summary), file=file)
+    print(render.to_markdown(a.summary), file=file)
     if a.factors:
-        print(tables.to_markdown(_ablation_rows(a), a.factors, ablation=True), file=file)
+        print(render.to_markdown(_ablation_rows(a), a.factors, ablation=True), file=file)
     st = stats_text(a)
     if st:
         print(st, file=file)
@@ -247,9 +248,9 @@ def write_report(analyses: Sequence[SweepAnalysis], out: Path, metric: str = M.T
             L += ["No results yet.", ""]
             continue
         L += ["### Final performance", ""] + [line + "\n" for line in tables.env_lines(a.curves)]
-        L += [tables.to_markdown(a.summary)]
+        L += [render.to_markdown(a.summary)]
         if a.factors:
-            L += ["### Ablation", "", tables.to_markdown(_ablation_rows(a), a.factors, ablation=True)]
+            L += ["### Ablation", "", render.to_markdown(_ablation_rows(a), a.factors, ablation=True)]
         st = stats_text(a)
         if st:
             L += ["### Statistics", "", st]

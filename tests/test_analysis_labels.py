@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 from analysis import load_sweeps
-from analysis import tables as T
+from analysis import curves as T
 from cher_sweep import config as C
 
 ROOT = Path(__file__).resolve().parents[1]

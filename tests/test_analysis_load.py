@@ -12,7 +12,8 @@ from analysis import AnalysisError, load_sweeps
 from analysis.__main__ import main
 from analysis.load import load_snapshot, snapshot_files
 from analysis.synthetic import TrialSpec, make_sweep, paper_like
-from analysis.tables import config_curves, summarize
+from analysis.curves import config_curves
+from analysis.tables import summarize
 from cher_sweep import metrics as M
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -179,8 +180,9 @@ def test_cli_subprocess_error_has_no_traceback(tmp_path):
 
 def test_analysis_never_imports_torch_or_ray(tmp_path):
     """Nor the learner or the sweep layer: only cher_sweep's stdlib contract (config, metrics, uri)."""
-    code = ("import sys, analysis.load, analysis.stats, analysis.tables, analysis.plots, analysis.report, "
-            "analysis.claims, analysis.__main__; bad = [m for m in sys.modules if m.split('.')[0] in ('torch', 'ray') "
+    code = ("import sys, analysis.load, analysis.stats, analysis.curves, analysis.tables, analysis.render, analysis.plots, "
+            "analysis.report, analysis.claims, analysis.__main__; "
+            "bad = [m for m in sys.modules if m.split('.')[0] in ('torch', 'ray') "
             "or m.startswith(('cher_sweep.learner', 'cher_sweep.sweep'))]; print(bad); sys.exit(1 if bad else 0)")
     r = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=60)
     assert r.returncode == 0, r.stdout + r.stderr

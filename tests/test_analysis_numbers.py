@@ -310,7 +310,8 @@ def test_bootstrap_replicates_follow_the_cli(tmp_path):
 
 def test_no_baseline_gives_an_empty_comparisons_table_with_its_columns(tmp_path):
     from analysis import load_sweeps
-    from analysis.tables import comparisons, config_curves
+    from analysis.curves import config_curves
+    from analysis.tables import comparisons
 
     sweep = make_sweep(tmp_path / "results", "cheronly", [TrialSpec(method="cher", seeds=(s,)) for s in range(3)],
                        epochs=2)
