@@ -137,7 +137,10 @@ def mann_whitney_p(x: np.ndarray, y: np.ndarray) -> float:
 
 
 @dataclass(frozen=True)
-class Comparison:
+class PairTest:
+    """One test of X against Y: one of a Holm family (``decide``), or alone (``compare``: a family of one,
+    where Holm leaves p as it is; over several tasks there is no p, and p_value = p_holm = None)."""
+
     x_name: str
     y_name: str
     n_x: int
@@ -145,13 +148,24 @@ class Comparison:
     p_improve: float
     lo: float
     hi: float
-    p_value: float | None  # Mann–Whitney (None for an aggregate over tasks)
+    p_value: float | None  # two-sided Mann–Whitney
+    p_method: str  # how p_value was computed ("exact", …; ``COMPARE_P_METHOD``; "" without one)
+    p_holm: float | None
     separated: bool
     statement: str
+    lo_mcse: float = 0.0  # Monte-Carlo errors (``PairStats``); Holm's p carries p_mcse times its factor
+    hi_mcse: float = 0.0
+    p_holm_mcse: float = 0.0
+    holm_level: float = math.nan  # the level Holm tests this p at in its family (``holm_levels``)
+    family_size: int = 1
+
+
+# ``compare``'s p: scipy's mannwhitneyu as it chooses (exact without ties in small arms, else normal).
+COMPARE_P_METHOD = "scipy auto"
 
 
 def compare(x_name: str, y_name: str, xs: Sequence[np.ndarray], ys: Sequence[np.ndarray], rng: np.random.Generator,
-            where: str = "", reps: int = 2000, alpha: float = 0.05) -> Comparison:
+            where: str = "", reps: int = 2000, alpha: float = 0.05) -> PairTest:
     """Can these seeds tell X from Y? xs, ys: one (runs,) array of final scores per task.
 
     Separated means both: the (1 − α) CI of P(X > Y) excludes 0.5, and (one task) the Mann–Whitney
@@ -176,7 +190,8 @@ def compare(x_name: str, y_name: str, xs: Sequence[np.ndarray], ys: Sequence[np.
         if pval is not None and pval >= alpha:
             why.append(f"p ≥ {alpha:g}")
         st = f"{where}{seeds} cannot separate {x_name} from {y_name}: {nums} ({' and '.join(why)})."
-    return Comparison(x_name, y_name, n_x, n_y, p, lo, hi, pval, separated, st)
+    return PairTest(x_name, y_name, n_x, n_y, p, lo, hi, pval, COMPARE_P_METHOD if pval is not None else "", pval,
+                    separated, st, holm_level=alpha if pval is not None else math.nan)
 
 
 # --------------------------------------------------------------------------------------
@@ -281,29 +296,6 @@ def holm(p: Sequence[float]) -> np.ndarray:
     adj = np.minimum(1.0, (k - np.arange(k)) * p[order])
     out[order] = np.maximum.accumulate(adj)
     return out
-
-
-@dataclass(frozen=True)
-class PairTest:
-    """One pairwise test of a family (``decide``)."""
-
-    x_name: str
-    y_name: str
-    n_x: int
-    n_y: int
-    p_improve: float
-    lo: float
-    hi: float
-    p_value: float
-    p_method: str
-    p_holm: float
-    separated: bool
-    statement: str
-    lo_mcse: float = 0.0  # Monte-Carlo errors (``PairStats``); Holm's p carries p_mcse times its factor
-    hi_mcse: float = 0.0
-    p_holm_mcse: float = 0.0
-    holm_level: float = math.nan  # the level Holm tests this p at in its family (``holm_levels``)
-    family_size: int = 1
 
 
 def decide(pairs: Sequence[tuple[str, str, np.ndarray, np.ndarray]], rngs: Sequence[np.random.Generator],

@@ -228,7 +228,7 @@ def iqm_table(curves: Sequence[ConfigCurve], rng: np.random.Generator, reps: int
 
 
 def comparisons(curves: Sequence[ConfigCurve], rng: np.random.Generator, x_method: str = "cher",
-                y_method: str = "her", reps: int = 2000) -> tuple[pd.DataFrame, list[stats.Comparison]]:
+                y_method: str = "her", reps: int = 2000) -> tuple[pd.DataFrame, list[stats.PairTest]]:
     """P(X improves on Y) on final scores, per env and aggregated over envs, for every X configuration
     against the (single) Y configuration of the same sweep and env."""
     rows, comps = [], []
@@ -392,7 +392,7 @@ def pairwise(curves: Sequence[ConfigCurve], seed: int = 0, reps: int = stats.BOO
     return pd.DataFrame(rows, columns=cols), lines
 
 
-def _cmp_row(sw: str, env: str, c: stats.Comparison, epoch: int | None) -> dict[str, Any]:
+def _cmp_row(sw: str, env: str, c: stats.PairTest, epoch: int | None) -> dict[str, Any]:
     return {"sweep": sw, "env": env, "epoch": epoch, "x": c.x_name, "y": c.y_name, "n_x": c.n_x, "n_y": c.n_y,
             "p_improve": c.p_improve, "lo": c.lo, "hi": c.hi, "mann_whitney_p": c.p_value,
             "separated": c.separated, "statement": c.statement}
