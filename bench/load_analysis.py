@@ -18,9 +18,9 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from analysis.curves import config_curves  # noqa: E402
 from analysis.load import load_sweeps  # noqa: E402
 from analysis.synthetic import TrialSpec, make_sweep  # noqa: E402
-from analysis.curves import config_curves  # noqa: E402
 from analysis.tables import summarize  # noqa: E402
 
 ENVS = ("FetchReach-v4", "HandReach-v3", "HandManipulateBlockRotateXYZ-v1", "HandManipulateEggFull-v1",

@@ -13,10 +13,10 @@ from scipy import stats as sps
 from analysis import load_sweeps, stats
 from cher_sweep import metrics as M
 from analysis.__main__ import main
+from analysis.curves import config_curves
 from analysis.plots import fig_ablation, fig_curves
 from analysis.report import analyse
 from analysis.synthetic import TrialSpec, make_sweep, paper_like
-from analysis.curves import config_curves
 from analysis.tables import failed_runs, floor_lines, nothing_learned, pairwise, references, summarize
 
 HAND = ("HandReach-v3", "HandManipulateBlockRotateXYZ-v1", "HandManipulateEggFull-v1", "HandManipulatePenRotate-v1")

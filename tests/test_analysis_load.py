@@ -10,9 +10,9 @@ import pytest
 
 from analysis import AnalysisError, load_sweeps
 from analysis.__main__ import main
+from analysis.curves import config_curves
 from analysis.load import load_snapshot, snapshot_files
 from analysis.synthetic import TrialSpec, make_sweep, paper_like
-from analysis.curves import config_curves
 from analysis.tables import summarize
 from cher_sweep import metrics as M
 

@@ -8,11 +8,11 @@ import pytest
 
 from analysis import load_sweeps
 from analysis.__main__ import main
+from analysis.curves import config_curves
 from analysis.load import load_snapshot, snapshot_files
 from analysis.plots import fig_ablation, fig_curves, fig_selection, project_2d
-from analysis.synthetic import TrialSpec, make_sweep, paper_like
-from analysis.curves import config_curves
 from analysis.render import to_latex, to_markdown
+from analysis.synthetic import TrialSpec, make_sweep, paper_like
 from analysis.tables import summarize
 
 ENVS = ("FetchReach-v4", "HandReach-v3", "HandManipulateEggFull-v1")

@@ -274,8 +274,8 @@ def test_prob_improvement_batched_equals_the_per_replicate_loop():
 
 def test_a_configuration_without_a_common_epoch_gets_an_empty_row(tmp_path):
     from analysis import load_sweeps
-    from analysis.synthetic import TrialSpec, make_sweep
     from analysis.curves import config_curves
+    from analysis.synthetic import TrialSpec, make_sweep
     from analysis.tables import summarize
 
     sw = make_sweep(tmp_path, "gap", [TrialSpec(method="her", seeds=(s,)) for s in range(3)], epochs=2,
