@@ -62,6 +62,7 @@ from cher_sweep import metrics as M
 from . import looks, plan_tables, stats, tables
 from .curves import ConfigCurve, fmt_value
 from .load import AnalysisError, load_sweeps
+from .verdicts import FAILED, FAILS, HOLDS, OPEN, combine, truth  # noqa: F401 (FAILED: part of claims' API)
 
 LARGE = 0.71
 ALPHA = 0.05
@@ -160,8 +161,6 @@ CLAIMS: tuple[Claim, ...] = (
           "fetchreach_cher_variants", "FetchReach-v4", (Check(Pick(others_than=AUTHORS), AUTHORS, "≈"),)),
 )
 
-HOLDS, FAILS, OPEN = "supported", "not supported", "cannot tell at this budget"
-FAILED = frozenset({"contradicted", "not supported", "no large gain"})
 
 
 @dataclass
@@ -223,24 +222,6 @@ def outcome(expect: str, t: stats.PairTest, alpha: float = ALPHA) -> str:
         order = ("supported", "contradicted", "not supported", "no large gain", "cannot tell")
         return f"borderline ({' / '.join(sorted(seen, key=order.index))})"
     return base
-
-
-def truth(result: str) -> str:
-    if result == "supported":
-        return HOLDS
-    return FAILS if result in FAILED else OPEN
-
-
-def combine(op: str, values: Sequence[str]) -> str:
-    """Three-valued AND / OR over HOLDS / FAILS / OPEN (Kleene): "all" holds when every value holds and fails
-    when one fails; "any" holds when one holds and fails when every one fails; otherwise open."""
-    if not values:
-        return OPEN
-    if op == "all":
-        return HOLDS if all(v == HOLDS for v in values) else FAILS if FAILS in values else OPEN
-    if op == "any":
-        return HOLDS if HOLDS in values else FAILS if all(v == FAILS for v in values) else OPEN
-    raise ValueError(op)
 
 
 def verdict(claim: Claim, outcomes: Sequence[Outcome]) -> str:

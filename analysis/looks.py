@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any, Sequence
 
 from .load import AnalysisError
+from .verdicts import combine, truth
 
 STOPS = ("open", "separated", "large effect ruled out", "last look")
 MEASURES = ("auc", "final")
@@ -49,7 +50,8 @@ def outcome(expect: str, rec: dict[str, Any]) -> str:
         return ("supported" if better else "contradicted") if expect == ">" else (
             "contradicted" if better else "supported")
     if rec["stop"] == "large effect ruled out":
-        return "not supported" if expect == ">" else "supported"
+        # claims' words for the same CI: a ">" that cannot be a large gain is "no large gain"
+        return "no large gain" if expect == ">" else "supported"
     return "cannot tell" if rec["stop"] == "last look" else "open"
 
 
@@ -326,7 +328,6 @@ class PlanState:
     def verdict(self) -> str:
         """``analysis.claims.combine`` of the checks' outcomes by the plan's ``combine``, as decision.md
         words it; "open" while a check takes seeds."""
-        from .claims import combine, truth  # noqa: PLC0415 (claims renders this module's states)
 
         outs = [c.outcome for c in self.checks]
         if not self.looks or "open" in outs:

@@ -152,7 +152,7 @@ def test_a_clear_effect_separates_at_the_first_look(tmp_path):
 
 def test_alike_arms_stop_when_a_large_effect_is_ruled_out(tmp_path):
     """Interleaved values (P(X > Y) ≈ 0.5): at look 1 the repeated CI still reaches 0.71, so the check
-    goes on; by look 2 it cannot: stopped, 'not supported'."""
+    goes on; by look 2 it cannot: stopped, 'no large gain' (a claim's 'not supported')."""
     plan = D.load_plan(_plan(tmp_path))
     state = {"looks": []}
     vals = np.arange(80) / 80
@@ -166,7 +166,7 @@ def test_alike_arms_stop_when_a_large_effect_is_ruled_out(tmp_path):
     rec = state["looks"][-1]["hypotheses"][0]
     assert rec["n_x"] == 40 and rec["t"] == 1.0 and rec["hi"] < 0.71 and not rec["rejected"]
     md = D.decision_markdown(plan, state)
-    assert "rules out a large effect: stopped, not supported" in md and "**Verdict: not supported.**" in md
+    assert "rules out a large effect: stopped, no large gain" in md and "**Verdict: not supported.**" in md
 
 
 # ---- the plans' state in reports/README.md (analysis.looks, analysis.plan_tables) ------------------
@@ -192,7 +192,7 @@ def _looked(tmp_path: Path, xs, ys, n_looks: int) -> tuple[Path, Path, Path]:
 
 @pytest.mark.parametrize("xs, ys, n_looks, stop, outcome, seeds", [
     (np.linspace(0.6, 0.9, 40), np.linspace(0.1, 0.4, 40), 1, "separated at look 1", "supported", "100–119"),
-    (INTERLEAVED[0::2], INTERLEAVED[1::2], 2, "large effect ruled out at look 2", "not supported", "100–139"),
+    (INTERLEAVED[0::2], INTERLEAVED[1::2], 2, "large effect ruled out at look 2", "no large gain", "100–139"),
     (INTERLEAVED[0::2] + 0.1, INTERLEAVED[1::2], 2, "last look at look 2", "cannot tell", "100–139"),
     (INTERLEAVED[0::2], INTERLEAVED[1::2], 1, "open", "open", "100–119"),
 ], ids=["separated", "large effect ruled out", "last look", "open"])

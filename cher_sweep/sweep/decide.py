@@ -475,7 +475,7 @@ def decision_markdown(plan: Plan, state: dict[str, Any]) -> str:
     if "open" in outcomes:
         verdict = "open: checks still take seeds"
     else:
-        from analysis.claims import combine, truth  # noqa: PLC0415
+        from analysis.verdicts import combine, truth  # noqa: PLC0415
         verdict = combine(plan.combine, [truth(o) for o in outcomes])
     lines += ["", *words, "", f"**Verdict: {verdict}.**", ""]
     if any(r["stop"] == "open" for r in last) or not looks:
