@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Any, Iterable, Mapping, Sequence
@@ -17,14 +18,14 @@ import numpy as np
 import pandas as pd
 
 from cher_sweep import metrics as M
-from cher_sweep.config import CherConfig
+from cher_sweep.config import PAPER_ENVS, CherConfig
 
 from . import stats
 
 METHOD_ORDER = {"ddpg": 0, "her": 1, "herebp": 2, "cher": 3}
-# The paper's env order (cher_sweep.config.PAPER_ENVS; not imported: analysis stays light).
-ENV_ORDER = {e: i for i, e in enumerate(("FetchReach", "HandReach", "HandManipulateBlock", "HandManipulateEgg",
-                                         "HandManipulatePen"))}
+# The paper's env order, by task: an id's prefix before its goal variant and version (RotateXYZ, Full, -v1),
+# so that another version or goal variant of a task sorts with it.
+ENV_ORDER = {re.sub(r"(Rotate\w*|Full)?(-v\d+)?$", "", e): i for i, e in enumerate(PAPER_ENVS)}
 METHOD_NAMES = {"ddpg": "DDPG", "her": "HER", "herebp": "HEREBP", "cher": "CHER"}
 FACTOR_NAMES = {"cher_variant": "variant", "lambda_schedule": "schedule", "lambda0": "λ0", "eta": "η",
                 "fixed_lambda": "fixed λ", "workers": "workers", "scale": "scale",
