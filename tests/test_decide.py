@@ -115,6 +115,17 @@ def test_look_one_of_fig3_trains_only_what_no_source_holds_finished():
     assert 0 in runs["cher"] and runs["cher"][0].final == pytest.approx(0.46, abs=0.01)
 
 
+def test_the_first_record_writes_its_decision_beside_it(tmp_path):
+    """The record made before look 1 trains (the plan's hash, no look) comes with its decision.md, so a
+    committed looks.json always has its words beside it, at every stage."""
+    plan = D.load_plan(_plan(tmp_path))
+    state = {"plan": str(plan.path), "plan_sha256": plan.sha256, "looks": []}
+    out = D._record(plan, tmp_path / "data", tmp_path / "reports", state)
+    assert out == tmp_path / "reports" / plan.name / "decision.md"
+    assert json.loads(D.state_path(plan, tmp_path / "data").read_text()) == state
+    assert out.read_text() == D.decision_markdown(plan, state) and "Looks done: 0 of at most" in out.read_text()
+
+
 @pytest.mark.parametrize("looks", sorted((ROOT / "reports/data").glob("*/looks.json")), ids=lambda p: p.parent.name)
 def test_committed_decisions_regenerate_from_their_looks(looks):
     """reports/<plan>/decision.md is generated: it is decision_markdown of the committed looks.json, under

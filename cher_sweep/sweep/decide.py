@@ -586,7 +586,7 @@ def main(argv: list[str] | None = None) -> int:
                     print(f"  {arm_name} ({arm.spec}): all {have} seeds finished, nothing to train")
             return 0
         if not state_path(plan, data).exists():
-            write_state(plan, data, state)  # the plan's hash, before anything of look 1 trains
+            _record(plan, data, reports, state)  # the plan's hash, before anything of look 1 trains
         for arm_name, seeds in missing.items():
             arm = plan.arm(arm_name)
             if seeds:
@@ -611,12 +611,19 @@ def main(argv: list[str] | None = None) -> int:
             print(f"error: {e}", file=sys.stderr)
             return 1
         state["looks"].append(look)
-        write_state(plan, data, state)
-        out = reports / plan.name / "decision.md"
-        out.parent.mkdir(parents=True, exist_ok=True)
-        out.write_text(decision_markdown(plan, state))
+        out = _record(plan, data, reports, state)
         taken += 1
         print(f"{plan.name}: look {k} recorded; {out}", file=sys.stderr)
+
+
+def _record(plan: Plan, data: Path, reports: Path, state: dict[str, Any]) -> Path:
+    """looks.json and the decision.md made from it, together, so that a committed state always has its
+    words beside it (from the first record, which holds only the plan's hash, on)."""
+    write_state(plan, data, state)
+    out = reports / plan.name / "decision.md"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(decision_markdown(plan, state))
+    return out
 
 
 if __name__ == "__main__":
