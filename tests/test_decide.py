@@ -99,8 +99,10 @@ def test_an_edited_plan_is_refused_after_its_first_look(tmp_path, capsys):
 
 
 def test_look_one_of_fig3_trains_only_what_no_source_holds_finished():
-    """On the committed data: HER seeds 0–4 (calibration) count; CHER seed 0 counts; DDPG's seed 0
-    stopped at epoch 5 of 10, so it is trained again. HEREBP is not in the claim, so not in the plan."""
+    """On the committed data: HER seeds 0–4 (calibration) count; CHER seed 0 counts; DDPG's seed 0 in
+    reports/partial stopped at epoch 5 of 10, so it does not. Look 1 trains the seeds 0–4 that neither a
+    source the plan lists nor look 1's export (as far as it has got) holds finished. HEREBP is not in
+    the claim, so not in the plan."""
     plan = D.load_plan(ROOT / "reports/plans/fig3_handreach.yaml")
     state = {"looks": []}
     k, per_check, per_arm = D.targets(plan, state)
@@ -108,10 +110,19 @@ def test_look_one_of_fig3_trains_only_what_no_source_holds_finished():
     data = ROOT / "reports/data"
     runs = {a.name: D.arm_runs(plan, a, data, 0) for a in plan.arms}
     missing = D._missing(plan, per_arm, runs)
-    assert missing["her"] == [] and missing["ddpg"] == [0, 1, 2, 3, 4]
-    cher_src = ROOT / "reports/data/handreach_cher"
-    assert missing["cher"] == ([] if cher_src.is_dir() and len(D.finished_runs(cher_src, plan.arm("cher").group_id))
-                               >= 4 else [s for s in (1, 2, 3, 4) if s not in runs["cher"]])
+    assert missing["her"] == []
+    ddpg = plan.arm("ddpg")
+    assert 0 not in D.finished_runs(ROOT / "reports/partial/handreach", ddpg.group_id)  # stopped at epoch 5
+
+    def held(arm) -> set[int]:
+        out = set()
+        for src in arm.existing:
+            out |= set(D.finished_runs(ROOT / src.data, arm.group_id)) & set(src.seeds)
+        look1 = data / plan.name / "look1" / arm.spec_name
+        return out | (set(D.finished_runs(look1, arm.group_id)) if look1.is_dir() else set())
+
+    for name in ("cher", "ddpg"):
+        assert missing[name] == [s for s in range(5) if s not in held(plan.arm(name))], name
     assert 0 in runs["cher"] and runs["cher"][0].final == pytest.approx(0.46, abs=0.01)
 
 
