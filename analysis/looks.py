@@ -15,9 +15,12 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Sequence
+
+from cher_sweep.config import ConfigError, _suggest
 
 from .load import AnalysisError
 from .verdicts import combine, truth
@@ -100,16 +103,17 @@ class PlanCheck:
 
 @dataclass(frozen=True)
 class PlanFile:
-    """What the claims and plans tables need of a plan: ``cher_sweep.decide.load_plan`` validates the
-    rest (the specs, the α) before a look runs."""
+    """A plan file, validated (``read_plan``); ``cher_sweep.decide.Plan`` adds what its specs say."""
 
-    path: Path
+    path: str  # as given: it is recorded in looks.json and decision.md
     sha256: str
     name: str
     claim: str
     text: str
+    alpha: float
     measures: tuple[str, ...]
-    combine: str
+    combine: str  # analysis.verdicts.combine's op: "all" | "any"
+    scale: str | None  # None: each spec's own
     seeds: tuple[int, ...]
     arms: tuple[PlanArm, ...]
     checks: tuple[PlanCheck, ...]
@@ -132,71 +136,144 @@ class PlanFile:
         return {a.name: self.seeds[:n[a.name]] for a in self.arms if a.name in n}
 
 
-def _int(v: Any, lo: int) -> bool:
+EXPECTS = (">", "≈", "≤")
+SCALES = ("paper", "laptop", "smoke")
+_NAME = re.compile(r"^[a-z0-9][a-z0-9_]*$")
+
+
+class PlanError(AnalysisError, ConfigError):
+    """A mistake in a plan file: one line naming the file and the dotted key (``ConfigError``'s form), so
+    ``cher_sweep.decide`` reports it as a configuration error and ``analysis``' CLIs as an input error."""
+
+
+def _is_int(v: Any, lo: int) -> bool:
     return isinstance(v, int) and not isinstance(v, bool) and v >= lo
 
 
-def _seed_list(v: Any) -> tuple[int, ...] | None:
-    if isinstance(v, dict) and set(v) == {"start", "count"} and _int(v["start"], 0) and _int(v["count"], 1):
-        return tuple(range(v["start"], v["start"] + v["count"]))
-    if isinstance(v, list) and v and all(_int(s, 0) for s in v) and len(set(v)) == len(v):
-        return tuple(v)
-    return None
+def _keys(d: Any, key: str, allowed: Sequence[str], required: Sequence[str], src: str) -> dict:
+    if not isinstance(d, dict):
+        raise PlanError(key or "(top level)", d, "allowed: a mapping", src)
+    for k in d:
+        if k not in allowed:
+            raise PlanError(f"{key}.{k}" if key else str(k), d[k],
+                            f"allowed keys: {', '.join(allowed)}{_suggest(str(k), allowed)}", src)
+    for k in required:
+        if k not in d:
+            raise PlanError(f"{key}.{k}" if key else k, None, "required", src)
+    return d
+
+
+def _int(v: Any, key: str, lo: int, src: str) -> int:
+    if not _is_int(v, lo):
+        raise PlanError(key, v, f"allowed: an integer ≥ {lo}", src)
+    return v
+
+
+def _seed_list(v: Any, key: str, src: str) -> tuple[int, ...]:
+    if isinstance(v, dict):
+        _keys(v, key, ("start", "count"), ("start", "count"), src)
+        start, count = _int(v["start"], f"{key}.start", 0, src), _int(v["count"], f"{key}.count", 1, src)
+        return tuple(range(start, start + count))
+    if not isinstance(v, list) or not v or not all(_is_int(s, 0) for s in v) or len(set(v)) != len(v):
+        raise PlanError(key, v, "allowed: a list of distinct integers ≥ 0, or {start: S, count: N}", src)
+    return tuple(v)
 
 
 def read_plan(path: str | Path) -> PlanFile:
-    """A plan file, read; one ``AnalysisError`` naming the file and the key for anything unreadable."""
+    """Read and validate a plan file: everything but its specs, which ``cher_sweep.decide.load_plan``
+    loads on top (one configuration per arm, one sweep name per arm). Every mistake is one ``PlanError``
+    naming the file and the dotted key."""
     import yaml  # noqa: PLC0415
 
-    path = Path(path)
-
-    def bad(key: str, why: str) -> AnalysisError:
-        return AnalysisError(f"{path}: not a plan cher_sweep.decide reads: {key}: {why}")
-
+    src = str(path)
     try:
-        blob = path.read_bytes()
-        raw = yaml.safe_load(blob)
+        blob = Path(path).read_bytes()
     except OSError as e:
-        raise AnalysisError(f"{path}: cannot read it: {e.strerror}") from None
-    except yaml.YAMLError:
-        raise bad("(file)", "not valid YAML") from None
-    if not isinstance(raw, dict):
-        raise bad("(top level)", "not a mapping")
-    for k in ("name", "claim", "seeds", "arms", "checks"):
-        if k not in raw:
-            raise bad(k, "missing")
-    if not isinstance(raw["name"], str) or not raw["name"]:
-        raise bad("name", f"{raw['name']!r}")
-    seeds = _seed_list(raw["seeds"])
-    if seeds is None:
-        raise bad("seeds", "allowed: a list of distinct integers ≥ 0, or {start: S, count: N}")
+        raise PlanError("(file)", src, f"cannot read it: {e.strerror}", src) from None
+    try:
+        raw = yaml.safe_load(blob)
+    except yaml.YAMLError as e:
+        line = getattr(getattr(e, "problem_mark", None), "line", None)
+        raise PlanError("(file)", src, f"not valid YAML{f' (line {line + 1})' if line is not None else ''}",
+                        src) from None
+    top = ("name", "claim", "text", "alpha", "measures", "combine", "scale", "seeds", "arms", "checks")
+    _keys(raw, "", top, ("name", "claim", "alpha", "seeds", "arms", "checks"), src)
+    name = raw["name"]
+    if not isinstance(name, str) or not _NAME.match(name):
+        raise PlanError("name", name, "allowed: lower-case letters, digits and _ (it names folders)", src)
+    alpha = raw["alpha"]
+    if isinstance(alpha, bool) or not isinstance(alpha, (int, float)) or not 0 < alpha <= 0.2:
+        raise PlanError("alpha", alpha, "allowed: a number in (0, 0.2]", src)
     measures = raw.get("measures", list(MEASURES))
-    if not isinstance(measures, list) or not measures or any(m not in MEASURES for m in measures):
-        raise bad("measures", f"{measures!r}")
-    if not isinstance(raw["arms"], dict) or not raw["arms"]:
-        raise bad("arms", "allowed: a mapping of arm names to {spec, existing}")
+    if not isinstance(measures, list) or not measures or any(m not in MEASURES for m in measures) \
+            or len(set(measures)) != len(measures):
+        raise PlanError("measures", measures, f"allowed: a list of distinct {', '.join(MEASURES)}", src)
+    combine_op = raw.get("combine", "all")
+    if combine_op not in ("all", "any"):
+        raise PlanError("combine", combine_op, "allowed: all (every check must hold), any (one, none contradicted)",
+                        src)
+    scale = raw.get("scale")
+    if scale is not None and scale not in SCALES:
+        raise PlanError("scale", scale, f"allowed: {', '.join(SCALES)} (or leave it out: each spec's own)", src)
+    seeds = _seed_list(raw["seeds"], "seeds", src)
+
+    arms_raw = raw["arms"]
+    if not isinstance(arms_raw, dict) or not arms_raw:
+        raise PlanError("arms", arms_raw, "allowed: a mapping of arm names to {spec, existing}", src)
     arms = []
-    for an, a in raw["arms"].items():
-        if not isinstance(a, dict) or not isinstance(a.get("spec"), str):
-            raise bad(f"arms.{an}", "allowed: {spec: FILE, existing: [...]}")
+    for an, a in arms_raw.items():
+        key = f"arms.{an}"
+        if not isinstance(an, str) or not _NAME.match(an):
+            raise PlanError(key, an, "allowed: an arm name of lower-case letters, digits and _", src)
+        _keys(a, key, ("spec", "existing"), ("spec",), src)
+        if not isinstance(a["spec"], str) or not a["spec"]:
+            raise PlanError(f"{key}.spec", a["spec"], "allowed: a spec file", src)
+        ex = a.get("existing") or []
+        if not isinstance(ex, list):
+            raise PlanError(f"{key}.existing", ex, "allowed: a list of {data: FOLDER, seeds: [...]}", src)
         existing = []
-        for j, s in enumerate(a.get("existing") or []):
-            ss = _seed_list(s.get("seeds")) if isinstance(s, dict) else None
-            if ss is None or not isinstance(s.get("data"), str):
-                raise bad(f"arms.{an}.existing[{j}]", "allowed: {data: FOLDER, seeds: [...]}")
+        for j, s in enumerate(ex):
+            k2 = f"{key}.existing[{j}]"
+            _keys(s, k2, ("data", "seeds"), ("data", "seeds"), src)
+            if not isinstance(s["data"], str) or not s["data"]:
+                raise PlanError(f"{k2}.data", s["data"], "allowed: an exported sweep folder", src)
+            ss = _seed_list(s["seeds"], f"{k2}.seeds", src)
+            if not set(ss) <= set(seeds):
+                raise PlanError(f"{k2}.seeds", list(ss), f"allowed: seeds of the plan's seed list "
+                                f"({seeds[0]}…{seeds[-1]})", src)
             existing.append(Source(s["data"], ss))
-        arms.append(PlanArm(str(an), a["spec"], tuple(existing)))
-    if not isinstance(raw["checks"], list) or not raw["checks"]:
-        raise bad("checks", "allowed: a non-empty list")
-    checks = []
-    for i, c in enumerate(raw["checks"]):
-        ok = (isinstance(c, dict) and c.get("x") in raw["arms"] and c.get("y") in raw["arms"]
-              and c.get("expect") in (">", "≈", "≤") and _int(c.get("seeds_per_look"), 1) and _int(c.get("max_looks"), 1))
-        if not ok:
-            raise bad(f"checks[{i}]", "allowed: {x: ARM, y: ARM, expect: > | ≈ | ≤, seeds_per_look: N, max_looks: K}")
-        checks.append(PlanCheck(c["x"], c["y"], c["expect"], c["seeds_per_look"], c["max_looks"]))
-    return PlanFile(path, hashlib.sha256(blob).hexdigest(), raw["name"], str(raw["claim"]), str(raw.get("text", "")),
-                    tuple(measures), str(raw.get("combine", "all")), seeds, tuple(arms), tuple(checks))
+        arms.append(PlanArm(an, a["spec"], tuple(existing)))
+
+    checks_raw = raw["checks"]
+    if not isinstance(checks_raw, list) or not checks_raw:
+        raise PlanError("checks", checks_raw, "allowed: a non-empty list of {x, y, expect, seeds_per_look, "
+                        "max_looks}", src)
+    checks, names = [], [a.name for a in arms]
+    for i, c in enumerate(checks_raw):
+        key = f"checks[{i}]"
+        _keys(c, key, ("x", "y", "expect", "seeds_per_look", "max_looks"),
+              ("x", "y", "expect", "seeds_per_look", "max_looks"), src)
+        for side in ("x", "y"):
+            if c[side] not in names:
+                raise PlanError(f"{key}.{side}", c[side], f"allowed: an arm ({', '.join(names)})"
+                                f"{_suggest(str(c[side]), names)}", src)
+        if c["x"] == c["y"]:
+            raise PlanError(f"{key}.y", c["y"], "allowed: an arm other than x", src)
+        if c["expect"] not in EXPECTS:
+            raise PlanError(f"{key}.expect", c["expect"], f"allowed: {', '.join(EXPECTS)}", src)
+        ch = PlanCheck(c["x"], c["y"], c["expect"], _int(c["seeds_per_look"], f"{key}.seeds_per_look", 2, src),
+                       _int(c["max_looks"], f"{key}.max_looks", 1, src))
+        if ch.max_seeds > len(seeds):
+            raise PlanError(f"{key}.max_looks", ch.max_looks, f"allowed: seeds_per_look × max_looks ≤ the "
+                            f"{len(seeds)} seeds of the seed list", src)
+        checks.append(ch)
+    if len({(c.x, c.y) for c in checks}) != len(checks):
+        raise PlanError("checks", [c.label() for c in checks], "allowed: each pair of arms once", src)
+    used = {a for c in checks for a in (c.x, c.y)}
+    if unused := [a for a in names if a not in used]:
+        raise PlanError(f"arms.{unused[0]}", unused[0], "allowed: arms that a check compares", src)
+    return PlanFile(src, hashlib.sha256(blob).hexdigest(), name, str(raw["claim"]), str(raw.get("text", "")),
+                    float(alpha), tuple(measures), combine_op, scale, seeds, tuple(arms), tuple(checks))
 
 
 # --------------------------------------------------------------------------------------
@@ -241,11 +318,11 @@ def _check_record(plan: PlanFile, k: int, h: int, rec: Any) -> str | None:
     if not 0 < rec["t"] <= 1 or rec["bound"] <= 0 or rec["se"] <= 0:
         return f"t = {rec['t']}, bound = {rec['bound']}, se = {rec['se']}; allowed: t in (0, 1], bound > 0, se > 0"
     for key in ("n_x", "n_y"):
-        if not _int(rec.get(key), 1) or rec[key] > ch.max_seeds:
+        if not _is_int(rec.get(key), 1) or rec[key] > ch.max_seeds:
             return f"{key} = {rec.get(key)!r}; allowed: 1 to the check's {ch.max_seeds} seeds"
-    if not _int(rec.get("look"), 1) or rec["look"] > k or (rec["tested"] and rec["look"] != k):
+    if not _is_int(rec.get("look"), 1) or rec["look"] > k or (rec["tested"] and rec["look"] != k):
         return f"look = {rec.get('look')!r} in look {k}"
-    if "stop_look" in rec and (not _int(rec["stop_look"], 1) or rec["stop_look"] > k):
+    if "stop_look" in rec and (not _is_int(rec["stop_look"], 1) or rec["stop_look"] > k):
         return f"stop_look = {rec['stop_look']!r} in look {k}"
     seeds = rec.get("seeds")
     if not isinstance(seeds, list) or not all(s in plan.seeds for s in seeds) or len(set(seeds)) != len(seeds):

@@ -90,6 +90,6 @@ def plans_markdown(states: Sequence[PlanState], base: Path) -> str:
     rows = ["| plan | claim | its checks | seeds | where it stands |", "|---|---|---|---|---|"]
     for s in states:
         checks = ", ".join(f"{c.label()} ({c.design()})" for c in s.plan.checks)
-        rows.append(f"| [`{s.plan.name}`]({_link(s.plan.path, base)}) | {s.plan.claim} | {checks} | "
+        rows.append(f"| [`{s.plan.name}`]({_link(Path(s.plan.path), base)}) | {s.plan.claim} | {checks} | "
                     f"{seed_ranges(s.plan.seeds)} | {_standing(s, base)} |")
     return "\n".join(rows) + "\n"

@@ -75,6 +75,14 @@ def test_plan_mistakes_are_one_line_naming_the_key(tmp_path, edit, key, words):
         D.load_plan(p)
     msg = str(e.value)
     assert msg.startswith(f"{p}: {key}: ") and words in msg and "\n" not in msg
+    if not key.endswith(".spec"):
+        # one reader of the file: analysis (the README's plan tables) refuses it in the same words, and
+        # as an input error its CLIs print in one line
+        with pytest.raises(AnalysisError) as e2:
+            L.read_plan(p)
+        assert str(e2.value) == msg
+    else:
+        assert L.read_plan(p).arms  # the specs are the runner's to load: the file itself is well formed
 
 
 def test_cli_plan_error_exits_2_without_traceback(tmp_path):

@@ -21,206 +21,61 @@ stays a subprocess.
 from __future__ import annotations
 
 import argparse
-import hashlib
 import json
-import re
 import subprocess
 import sys
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any, Sequence
 
 import numpy as np
 
-# The plan's checks and sources, the outcome's words and the seed ranges are analysis.looks', which reads
-# plans back for analysis.claims' README tables: one definition, so the two never disagree.
-from analysis.looks import MEASURES, PlanCheck, Source, seed_ranges
+# The plan file, its checks, the outcome's words and the seed ranges are analysis.looks', which reads
+# plans back for analysis.claims' README tables: one reader, so the two never disagree.
+from analysis.looks import PlanArm, PlanError, PlanFile, read_plan, seed_ranges
 from analysis.looks import outcome as _outcome
 
-from ..config import ConfigError
-from ..config import _suggest, group_id
+from ..config import ConfigError, group_id
 from .spec import SpecError, load_spec
 
-EXPECTS = (">", "≈", "≤")
-_NAME = re.compile(r"^[a-z0-9][a-z0-9_]*$")
-
-
 # --------------------------------------------------------------------------------------
-# the plan
+# the plan: analysis.looks reads and validates the file; its specs are loaded here
 
 
 @dataclass(frozen=True)
-class Arm:
-    name: str
-    spec: str
+class Arm(PlanArm):
     group_id: str  # the configuration's id (``cher_sweep.config.group_id``): which runs are this arm's
     spec_name: str  # the sweep's folder name under <storage>/<plan>/look<k>/
-    existing: tuple[Source, ...]
 
 
 @dataclass(frozen=True)
-class Plan:
-    path: str
-    sha256: str
-    name: str
-    claim: str
-    text: str
-    alpha: float
-    measures: tuple[str, ...]
-    combine: str  # analysis.claims.combine's op: "all" | "any"
-    scale: str | None
-    seeds: tuple[int, ...]
+class Plan(PlanFile):
     arms: tuple[Arm, ...]
-    checks: tuple[PlanCheck, ...]
 
     def arm(self, name: str) -> Arm:
         return next(a for a in self.arms if a.name == name)
 
-    @property
-    def max_looks(self) -> int:
-        return max(c.max_looks for c in self.checks)
-
-    def hypotheses(self) -> list[tuple[int, str]]:
-        """(check index, measure) of every test of the family, in order."""
-        return [(i, m) for i in range(len(self.checks)) for m in self.measures]
-
-
-class PlanError(ConfigError):
-    pass
-
-
-def _keys(d: Any, key: str, allowed: Sequence[str], required: Sequence[str], src: str) -> dict:
-    if not isinstance(d, dict):
-        raise PlanError(key or "(top level)", d, "allowed: a mapping", src)
-    for k in d:
-        if k not in allowed:
-            raise PlanError(f"{key}.{k}" if key else str(k), d[k],
-                            f"allowed keys: {', '.join(allowed)}{_suggest(str(k), allowed)}", src)
-    for k in required:
-        if k not in d:
-            raise PlanError(f"{key}.{k}" if key else k, None, "required", src)
-    return d
-
-
-def _int(v: Any, key: str, lo: int, src: str) -> int:
-    if isinstance(v, bool) or not isinstance(v, int) or v < lo:
-        raise PlanError(key, v, f"allowed: an integer ≥ {lo}", src)
-    return v
-
-
-def _seed_list(v: Any, key: str, src: str) -> tuple[int, ...]:
-    if isinstance(v, dict):
-        _keys(v, key, ("start", "count"), ("start", "count"), src)
-        start, count = _int(v["start"], f"{key}.start", 0, src), _int(v["count"], f"{key}.count", 1, src)
-        return tuple(range(start, start + count))
-    if not isinstance(v, list) or not v or not all(isinstance(s, int) and not isinstance(s, bool) and s >= 0
-                                                   for s in v) or len(set(v)) != len(v):
-        raise PlanError(key, v, "allowed: a list of distinct integers ≥ 0, or {start: S, count: N}", src)
-    return tuple(v)
-
 
 def load_plan(path: str | Path) -> Plan:
-    """Read and validate a plan file; every mistake is one ``PlanError`` naming the dotted key."""
-    import yaml  # noqa: PLC0415
-
-    p = Path(path)
-    src = str(path)
-    try:
-        blob = p.read_bytes()
-    except OSError as e:
-        raise PlanError("(file)", src, f"cannot read it: {e.strerror}", src) from None
-    try:
-        raw = yaml.safe_load(blob)
-    except yaml.YAMLError as e:
-        line = getattr(getattr(e, "problem_mark", None), "line", None)
-        raise PlanError("(file)", src, f"not valid YAML{f' (line {line + 1})' if line is not None else ''}",
-                        src) from None
-    top = ("name", "claim", "text", "alpha", "measures", "combine", "scale", "seeds", "arms", "checks")
-    _keys(raw, "", top, ("name", "claim", "alpha", "seeds", "arms", "checks"), src)
-    name = raw["name"]
-    if not isinstance(name, str) or not _NAME.match(name):
-        raise PlanError("name", name, "allowed: lower-case letters, digits and _ (it names folders)", src)
-    alpha = raw["alpha"]
-    if isinstance(alpha, bool) or not isinstance(alpha, (int, float)) or not 0 < alpha <= 0.2:
-        raise PlanError("alpha", alpha, "allowed: a number in (0, 0.2]", src)
-    measures = raw.get("measures", list(MEASURES))
-    if not isinstance(measures, list) or not measures or any(m not in MEASURES for m in measures) \
-            or len(set(measures)) != len(measures):
-        raise PlanError("measures", measures, f"allowed: a list of distinct {', '.join(MEASURES)}", src)
-    combine = raw.get("combine", "all")
-    if combine not in ("all", "any"):
-        raise PlanError("combine", combine, "allowed: all (every check must hold), any (one, none contradicted)", src)
-    scale = raw.get("scale")
-    if scale is not None and scale not in ("paper", "laptop", "smoke"):
-        raise PlanError("scale", scale, "allowed: paper, laptop, smoke (or leave it out: each spec's own)", src)
-    seeds = _seed_list(raw["seeds"], "seeds", src)
-
-    arms_raw = raw["arms"]
-    if not isinstance(arms_raw, dict) or not arms_raw:
-        raise PlanError("arms", arms_raw, "allowed: a mapping of arm names to {spec, existing}", src)
+    """``analysis.looks.read_plan``, and each arm's spec loaded: a spec of one configuration, one sweep
+    name per arm. Every mistake is one ``PlanError`` naming the file and the dotted key."""
+    pf = read_plan(path)
     arms, spec_names = [], {}
-    for an, a in arms_raw.items():
-        key = f"arms.{an}"
-        if not isinstance(an, str) or not _NAME.match(an):
-            raise PlanError(key, an, "allowed: an arm name of lower-case letters, digits and _", src)
-        _keys(a, key, ("spec", "existing"), ("spec",), src)
+    for a in pf.arms:
+        key = f"arms.{a.name}.spec"
         try:
-            spec = load_spec(a["spec"], scale=scale)
+            spec = load_spec(a.spec, scale=pf.scale)
         except (ConfigError, SpecError) as e:
-            raise PlanError(f"{key}.spec", a["spec"], f"not a valid spec: {e}", src) from None
+            raise PlanError(key, a.spec, f"not a valid spec: {e}", pf.path) from None
         if spec.search is not None or len(spec.points) != 1:
-            raise PlanError(f"{key}.spec", a["spec"], f"allowed: a spec of one configuration (this one has "
-                            f"{'a search' if spec.search else f'{len(spec.points)}'}); write one per arm", src)
+            raise PlanError(key, a.spec, f"allowed: a spec of one configuration (this one has "
+                            f"{'a search' if spec.search else f'{len(spec.points)}'}); write one per arm", pf.path)
         if spec.name in spec_names:
-            raise PlanError(f"{key}.spec", a["spec"], f"its sweep name {spec.name!r} is arm "
-                            f"{spec_names[spec.name]}'s too; allowed: one sweep name per arm", src)
-        spec_names[spec.name] = an
-        existing = []
-        ex = a.get("existing") or []
-        if not isinstance(ex, list):
-            raise PlanError(f"{key}.existing", ex, "allowed: a list of {data: FOLDER, seeds: [...]}", src)
-        for j, s in enumerate(ex):
-            k2 = f"{key}.existing[{j}]"
-            _keys(s, k2, ("data", "seeds"), ("data", "seeds"), src)
-            if not isinstance(s["data"], str) or not s["data"]:
-                raise PlanError(f"{k2}.data", s["data"], "allowed: an exported sweep folder", src)
-            ss = _seed_list(s["seeds"], f"{k2}.seeds", src)
-            if not set(ss) <= set(seeds):
-                raise PlanError(f"{k2}.seeds", list(ss), f"allowed: seeds of the plan's seed list "
-                                f"({seeds[0]}…{seeds[-1]})", src)
-            existing.append(Source(s["data"], ss))
-        arms.append(Arm(an, a["spec"], group_id(spec.train_config(spec.points[0], 0)), spec.name, tuple(existing)))
-
-    checks_raw = raw["checks"]
-    if not isinstance(checks_raw, list) or not checks_raw:
-        raise PlanError("checks", checks_raw, "allowed: a non-empty list of {x, y, expect, seeds_per_look, "
-                        "max_looks}", src)
-    checks, names = [], [a.name for a in arms]
-    for i, c in enumerate(checks_raw):
-        key = f"checks[{i}]"
-        _keys(c, key, ("x", "y", "expect", "seeds_per_look", "max_looks"),
-              ("x", "y", "expect", "seeds_per_look", "max_looks"), src)
-        for side in ("x", "y"):
-            if c[side] not in names:
-                raise PlanError(f"{key}.{side}", c[side], f"allowed: an arm ({', '.join(names)})"
-                                f"{_suggest(str(c[side]), names)}", src)
-        if c["x"] == c["y"]:
-            raise PlanError(f"{key}.y", c["y"], "allowed: an arm other than x", src)
-        if c["expect"] not in EXPECTS:
-            raise PlanError(f"{key}.expect", c["expect"], f"allowed: {', '.join(EXPECTS)}", src)
-        ch = PlanCheck(c["x"], c["y"], c["expect"], _int(c["seeds_per_look"], f"{key}.seeds_per_look", 2, src),
-                       _int(c["max_looks"], f"{key}.max_looks", 1, src))
-        if ch.max_seeds > len(seeds):
-            raise PlanError(f"{key}.max_looks", ch.max_looks, f"allowed: seeds_per_look × max_looks ≤ the "
-                            f"{len(seeds)} seeds of the seed list", src)
-        checks.append(ch)
-    if len({(c.x, c.y) for c in checks}) != len(checks):
-        raise PlanError("checks", [c.label() for c in checks], "allowed: each pair of arms once", src)
-    used = {a for c in checks for a in (c.x, c.y)}
-    if unused := [a for a in names if a not in used]:
-        raise PlanError(f"arms.{unused[0]}", unused[0], "allowed: arms that a check compares", src)
-    return Plan(src, hashlib.sha256(blob).hexdigest(), name, str(raw["claim"]), str(raw.get("text", "")),
-                float(alpha), tuple(measures), combine, scale, seeds, tuple(arms), tuple(checks))
+            raise PlanError(key, a.spec, f"its sweep name {spec.name!r} is arm {spec_names[spec.name]}'s too; "
+                            "allowed: one sweep name per arm", pf.path)
+        spec_names[spec.name] = a.name
+        arms.append(Arm(a.name, a.spec, a.existing, group_id(spec.train_config(spec.points[0], 0)), spec.name))
+    return Plan(**{f.name: getattr(pf, f.name) for f in fields(pf)} | {"arms": tuple(arms)})
 
 
 # --------------------------------------------------------------------------------------
