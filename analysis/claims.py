@@ -393,10 +393,21 @@ def slug(claim: Claim) -> str:
 FOREST_DIR = "claims"
 
 
-def markdown(decided: Sequence[Decided], results=None) -> str:
-    rows = ["| claim | what we ran | verdict | rule; why |", "|---|---|---|---|"]
+def markdown(decided: Sequence[Decided], results=None, plans: Sequence[looks.PlanState] = ()) -> str:
+    """The claims table (a column per claim for the plans that decide it with seeds in looks, when
+    ``plans`` are given), the per-check outcomes, the forest plots' links and the core-hours."""
+    by_claim: dict[str, list[looks.PlanState]] = {}
+    for s in plans:
+        by_claim.setdefault(s.plan.claim, []).append(s)
+    head, rule = "| claim | what we ran | verdict | rule; why |", "|---|---|---|---|"
+    if plans:
+        head, rule = head + " its plan, seeds in looks |", rule + "---|"
+    rows = [head, rule]
     for d in decided:
-        rows.append(f"| {d.claim.figure}: {d.claim.text} | {d.ran or '—'} | **{d.verdict}** | {d.why} |")
+        row = f"| {d.claim.figure}: {d.claim.text} | {d.ran or '—'} | **{d.verdict}** | {d.why} |"
+        if plans:
+            row += f" {'; '.join(plan_tables.claim_cell(s) for s in by_claim.get(d.claim.figure, [])) or '—'} |"
+        rows.append(row)
     rows += ["", "| claim | measure | X | Y | expected | P(X > Y) [95 % CI], Holm p | outcome | to decide it |",
              "|---|---|---|---|---|---|---|---|"]
     for d in decided:
@@ -436,11 +447,15 @@ def splice(readme: str, block: str, markers: tuple[str, str] = (BEGIN, END)) -> 
     return pat.sub(lambda _: f"{begin}\n{block}{end}", readme)
 
 
-def plan_blocks(plans_dir: Path | None, data: Sequence[str], base: Path) -> list[tuple[tuple[str, str], str]]:
-    """The plans' two tables (``plan_tables``) with their markers; none when there is no plans folder."""
+def plan_states(plans_dir: Path | None, data: Sequence[str]) -> list[looks.PlanState]:
+    """Every plan in ``plans_dir`` with its looks, in the claims' order; none when there is no plans folder."""
     if plans_dir is None or not plans_dir.is_dir():
         return []
-    states = plan_tables.ordered(looks.load_plans(plans_dir, data), [c.figure for c in CLAIMS])
+    return plan_tables.ordered(looks.load_plans(plans_dir, data), [c.figure for c in CLAIMS])
+
+
+def plan_blocks(states: Sequence[looks.PlanState], base: Path) -> list[tuple[tuple[str, str], str]]:
+    """The plans' two tables (``plan_tables``) with their markers; none without plans."""
     if not states:
         return []
     return [(plan_tables.LOOKS_MARKERS, plan_tables.looks_markdown(states)),
@@ -463,10 +478,11 @@ def main(argv: list[str] | None = None) -> int:
     try:
         base = Path(a.readme).parent if a.readme is not None else Path(".")
         plans_dir = Path(a.plans) if a.plans is not None else base / "plans" if a.readme else Path("reports/plans")
-        blocks = plan_blocks(plans_dir, a.data, base)  # first: a bad looks.json is refused before the long part
+        states = plan_states(plans_dir, a.data)  # first: a bad looks.json is refused before the long part
+        blocks = plan_blocks(states, base)
         results = load_sweeps(a.data)
         decided = decide_results(results, a.bootstrap, seed=a.seed)
-        block = markdown(decided, results)
+        block = markdown(decided, results, states)
         if a.readme is None:
             print("\n".join([block, *(b for _, b in blocks)]), end="")
             return 0

@@ -84,6 +84,31 @@ def _standing(s: PlanState, base: Path) -> str:
     return out
 
 
+def claim_cell(s: PlanState) -> str:
+    """A plan's answer in one cell of the claims table: its verdict (or "open") at its latest look, and
+    per check its outcome, where it stopped and the seeds per arm it used; at the last look, what the
+    whole plan still could not decide."""
+    if not s.looks:
+        return f"`{s.plan.name}`: no look yet"
+    verdict = s.verdict()
+    parts = []
+    for ch in s.plan.checks:
+        cs = [c for c in s.checks if c.check == ch]
+        words = {(c.outcome, c.stop_look) for c in cs}
+        if len(words) == 1:
+            out = _said(*words.pop())
+        else:
+            out = ", ".join(f"{_measure(c.measure)} {_said(c.outcome, c.stop_look)}" for c in cs)
+        at = max(cs, key=lambda c: c.looks)
+        parts.append(f"{ch.label()} {out} ({at.n_x} vs {at.n_y} seeds)" if at.looks else f"{ch.label()} {out}")
+    head = "open" if verdict == "open" else f"**{verdict}**"
+    return f"`{s.plan.name}`, look {s.looks} of at most {s.plan.max_looks}: {head}; {'; '.join(parts)}"
+
+
+def _said(outcome: str, stop_look: int | None) -> str:
+    return outcome + (f" at look {stop_look}" if stop_look and outcome != "open" else "")
+
+
 def plans_markdown(states: Sequence[PlanState], base: Path) -> str:
     """One row per plan: its claim, checks and design, seed list, and where it stands. Links are
     relative to ``base`` (the README's folder)."""

@@ -244,6 +244,11 @@ def test_the_readme_tables_show_each_stop_reason(tmp_path, xs, ys, n_looks, stop
                                "100–139 | ")
     assert f"look {n_looks} of at most 2 taken: cher > her {stop} ({n} vs {n} seeds, {seeds}); " in plan_row
     assert plan_row.endswith("verdict so far: open |" if outcome == "open" else f"verdict: {C.truth(outcome)} |")
+    # the claims table's cell for the plan: its verdict at the latest look, each check's outcome, the look it
+    # stopped at and its seeds
+    said = outcome if outcome == "open" else f"{outcome} at look {n_looks}"
+    head = "open" if outcome == "open" else f"**{C.truth(outcome)}**"
+    assert T.claim_cell(state) == f"`t20`, look {n_looks} of at most 2: {head}; cher > her {said} ({n} vs {n} seeds)"
 
 
 def test_a_plan_with_no_look_shows_what_its_first_look_takes(tmp_path):
@@ -254,6 +259,7 @@ def test_a_plan_with_no_look_shows_what_its_first_look_takes(tmp_path):
         "her: {spec: search_spaces/fetchreach_her.yaml, existing: [{data: reports/data/x, seeds: [100, 101]}]}"))
     [state] = L.load_plans(plans, [tmp_path / "data"])
     assert state.looks == 0 and state.verdict() == "open"
+    assert T.claim_cell(state) == "`t20`: no look yet"
     assert T.looks_markdown([state]).splitlines()[2] == \
         "| Fig. 2a | t20 | cher > her | AUC | 0 / 2 | — | no look yet | — | — | open |"
     assert T.plans_markdown([state], tmp_path).splitlines()[2].endswith(

@@ -58,7 +58,7 @@ def committed():
 def test_claims_block_regenerates_exactly(committed):
     results, decided = committed
     readme = (REPORTS / "README.md").read_text()
-    block = C.markdown(decided, results)
+    block = C.markdown(decided, results, C.plan_states(REPORTS / "plans", [REPORTS / "data"]))
     assert C.splice(readme, block) == readme, \
         "reports/README.md: rerun python -m analysis.claims reports/data --readme reports/README.md"
     for d in decided:  # each claim's forest plot, linked from the block, is committed beside it
@@ -71,7 +71,7 @@ def test_plans_tables_regenerate_exactly():
     """The plans' per-check table and the plans table in reports/README.md are analysis.claims' output from
     reports/plans and each plan's committed looks.json (which it checks are the runner's)."""
     readme = (REPORTS / "README.md").read_text()
-    blocks = C.plan_blocks(REPORTS / "plans", [REPORTS / "data"], REPORTS)
+    blocks = C.plan_blocks(C.plan_states(REPORTS / "plans", [REPORTS / "data"]), REPORTS)
     assert [m for m, _ in blocks] == [plan_tables.LOOKS_MARKERS, plan_tables.PLANS_MARKERS]
     text = readme
     for markers, block in blocks:
