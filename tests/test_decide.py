@@ -154,6 +154,37 @@ def test_committed_decisions_regenerate_from_their_looks(looks):
     assert plan.sha256 == state["plan_sha256"], f"{state['plan']} changed after its first look"
     md = ROOT / "reports" / plan.name / "decision.md"
     assert md.read_text() == D.decision_markdown(plan, state), f"rerun python -m cher_sweep.decide {state['plan']}"
+    if state["looks"]:  # the figure it links is committed beside it
+        assert (md.parent / "curves.png").stat().st_size > 0, f"rerun python -m cher_sweep.decide {state['plan']} --report-only"
+
+
+def test_the_plans_figure_draws_exactly_the_runs_its_latest_look_counted(tmp_path):
+    """On the committed data of fig4_fetchreach: per arm, the figure's runs are the seeds look.json's
+    latest look counted, read from its export, each arm one configuration."""
+    plan = D.load_plan(ROOT / "reports/plans/fig4_fetchreach.yaml")
+    data = ROOT / "reports/data"
+    state = D.read_state(plan, data)
+    assert state["looks"], "fig4_fetchreach has a look committed"
+    df = D.counted_frame(plan, data, state)
+    got = {gid: sorted({int(x) for x in g["seed"]}) for gid, g in df.groupby("group_id")}
+    assert got == {plan.arm(a).group_id: sorted(s) for a, s in state["looks"][-1]["runs"].items()}
+    assert set(df["sweep"]) == {plan.name}
+    files = D.write_figure(plan, data, tmp_path, state)
+    assert sorted(f.name for f in files) == ["curves.pdf", "curves.png"] and all(f.stat().st_size for f in files)
+    assert D.write_figure(plan, data, tmp_path, {**state, "looks": []}) == []  # no look: no figure
+
+
+def test_report_only_rewrites_the_decision_and_trains_nothing(tmp_path, capsys):
+    plan = D.load_plan(ROOT / "reports/plans/fig4_fetchreach.yaml")
+    rc = D.main([str(ROOT / "reports/plans/fig4_fetchreach.yaml"), "--data", str(ROOT / "reports/data"),
+                 "--reports", str(tmp_path), "--storage", str(tmp_path / "none"), "--report-only"])
+    assert rc == 0 and not (tmp_path / "none").exists()  # looks.json is only read: the committed one stays as is
+    state = D.read_state(plan, ROOT / "reports/data")
+    assert (tmp_path / plan.name / "decision.md").read_text() == D.decision_markdown(plan, state)
+    assert (tmp_path / plan.name / "curves.png").stat().st_size > 0
+    empty = tmp_path / "data"
+    assert D.main([str(ROOT / "reports/plans/fig4_fetchreach.yaml"), "--data", str(empty), "--report-only"]) == 2
+    assert "no looks.json yet" in capsys.readouterr().err
 
 
 def test_seed_ranges():

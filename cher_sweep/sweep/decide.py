@@ -32,6 +32,7 @@ import numpy as np
 
 # The plan file, its checks, the outcome's words and the seed ranges are analysis.looks', which reads
 # plans back for analysis.claims' README tables: one reader, so the two never disagree.
+from analysis.load import AnalysisError
 from analysis.looks import PlanArm, PlanError, PlanFile, read_plan, seed_ranges
 from analysis.looks import outcome as _outcome
 
@@ -94,7 +95,7 @@ class RunValue:
 def finished_runs(folder: str | Path, gid: str) -> dict[int, RunValue]:
     """The runs of configuration ``gid`` in one sweep folder (exported or Tune's) that trained every
     planned epoch, by seed. A missing folder holds none."""
-    from analysis.load import AnalysisError, load_sweeps  # noqa: PLC0415
+    from analysis.load import load_sweeps  # noqa: PLC0415
 
     folder = Path(folder)
     if not folder.is_dir():
@@ -333,6 +334,9 @@ def decision_markdown(plan: Plan, state: dict[str, Any]) -> str:
         from analysis.verdicts import combine, truth  # noqa: PLC0415
         verdict = combine(plan.combine, [truth(o) for o in outcomes])
     lines += ["", *words, "", f"**Verdict: {verdict}.**", ""]
+    if looks:
+        lines += [f"The runs counted at look {len(looks)}, per arm (median and IQR over seeds): "
+                  "[curves.png](curves.png).", ""]
     if any(r["stop"] == "open" for r in last) or not looks:
         lines.append(f"Continue with: `python -m cher_sweep.decide {path}`")
     else:
@@ -354,6 +358,8 @@ def _parser() -> argparse.ArgumentParser:
                    "(default reports/data)")
     p.add_argument("--reports", default="reports", help="where <plan>/decision.md goes (default reports)")
     p.add_argument("--dry-run", action="store_true", help="print what the next look would train and its cost")
+    p.add_argument("--report-only", action="store_true", help="rewrite <reports>/<plan>/decision.md and its "
+                   "figure from looks.json and the data; train and test nothing")
     p.add_argument("--max-looks-now", type=int, default=None, metavar="N", help="stop after N looks this run")
     p.add_argument("--max-concurrent", type=int, default=None, metavar="N", help="passed to cher_sweep.run")
     p.add_argument("--num-cpus", type=int, default=None, metavar="N", help="passed to cher_sweep.run")
@@ -415,6 +421,17 @@ def main(argv: list[str] | None = None) -> int:
     except ConfigError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
+    if a.report_only:
+        if not state_path(plan, data).exists():
+            print(f"error: {state_path(plan, data)}: no looks.json yet, so nothing to report; "
+                  f"python -m cher_sweep.decide {plan.path} takes the first look", file=sys.stderr)
+            return 2
+        try:
+            print(f"wrote: {write_reports(plan, data, reports, state)}", file=sys.stderr)
+        except (ConfigError, AnalysisError) as e:
+            print(f"error: {e}", file=sys.stderr)
+            return 2
+        return 0
     taken = 0
     while True:
         k, per_check, per_arm = targets(plan, state)
@@ -471,13 +488,58 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{plan.name}: look {k} recorded; {out}", file=sys.stderr)
 
 
+def counted_frame(plan: Plan, data: Path, state: dict[str, Any]):
+    """The curves.csv rows of exactly the runs the latest look counted (its ``runs`` in looks.json), read
+    from where each finished run lies (a source the plan lists, or a look's export), every row's sweep
+    set to the plan's name so that each arm is one configuration; None before the first look."""
+    from analysis.load import load_sweeps  # noqa: PLC0415
+
+    if not state["looks"]:
+        return None
+    counted = state["looks"][-1]["runs"]
+    wanted: set[tuple[str, int]] = set()
+    for arm in plan.arms:
+        runs = arm_runs(plan, arm, data, len(state["looks"]))
+        if missing := [s for s in counted.get(arm.name, []) if s not in runs]:
+            raise PlanError("(data)", str(data), f"look {len(state['looks'])} counted {arm.name} seeds "
+                            f"{seed_ranges(missing)}, which no source holds finished now", plan.path)
+        wanted |= {(runs[s].where, s) for s in counted.get(arm.name, [])}
+    df = load_sweeps(sorted({str(Path(w).parent) for w, _ in wanted})).frame
+    df = df[[(t, int(sd)) in wanted for t, sd in zip(df["trial_dir"], df["seed"])]].copy()
+    df["sweep"] = plan.name
+    return df
+
+
+def write_figure(plan: Plan, data: Path, reports: Path, state: dict[str, Any]) -> list[Path]:
+    """``<reports>/<plan>/curves.png`` (and .pdf): the test success of the runs the latest look counted,
+    median and IQR over their seeds per arm, as the paper draws its figures; none before the first look."""
+    df = counted_frame(plan, data, state)
+    if df is None:
+        return []
+    from analysis.curves import config_curves  # noqa: PLC0415
+    from analysis.plots import plot_curves  # noqa: PLC0415
+
+    k = len(state["looks"])
+    return plot_curves(config_curves(df), reports / plan.name / "curves",
+                       title=f"{plan.claim}: the runs of {plan.name} at look {k} (median and IQR over seeds)")
+
+
 def _record(plan: Plan, data: Path, reports: Path, state: dict[str, Any]) -> Path:
     """looks.json and the decision.md made from it, together, so that a committed state always has its
-    words beside it (from the first record, which holds only the plan's hash, on)."""
+    words beside it (from the first record, which holds only the plan's hash, on); from look 1 on, the
+    figure of the runs counted too."""
     write_state(plan, data, state)
+    return write_reports(plan, data, reports, state)
+
+
+def write_reports(plan: Plan, data: Path, reports: Path, state: dict[str, Any]) -> Path:
+    """``<reports>/<plan>/decision.md`` from ``state`` and, from look 1 on, its figure (``--report-only``
+    alone: looks.json is only read)."""
     out = reports / plan.name / "decision.md"
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(decision_markdown(plan, state))
+    for f in write_figure(plan, data, reports, state):
+        print(f"wrote: {f}", file=sys.stderr)
     return out
 
 
