@@ -35,6 +35,12 @@ seeds per arm that would decide it (80 % power at the observed effect and its Ho
 ``stats.noether_seeds``; for "≈" ``stats.equivalence_seeds``) and their core-hours at the runs' own
 ``time_s``.
 
+A claim with a plan (``python -m cher_sweep.decide``: fresh seeds in looks, its own α) is decided with it
+(``with_plans``): each check the plan has stopped (``Claim.plan_checks`` maps the plan's checks to the
+claim's) takes the plan's outcomes in place of the sweep's, and the rule combines them with the sweep's
+other checks; a check the plan still takes seeds for keeps the sweep's outcome. The claims table's last
+column says where each plan stands.
+
 The Markdown goes between the ``<!-- claims:begin -->`` / ``<!-- claims:end -->`` markers of
 ``--readme`` (or to stdout), with one forest plot per claim beside it (``claims/<claim>.png``), so
 every number in it is regenerated from the committed data. The same step writes the plans of
@@ -125,6 +131,9 @@ class Claim:
     measures: tuple[Measure, ...] = ("auc", "final")
     rule: Rule | None = None  # None: every check (All)
     not_run: str = ""  # why, when the sweep is not in the data
+    # The checks a plan of this claim (``cher_sweep.decide``, its ``claim`` = ``figure``) decides: the plan
+    # check's label → the index of the check here whose outcomes it replaces once it has stopped.
+    plan_checks: tuple[tuple[str, int], ...] = ()
 
     @property
     def the_rule(self) -> Rule:
@@ -145,18 +154,22 @@ HAND = ("HandReach learns at its laptop budget, the paper's shape for 10 epochs 
 CLAIMS: tuple[Claim, ...] = (
     Claim("Fig. 2a", "CHER learns faster than HER; HEREBP ≈ HER; DDPG gets there later", "fetchreach",
           "FetchReach-v4", (Check(CHER, HER, ">"), Check(HEREBP, HER, "≈"), Check(HER, DDPG, ">")),
-          measures=("auc",)),  # a claim about speed: where both reach 1.0, final success cannot show it
+          measures=("auc",),  # a claim about speed: where both reach 1.0, final success cannot show it
+          plan_checks=(("cher > her", 0),)),
     Claim("Fig. 3", "CHER > HER > DDPG on the hand tasks (HandReach here)", "handreach",
-          "HandReach-v3", (Check(CHER, HER, ">"), Check(HER, DDPG, ">")), not_run=HAND),
+          "HandReach-v3", (Check(CHER, HER, ">"), Check(HER, DDPG, ">")), not_run=HAND,
+          plan_checks=(("cher > her", 0), ("her > ddpg", 1))),
     Claim("Fig. 4", "λ0 = 0 degrades performance, and too large a λ0 (10) does not help", "fetchreach_lambda0",
           "FetchReach-v4", (Check(pick(method="cher", lambda0=1.0), pick(method="cher", lambda0=0.0), ">"),
-                            Check(pick(method="cher", lambda0=10.0), pick(method="cher", lambda0=1.0), "≤"))),
+                            Check(pick(method="cher", lambda0=10.0), pick(method="cher", lambda0=1.0), "≤")),
+          plan_checks=(("lambda0_1 > lambda0_0", 0), ("lambda0_10 ≤ lambda0_1", 1))),
     # "varies" AND "some fixed λ is worse than the curriculum": the spread, and any one of the five
     Claim("Fig. 5", "a fixed λ varies in performance, and some fixed λ is worse than the curriculum",
           "fetchreach_fixed_lambda", "FetchReach-v4",
           (Check(FIXED, None, "spread"),
            *(Check(CURRICULUM, pick(method="cher", lambda_schedule="fixed", fixed_lambda=v), ">")
-             for v in (0.0, 0.1, 1.0, 10.0, float("inf")))), rule=All(0, Any_(1, 2, 3, 4, 5))),
+             for v in (0.0, 0.1, 1.0, 10.0, float("inf")))), rule=All(0, Any_(1, 2, 3, 4, 5)),
+          plan_checks=(("curriculum > fixed_0", 1), ("curriculum > fixed_inf", 5))),
     Claim("B5", "the authors' code and the paper's equations perform alike (each deviation alone, and all)",
           "fetchreach_cher_variants", "FetchReach-v4", (Check(Pick(others_than=AUTHORS), AUTHORS, "≈"),)),
 )
@@ -358,6 +371,34 @@ def decide_claim(claim: Claim, results, sweep_tests: dict[str, tuple[list, pd.Da
     return Decided(claim, verdict(claim, out), f"{rule_text(claim)}; {len(out)} outcomes: {', '.join(counts)}", ran, out)
 
 
+def with_plans(decided: Sequence[Decided], plans: Sequence[looks.PlanState]) -> list[Decided]:
+    """Each claim decided with its plans: a check that a plan of the claim has stopped (``plan_checks``)
+    takes the plan's outcomes, one per measure, in place of the sweep's; the claim's rule then combines
+    them with the sweep's other checks. A check the plan still takes seeds for keeps the sweep's."""
+    out = []
+    for d in decided:
+        at = dict(d.claim.plan_checks)
+        taken: dict[int, list[tuple[str, looks.CheckState]]] = {}
+        for s in plans:
+            if s.plan.claim != d.claim.figure:
+                continue
+            for c in s.checks:
+                i = at.get(c.check.label())
+                if i is not None and c.stop != "open":
+                    taken.setdefault(i, []).append((s.plan.name, c))
+        if not taken:
+            out.append(d)
+            continue
+        kept = [o for o in d.outcomes if o.check not in taken]
+        planned = [Outcome(d.claim, "AUC" if c.measure == "auc" else "final", c.check.x, c.check.y, c.check.expect,
+                           c.outcome, f"plan {name}", i) for i, cs in taken.items() for name, c in cs]
+        words = "; ".join(f"{_check_words(d.claim, i)} from its plan {cs[0][0]}: "
+                          + ", ".join(f"{c.outcome} ({'AUC' if c.measure == 'auc' else 'final'})" for _, c in cs)
+                          for i, cs in sorted(taken.items()))
+        out.append(Decided(d.claim, verdict(d.claim, kept + planned), f"{d.why}; with {words}", d.ran, d.outcomes))
+    return out
+
+
 def core_hours(results) -> list[tuple[str, int, int, float]]:
     """Per sweep: trials, runs and core-hours of training (each run's last ``time_s``: its learner's
     wall time on one CPU; Ray's start-up and checkpoint writes between epochs are not in it)."""
@@ -481,7 +522,7 @@ def main(argv: list[str] | None = None) -> int:
         states = plan_states(plans_dir, a.data)  # first: a bad looks.json is refused before the long part
         blocks = plan_blocks(states, base)
         results = load_sweeps(a.data)
-        decided = decide_results(results, a.bootstrap, seed=a.seed)
+        decided = with_plans(decide_results(results, a.bootstrap, seed=a.seed), states)
         block = markdown(decided, results, states)
         if a.readme is None:
             print("\n".join([block, *(b for _, b in blocks)]), end="")

@@ -282,6 +282,44 @@ def test_the_readme_tables_show_each_stop_reason(tmp_path, xs, ys, n_looks, stop
     assert T.claim_cell(state) == f"`t20`, look {n_looks} of at most 2: {head}; cher > her {said} ({n} vs {n} seeds)"
 
 
+@pytest.mark.parametrize("xs, ys, n_looks, want", [
+    (np.linspace(0.6, 0.9, 40), np.linspace(0.1, 0.4, 40), 1, C.HOLDS),  # the plan separates CHER > HER
+    (INTERLEAVED[0::2], INTERLEAVED[1::2], 2, C.FAILS),  # it rules out a large gain: no large gain
+    (INTERLEAVED[0::2], INTERLEAVED[1::2], 1, C.OPEN),  # still open: the sweep's "cannot tell" stands
+], ids=["separated", "no large gain", "open"])
+def test_a_claim_takes_the_outcome_of_the_check_its_plan_stopped(tmp_path, xs, ys, n_looks, want):
+    """Fig. 2a's check 1 (CHER > HER) open in the sweep and its two other checks supported: the claim's
+    verdict follows its plan once the plan has stopped that check, and the sweep's otherwise."""
+    plans, data, _ = _looked(tmp_path, xs, ys, n_looks)
+    [state] = L.load_plans(plans, [data])
+    claim = next(c for c in C.CLAIMS if c.figure == "Fig. 2a")
+    sweep = [C.Outcome(claim, "AUC", "CHER", "HER", ">", "cannot tell", "", 0),
+             C.Outcome(claim, "AUC", "HEREBP", "HER", "≈", "supported", "", 1),
+             C.Outcome(claim, "AUC", "HER", "DDPG", ">", "supported", "", 2)]
+    d = C.Decided(claim, C.verdict(claim, sweep), "why", "ran", sweep)
+    assert d.verdict == C.OPEN
+    [got] = C.with_plans([d], [state])
+    assert got.verdict == want and got.outcomes == sweep
+    if want == C.OPEN:
+        assert got is d
+    else:
+        assert got.why.startswith("why; with check 1 (>) from its plan t20: ")
+    assert C.with_plans([d], []) == [d]
+
+
+def test_every_committed_plan_check_decides_a_check_of_its_claim():
+    """A plan's check that its claim does not map (``Claim.plan_checks``) would never reach the verdict."""
+    claims = {c.figure: c for c in C.CLAIMS}
+    for path in PLANS:
+        plan = L.read_plan(path)
+        mapped = dict(claims[plan.claim].plan_checks)
+        for ch in plan.checks:
+            i = mapped.get(ch.label())
+            assert i is not None, f"{path.name}: {ch.label()} is not in {plan.claim}'s plan_checks"
+            cc = claims[plan.claim].checks[i]
+            assert cc.expect == ch.expect, f"{path.name}: {ch.label()} decides {plan.claim}'s check {i + 1} ({cc.expect})"
+
+
 def test_a_plan_with_no_look_shows_what_its_first_look_takes(tmp_path):
     plans = tmp_path / "plans"
     plans.mkdir()

@@ -58,7 +58,8 @@ def committed():
 def test_claims_block_regenerates_exactly(committed):
     results, decided = committed
     readme = (REPORTS / "README.md").read_text()
-    block = C.markdown(decided, results, C.plan_states(REPORTS / "plans", [REPORTS / "data"]))
+    states = C.plan_states(REPORTS / "plans", [REPORTS / "data"])
+    block = C.markdown(C.with_plans(decided, states), results, states)
     assert C.splice(readme, block) == readme, \
         "reports/README.md: rerun python -m analysis.claims reports/data --readme reports/README.md"
     for d in decided:  # each claim's forest plot, linked from the block, is committed beside it
