@@ -23,8 +23,10 @@ import pandas as pd
 
 from cher_sweep import metrics as M
 
-from .load import AnalysisError, load_sweeps
+from .load import AnalysisError, core_s, load_sweeps
 from .curves import ConfigCurve, config_curves
+
+CORE_S = "core_s"  # load.core_s, per row: the core seconds to reach that epoch
 
 LO, HI = 0.2, 0.8
 
@@ -40,7 +42,8 @@ def _per_run_at(rows: pd.DataFrame, c: ConfigCurve, column: str, epoch: int) -> 
 def budget_table(df: pd.DataFrame, epochs: Sequence[int] | None = None, final_epochs: int = 1,
                  lo: float = LO, hi: float = HI) -> pd.DataFrame:
     """One row per configuration × epoch E (default: every common epoch): the E-epoch budget's score."""
-    by_run = df.drop_duplicates(["trial_dir", "seed", M.EPOCH]).set_index(["trial_dir", "seed", M.EPOCH])
+    by_run = df.drop_duplicates(["trial_dir", "seed", M.EPOCH]).assign(**{CORE_S: core_s}).set_index(
+        ["trial_dir", "seed", M.EPOCH])
     rows = []
     for c in config_curves(df, M.TEST_SUCCESS, final_epochs=final_epochs):
         for e in (epochs if epochs is not None else c.epochs.tolist()):
@@ -50,7 +53,7 @@ def budget_table(df: pd.DataFrame, epochs: Sequence[int] | None = None, final_ep
             q25, med, q75 = np.percentile(final, [25, 50, 75])
             met = [_per_run_at(by_run, c, M.TEST_MET_AT_RESET, int(k)) for k in c.epochs[c.epochs <= e][-final_epochs:]]
             floor = float(np.nanmean(met)) if np.isfinite(met).any() else math.nan
-            time_s = _per_run_at(by_run, c, M.TIME_S, int(e))
+            time_s = _per_run_at(by_run, c, CORE_S, int(e))
             rows.append({"sweep": c.sweep, "env": c.env, "label": c.label or c.method, "epoch": int(e),
                          "env_steps": int(np.nanmedian(_per_run_at(by_run, c, M.ENV_STEPS, int(e)))),
                          "grad_steps": int(np.nanmedian(_per_run_at(by_run, c, M.GRAD_STEPS, int(e)))),

@@ -33,7 +33,7 @@ fails when one fails; ``Any``: holds when one part holds, fails when every part 
 or the sweep was not run, the claim cannot be told either. For each open check the table gives the
 seeds per arm that would decide it (80 % power at the observed effect and its Holm level:
 ``stats.noether_seeds``; for "≈" ``stats.equivalence_seeds``) and their core-hours at the runs' own
-``time_s``.
+core time (``load.core_s``: ``cpu_time_s``, else ``time_s``).
 
 A claim with a plan (``python -m cher_sweep.decide``: fresh seeds in looks, its own α) is decided with it
 (``with_plans``): each check the plan has stopped (``Claim.plan_checks`` maps the plan's checks to the
@@ -63,11 +63,9 @@ import numpy as np
 import pandas as pd
 from scipy import stats as sps
 
-from cher_sweep import metrics as M
-
 from . import looks, plan_tables, stats, tables
 from .curves import ConfigCurve, fmt_value
-from .load import AnalysisError, load_sweeps
+from .load import AnalysisError, core_s, load_sweeps
 from .verdicts import FAILED, FAILS, HOLDS, OPEN, combine, truth  # noqa: F401 (FAILED: part of claims' API)
 
 LARGE = 0.71
@@ -400,13 +398,14 @@ def with_plans(decided: Sequence[Decided], plans: Sequence[looks.PlanState]) -> 
 
 
 def core_hours(results) -> list[tuple[str, int, int, float]]:
-    """Per sweep: trials, runs and core-hours of training (each run's last ``time_s``: its learner's
-    wall time on one CPU; Ray's start-up and checkpoint writes between epochs are not in it)."""
+    """Per sweep: trials, runs and core-hours of training (each run's last ``load.core_s``: its learner's
+    CPU time, or its wall time on one CPU where it predates that; Ray's start-up and checkpoint writes
+    between epochs are not in it)."""
     df = results.frame
     out = []
     for s in results.sweeps:
         d = df[df["sweep"] == s.name]
-        last = d.groupby(["trial_dir", "seed"])[M.TIME_S].max()
+        last = core_s(d).groupby([d["trial_dir"], d["seed"]]).max()
         out.append((s.name, int(d["trial_dir"].nunique()), len(last), float(last.sum()) / 3600))
     return out
 

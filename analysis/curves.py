@@ -53,7 +53,7 @@ class ConfigCurve:
     # Mean share of test goals met at reset (test/met_at_reset), the score of a policy that holds still;
     # NaN where the runs predate that metric.
     floor: float = math.nan
-    run_time_s: np.ndarray = field(default_factory=lambda: np.empty(0))  # (runs,) each run's last time_s
+    run_time_s: np.ndarray = field(default_factory=lambda: np.empty(0))  # (runs,) each run's core seconds (load.core_s)
     median: np.ndarray = field(init=False)
     q25: np.ndarray = field(init=False)
     q75: np.ndarray = field(init=False)
@@ -134,7 +134,7 @@ def config_curves(df: pd.DataFrame, metric: str = M.TEST_SUCCESS,
     for good would otherwise cut its configuration's common epochs short; they are listed in
     ``ConfigCurve.dropped`` (and ``seed_warnings``).
     """
-    from .load import CONFIG_COLUMNS
+    from .load import CONFIG_COLUMNS, core_s
 
     cols = [c for c in (config_columns or CONFIG_COLUMNS) if c in df.columns]
     if metric not in df.columns:
@@ -161,8 +161,7 @@ def config_curves(df: pd.DataFrame, metric: str = M.TEST_SUCCESS,
         dup = wide.index.get_level_values("seed").duplicated()
         n_dup = int(dup.sum())
         wide = wide[~dup]
-        times = (g.groupby(["trial_dir", "seed"])[M.TIME_S].max().reindex(wide.index).to_numpy(float)
-                 if M.TIME_S in g.columns else np.full(len(wide), np.nan))
+        times = core_s(g).groupby([g["trial_dir"], g["seed"]]).max().reindex(wide.index).to_numpy(float)
         vals = wide.to_numpy(float)
         common = ~np.isnan(vals).any(axis=0)
         # Common epochs: the prefix every run has reached (a run missing a middle epoch cuts there).

@@ -93,6 +93,7 @@ BOUNDS: Mapping[str, Bound] = MappingProxyType({
     M.TEST_SUCCESS: Bound(0.0, 1.0, required=True), M.TEST_SUCCESS_AUC: _RATE, M.TEST_MET_AT_RESET: _RATE,
     M.TRAIN_SUCCESS: _RATE,
     M.ENV_STEPS: _COUNT, M.TEST_ENV_STEPS: _COUNT, M.GRAD_STEPS: _COUNT, M.EPISODES: _COUNT, M.TIME_S: _COUNT,
+    M.CPU_TIME_S: _COUNT,
     M.EPOCH_TIME_S: _COUNT, M.STEPS_PER_S: _COUNT, M.SELECT_TIME_S: _COUNT, M.REGENERATED: _COUNT,
     M.LOSS_Q: _COUNT, M.STATS_O_STD: _COUNT, M.STATS_G_STD: _COUNT,
     M.LAMBDA: Bound(0.0, inf_ok=True),
@@ -376,6 +377,14 @@ def _numeric(df: pd.DataFrame, col: str) -> pd.Series:
         f, at = _row_place(df, i)
         raise AnalysisError(f"{f}: {col} = {raw[i]!r}{at} is not a number")
     return v.astype(float)
+
+
+def core_s(df: pd.DataFrame) -> pd.Series:
+    """Per row, the core seconds of training so far: ``cpu_time_s`` where the run recorded it, else its
+    wall ``time_s`` (runs that predate cpu_time_s: the two agree on an idle machine, and wall time
+    overstates the cost on a loaded one)."""
+    wall = df[M.TIME_S] if M.TIME_S in df.columns else pd.Series(np.nan, index=df.index)
+    return df[M.CPU_TIME_S].fillna(wall) if M.CPU_TIME_S in df.columns else wall
 
 
 def check_values(df: pd.DataFrame) -> None:

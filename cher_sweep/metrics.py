@@ -24,6 +24,10 @@ TEST_ENV_STEPS = "test_env_steps"
 GRAD_STEPS = "grad_steps"
 EPISODES = "episodes"
 TIME_S = "time_s"  # wall seconds of training so far, summed over epochs (restores included)
+# CPU seconds of the trial's process training so far (restores included): the core time a run costs,
+# which wall time overstates on a loaded machine. Absent where the run was restored from a checkpoint
+# that predates it.
+CPU_TIME_S = "cpu_time_s"
 EPOCH_TIME_S = "epoch_time_s"
 STEPS_PER_S = "env_steps_per_s"  # this epoch's training env steps / its wall time
 LOSS_Q = "train/loss_q"
@@ -54,6 +58,9 @@ METHOD = "method"
 ENV = "env"
 SEED = "seed"
 CHER_VARIANT = "cher_variant"
+
+# The clocks: they differ between any two runs of one seed, so equality checks leave them out.
+CLOCKS = frozenset({TIME_S, CPU_TIME_S, EPOCH_TIME_S, STEPS_PER_S, SELECT_TIME_S})
 
 PRINT_COLUMNS = (EPOCH, TEST_SUCCESS, TRAIN_SUCCESS, ENV_STEPS, GRAD_STEPS, TIME_S, STEPS_PER_S)
 

@@ -17,7 +17,7 @@ import torch
 from cher_sweep import metrics as M
 
 # Wall-clock metrics: they differ between any two runs, so equality checks leave them out.
-TIMING = {M.TIME_S, M.EPOCH_TIME_S, M.STEPS_PER_S, M.SELECT_TIME_S}
+TIMING = M.CLOCKS
 
 
 def untimed(history):

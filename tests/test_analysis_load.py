@@ -186,3 +186,12 @@ def test_analysis_never_imports_torch_or_ray(tmp_path):
             "or m.startswith(('cher_sweep.learner', 'cher_sweep.sweep'))]; print(bad); sys.exit(1 if bad else 0)")
     r = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=60)
     assert r.returncode == 0, r.stdout + r.stderr
+
+
+def test_core_seconds_are_cpu_time_where_recorded_else_wall_time():
+    """load.core_s: a run's cost in core time; runs that predate cpu_time_s fall back to time_s, row by row."""
+    from analysis.load import core_s
+
+    df = pd.DataFrame({M.TIME_S: [10.0, 20.0, 30.0], M.CPU_TIME_S: [4.0, float("nan"), 9.0]})
+    assert core_s(df).tolist() == [4.0, 20.0, 9.0]
+    assert core_s(df.drop(columns=[M.CPU_TIME_S])).tolist() == [10.0, 20.0, 30.0]

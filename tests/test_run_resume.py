@@ -147,7 +147,7 @@ def test_sigkill_then_resume(tmp_path):
     from cher_sweep.learner.train import Learner, train_epoch
     from cher_sweep.sweep.trainable import METRIC_COLUMNS
 
-    clock = {M.TIME_S, M.EPOCH_TIME_S, M.STEPS_PER_S, M.SELECT_TIME_S}
+    clock = M.CLOCKS
     sweep = load_spec(spec)
     for d in dirs:
         params = json.loads((d / "params.json").read_text())

@@ -1,4 +1,5 @@
 import json
+import math
 import pickle
 import subprocess
 import sys
@@ -55,6 +56,23 @@ def test_workers_batch_and_counters():
     assert h[M.ENV_STEPS] == 2 * 3 * 2 * 50
     assert h[M.TEST_ENV_STEPS] == 1 * 3 * 2 * 50
     assert 0.0 <= h[M.TEST_SUCCESS] <= 1.0
+
+
+def test_cpu_time_is_reported_and_a_restore_without_it_leaves_it_out():
+    """cpu_time_s is this process's CPU time of training, summed over epochs; a run restored from a
+    checkpoint that predates it cannot know its total, so it reports none (analysis then falls back to
+    time_s) rather than a count that starts at the restore."""
+    from cher_sweep.learner.train import Learner, train_epoch
+
+    learner = Learner(tiny(epochs=3))
+    cpu = [train_epoch(learner)[M.CPU_TIME_S] for _ in range(2)]
+    assert all(math.isfinite(c) and c > 0 for c in cpu) and cpu[1] > cpu[0]
+    old = learner.state_dict()
+    del old["counters"][M.CPU_TIME_S]
+    again = Learner(tiny(epochs=3))
+    again.load_state_dict(old)
+    h = train_epoch(again)
+    assert h[M.EPOCH] == 3 and M.CPU_TIME_S not in h and h[M.TIME_S] > 0
 
 
 def test_nan_stops_the_run_naming_epoch_and_quantity():

@@ -93,7 +93,8 @@ class Learner:
         self.test_rollouts = Rollouts(make_stepper(test_envs, cfg.env_backend, cfg.env, note=False), T, *dims)
         self.rng = {k: generator(cfg.seed, k) for k in ("exploration", "sampling", "selection")}
         self.epoch = 0
-        self.counters = {M.ENV_STEPS: 0, M.TEST_ENV_STEPS: 0, M.GRAD_STEPS: 0, M.EPISODES: 0, M.TIME_S: 0.0}
+        self.counters = {M.ENV_STEPS: 0, M.TEST_ENV_STEPS: 0, M.GRAD_STEPS: 0, M.EPISODES: 0, M.TIME_S: 0.0,
+                         M.CPU_TIME_S: 0.0}
         self.test_success_sum = 0.0  # Σ of test/success_rate over the epochs so far (for the running AUC)
 
     # ---- one epoch ---------------------------------------------------------------
@@ -114,7 +115,7 @@ class Learner:
         run continues it).
         """
         self.epoch += 1
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         self.selector.on_epoch_start(self.epoch)
         self.rollouts.regenerated = self.test_rollouts.regenerated = 0
         train = self._train_cycles()
@@ -122,6 +123,10 @@ class Learner:
         # The epoch's wall time covers training and evaluation, not building the metrics.
         epoch_s = time.perf_counter() - t0
         self.counters[M.TIME_S] += epoch_s
+        # This process's CPU time (one torch thread): what the epoch cost in core time, however many other
+        # processes share the cores. A run restored from a checkpoint without it cannot know its total.
+        if M.CPU_TIME_S in self.counters:
+            self.counters[M.CPU_TIME_S] += time.process_time() - c0
         self.test_success_sum += test.success
         return self._epoch_metrics(train, test, epoch_s)
 

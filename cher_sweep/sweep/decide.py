@@ -88,14 +88,14 @@ class RunValue:
     seed: int
     auc: float
     final: float
-    time_s: float
+    time_s: float  # core seconds (analysis.load.core_s): its CPU time, else wall time
     where: str
 
 
 def finished_runs(folder: str | Path, gid: str) -> dict[int, RunValue]:
     """The runs of configuration ``gid`` in one sweep folder (exported or Tune's) that trained every
     planned epoch, by seed. A missing folder holds none."""
-    from analysis.load import load_sweeps  # noqa: PLC0415
+    from analysis.load import core_s, load_sweeps  # noqa: PLC0415
 
     folder = Path(folder)
     if not folder.is_dir():
@@ -113,7 +113,7 @@ def finished_runs(folder: str | Path, gid: str) -> dict[int, RunValue]:
         if int(d["epoch"].max()) < planned or len(d) < planned:
             continue  # stopped short: not finished, so it is trained again
         curve = d["test/success_rate"].to_numpy(float)
-        out[int(seed)] = RunValue(int(seed), float(curve.mean()), float(curve[-1]), float(d["time_s"].max()),
+        out[int(seed)] = RunValue(int(seed), float(curve.mean()), float(curve[-1]), float(core_s(d).max()),
                                   str(trial))
     return out
 
