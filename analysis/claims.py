@@ -393,7 +393,11 @@ def with_plans(decided: Sequence[Decided], plans: Sequence[looks.PlanState]) -> 
         words = "; ".join(f"{_check_words(d.claim, i)} from its plan {cs[0][0]}: "
                           + ", ".join(f"{c.outcome} ({'AUC' if c.measure == 'auc' else 'final'})" for _, c in cs)
                           for i, cs in sorted(taken.items()))
-        out.append(Decided(d.claim, verdict(d.claim, kept + planned), f"{d.why}; with {words}", d.ran, d.outcomes))
+        why, ran = d.why, d.ran
+        if not d.outcomes and why.startswith("not run"):  # no sweep of the claim: its plan's runs alone
+            names = sorted({name for cs in taken.values() for name, _ in cs})
+            why, ran = f"{rule_text(d.claim)}; no sweep of it here", f"the runs of its plan ({', '.join(names)})"
+        out.append(Decided(d.claim, verdict(d.claim, kept + planned), f"{why}; with {words}", ran, d.outcomes))
     return out
 
 

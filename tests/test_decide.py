@@ -305,6 +305,15 @@ def test_a_claim_takes_the_outcome_of_the_check_its_plan_stopped(tmp_path, xs, y
     else:
         assert got.why.startswith("why; with check 1 (>) from its plan t20: ")
     assert C.with_plans([d], []) == [d]
+    # a claim whose sweep is not in the data is decided by its plan's runs alone, and says so
+    none = C.Decided(claim, C.OPEN, "not run: no data")
+    [alone] = C.with_plans([none], [state])
+    if want == C.OPEN:
+        assert alone is none
+    else:
+        assert alone.ran == "the runs of its plan (t20)" and alone.why.startswith(f"{C.rule_text(claim)}; no sweep")
+        # checks 2 and 3 have no outcome at all: the claim cannot hold, and fails only where check 1 fails
+        assert alone.verdict == (C.FAILS if want == C.FAILS else C.OPEN)
 
 
 def test_every_committed_plan_check_decides_a_check_of_its_claim():
