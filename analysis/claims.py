@@ -340,7 +340,7 @@ def decide_claim(claim: Claim, results, sweep_tests: dict[str, tuple[list, pd.Da
         return Decided(claim, OPEN, flat[0], ran)
     out: list[Outcome] = []
     for measure in claim.measures:
-        what = "AUC" if measure == "auc" else "final"
+        what = plan_tables.measure_word(measure)
         for i, ch in enumerate(claim.checks):
             xs = ch.x.select(cs)
             if ch.expect == "spread":
@@ -388,10 +388,10 @@ def with_plans(decided: Sequence[Decided], plans: Sequence[looks.PlanState]) -> 
             out.append(d)
             continue
         kept = [o for o in d.outcomes if o.check not in taken]
-        planned = [Outcome(d.claim, "AUC" if c.measure == "auc" else "final", c.check.x, c.check.y, c.check.expect,
+        planned = [Outcome(d.claim, plan_tables.measure_word(c.measure), c.check.x, c.check.y, c.check.expect,
                            c.outcome, f"plan {name}", i) for i, cs in taken.items() for name, c in cs]
         words = "; ".join(f"{_check_words(d.claim, i)} from its plan {cs[0][0]}: "
-                          + ", ".join(f"{c.outcome} ({'AUC' if c.measure == 'auc' else 'final'})" for _, c in cs)
+                          + ", ".join(f"{c.outcome} ({plan_tables.measure_word(c.measure)})" for _, c in cs)
                           for i, cs in sorted(taken.items()))
         why, ran = d.why, d.ran
         if not d.outcomes and why.startswith("not run"):  # no sweep of the claim: its plan's runs alone

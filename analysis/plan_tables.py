@@ -24,7 +24,7 @@ def _stop(c: CheckState) -> str:
     return c.stop + (f" at look {c.stop_look}" if c.stop_look else "")
 
 
-def _measure(m: str) -> str:
+def measure_word(m: str) -> str:
     return "AUC" if m == "auc" else "final"
 
 
@@ -35,7 +35,7 @@ def looks_markdown(states: Sequence[PlanState]) -> str:
             "| outcome |", "|---|---|---|---|---|---|---|---|---|---|"]
     for s in states:
         for c in s.checks:
-            head = f"| {s.plan.claim} | {s.plan.name} | {c.check.label()} | {_measure(c.measure)} | " \
+            head = f"| {s.plan.claim} | {s.plan.name} | {c.check.label()} | {measure_word(c.measure)} | " \
                    f"{c.looks} / {c.check.max_looks} |"
             if not c.looks:
                 rows.append(f"{head} — | no look yet | — | — | open |")
@@ -71,7 +71,7 @@ def _standing(s: PlanState, base: Path) -> str:
     for i, ch in enumerate(s.plan.checks):
         cs = [c for c in s.checks if c.check == ch]
         stops = {_stop(c) for c in cs}
-        stop = stops.pop() if len(stops) == 1 else ", ".join(f"{_measure(c.measure)} {_stop(c)}" for c in cs)
+        stop = stops.pop() if len(stops) == 1 else ", ".join(f"{measure_word(c.measure)} {_stop(c)}" for c in cs)
         at = max(cs, key=lambda c: c.looks)
         seeds = f"{at.n_x} vs {at.n_y} seeds, {seed_ranges(at.seeds)}" if at.looks else "no seeds yet"
         parts.append(f"{ch.label()} {stop} ({seeds})")
@@ -98,7 +98,7 @@ def claim_cell(s: PlanState) -> str:
         if len(words) == 1:
             out = _said(*words.pop())
         else:
-            out = ", ".join(f"{_measure(c.measure)} {_said(c.outcome, c.stop_look)}" for c in cs)
+            out = ", ".join(f"{measure_word(c.measure)} {_said(c.outcome, c.stop_look)}" for c in cs)
         at = max(cs, key=lambda c: c.looks)
         parts.append(f"{ch.label()} {out} ({at.n_x} vs {at.n_y} seeds)" if at.looks else f"{ch.label()} {out}")
     head = "open" if verdict == "open" else f"**{verdict}**"
