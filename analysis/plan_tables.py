@@ -6,9 +6,9 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
-from typing import Sequence
+from typing import Callable, Iterator, Sequence
 
-from .looks import CheckState, PlanState, seed_ranges
+from .looks import CheckState, PlanCheck, PlanState, seed_ranges
 
 LOOKS_MARKERS = ("<!-- looks:begin -->", "<!-- looks:end -->")
 PLANS_MARKERS = ("<!-- plans:begin -->", "<!-- plans:end -->")
@@ -64,15 +64,21 @@ def _first_look(s: PlanState) -> str:
             f"as existing before it ({'; '.join(existing)}) and trains the rest (`--dry-run` lists them)")
 
 
+def _per_check(s: PlanState, word: Callable[[CheckState], str]) -> Iterator[tuple[PlanCheck, str, CheckState]]:
+    """Per check of the plan: the check, ``word`` of its measures' states (said once when every measure
+    says the same, else per measure) and the state tested at the most looks."""
+    for ch in s.plan.checks:
+        cs = [c for c in s.checks if c.check == ch]
+        said = [word(c) for c in cs]
+        yield ch, (said[0] if len(set(said)) == 1 else
+                   ", ".join(f"{measure_word(c.measure)} {w}" for c, w in zip(cs, said))), max(cs, key=lambda c: c.looks)
+
+
 def _standing(s: PlanState, base: Path) -> str:
     if not s.looks:
         return _first_look(s)
     parts = []
-    for i, ch in enumerate(s.plan.checks):
-        cs = [c for c in s.checks if c.check == ch]
-        stops = {_stop(c) for c in cs}
-        stop = stops.pop() if len(stops) == 1 else ", ".join(f"{measure_word(c.measure)} {_stop(c)}" for c in cs)
-        at = max(cs, key=lambda c: c.looks)
+    for ch, stop, at in _per_check(s, _stop):
         seeds = f"{at.n_x} vs {at.n_y} seeds, {seed_ranges(at.seeds)}" if at.looks else "no seeds yet"
         parts.append(f"{ch.label()} {stop} ({seeds})")
     verdict = s.verdict()
@@ -91,16 +97,8 @@ def claim_cell(s: PlanState) -> str:
     if not s.looks:
         return f"`{s.plan.name}`: no look yet"
     verdict = s.verdict()
-    parts = []
-    for ch in s.plan.checks:
-        cs = [c for c in s.checks if c.check == ch]
-        words = {(c.outcome, c.stop_look) for c in cs}
-        if len(words) == 1:
-            out = _said(*words.pop())
-        else:
-            out = ", ".join(f"{measure_word(c.measure)} {_said(c.outcome, c.stop_look)}" for c in cs)
-        at = max(cs, key=lambda c: c.looks)
-        parts.append(f"{ch.label()} {out} ({at.n_x} vs {at.n_y} seeds)" if at.looks else f"{ch.label()} {out}")
+    parts = [f"{ch.label()} {out} ({at.n_x} vs {at.n_y} seeds)" if at.looks else f"{ch.label()} {out}"
+             for ch, out, at in _per_check(s, lambda c: _said(c.outcome, c.stop_look))]
     head = "open" if verdict == "open" else f"**{verdict}**"
     return f"`{s.plan.name}`, look {s.looks} of at most {s.plan.max_looks}: {head}; {'; '.join(parts)}"
 

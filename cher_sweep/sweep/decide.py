@@ -33,7 +33,7 @@ import numpy as np
 # The plan file, its checks, the outcome's words and the seed ranges are analysis.looks', which reads
 # plans back for analysis.claims' README tables: one reader, so the two never disagree.
 from analysis.load import AnalysisError
-from analysis.looks import PlanArm, PlanError, PlanFile, read_plan, seed_ranges
+from analysis.looks import PlanArm, PlanError, PlanFile, plan_state, read_plan, seed_ranges
 from analysis.looks import outcome as _outcome
 
 from ..config import ConfigError, group_id
@@ -327,12 +327,9 @@ def decision_markdown(plan: Plan, state: dict[str, Any]) -> str:
                          f"(repeated CI [{at['lo']:.2f}, {at['hi']:.2f}]): these seeds cannot tell.")
         else:
             words.append(f"- {base}: still open (z = {at['z']:.2f} against {bound}); the next look adds seeds.")
-    outcomes = [_outcome(plan.checks[i].expect, last[h]) for h, (i, _) in enumerate(hyps)] if last else ["open"]
-    if "open" in outcomes:
+    verdict = plan_state(plan, looks).verdict()  # the claims table's verdict, combined by the plan's rule
+    if verdict == "open":
         verdict = "open: checks still take seeds"
-    else:
-        from analysis.verdicts import combine, truth  # noqa: PLC0415
-        verdict = combine(plan.combine, [truth(o) for o in outcomes])
     lines += ["", *words, "", f"**Verdict: {verdict}.**", ""]
     if looks:
         lines += [f"The runs counted at look {len(looks)}, per arm (median and IQR over seeds): "
