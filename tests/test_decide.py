@@ -187,6 +187,23 @@ def test_report_only_rewrites_the_decision_and_trains_nothing(tmp_path, capsys):
     assert "no looks.json yet" in capsys.readouterr().err
 
 
+@pytest.mark.parametrize("n, cpus, want", [(2, 2, [[1, 1]]), (3, 2, [[1, 1], [2]]), (2, 5, [[3, 2]]),
+                                            (1, 4, [[4]]), (0, 2, [])])
+def test_arms_side_by_side_share_the_cpus(n, cpus, want):
+    shares = D.cpu_shares(n, cpus)
+    assert shares == want
+    assert sum(map(len, shares)) == n and all(sum(g) == cpus and min(g) >= 1 for g in shares)
+
+
+def test_arms_at_once_without_cpus_to_split_is_one_line(capsys):
+    plan = str(ROOT / "reports/plans/fig4_fetchreach.yaml")
+    for extra in ([], ["--num-cpus", "1"]):
+        assert D.main([plan, "--arms-at-once", *extra]) == 2
+        err = capsys.readouterr().err
+        assert err.startswith("error: command line: --num-cpus: got ") and "--arms-at-once" in err
+        assert len(err.strip().splitlines()) == 1
+
+
 def test_seed_ranges():
     assert D.seed_ranges([8, 0, 1, 2, 5, 7]) == "0–2, 5, 7–8" and D.seed_ranges([]) == ""
 
@@ -454,8 +471,17 @@ def test_two_sessions_take_two_looks_without_retraining(tmp_path):
     dry = run("--dry-run")
     assert dry.returncode == 0 and "look 2" in dry.stdout and "train 2 seeds (2–3)" in dry.stdout
 
-    r = run()
+    r = run("--arms-at-once")  # look 2's two arms side by side, one CPU each
     assert r.returncode == 0, r.stderr[-3000:]
+    assert sum("--num-cpus=1" in line and "--max-concurrent=1" in line for line in r.stderr.splitlines()
+               if line.startswith("look 2: ")) == 2
+    spans = {}
+    for f in (tmp_path / "results/t20/look2").rglob("result.json"):
+        stamps = [json.loads(line)["timestamp"] for line in f.read_text().splitlines() if line.strip()]
+        arm = f.parent.name.split("_")[0]
+        lo, hi = spans.get(arm, (min(stamps), max(stamps)))
+        spans[arm] = (min(lo, *stamps), max(hi, *stamps))
+    assert spans["her"][0] < spans["cher"][1] and spans["cher"][0] < spans["her"][1], spans  # they overlapped
     looks = json.loads((tmp_path / "reports/data/t20/looks.json").read_text())
     assert [lk["look"] for lk in looks["looks"]] == [1, 2]
     assert {h["n_x"] for h in looks["looks"][1]["hypotheses"]} == {4}

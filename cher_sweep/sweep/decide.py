@@ -360,6 +360,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--max-looks-now", type=int, default=None, metavar="N", help="stop after N looks this run")
     p.add_argument("--max-concurrent", type=int, default=None, metavar="N", help="passed to cher_sweep.run")
     p.add_argument("--num-cpus", type=int, default=None, metavar="N", help="passed to cher_sweep.run")
+    p.add_argument("--arms-at-once", action="store_true", help="train a look's arms side by side, one "
+                   "cher_sweep.run each, with --num-cpus (required) split between them")
     return p
 
 
@@ -394,17 +396,55 @@ def _cost(plan: Plan, arm: Arm, seeds: list[int], runs: dict[int, RunValue], dat
             "(no finished run of this configuration yet)") if total else "no estimate (cher_sweep.run --dry-run failed)"
 
 
-def _train(plan: Plan, arm: Arm, seeds: list[int], k: int, a: argparse.Namespace) -> int:
+def _command(plan: Plan, arm: Arm, seeds: list[int], k: int, a: argparse.Namespace,
+             cpus: int | None, limit: int | None) -> list[str]:
     storage = Path(a.storage) / plan.name / f"look{k}"
     cmd = [sys.executable, "-m", "cher_sweep.run", arm.spec, "--storage", str(storage)]
     if (storage / arm.spec_name).exists():
         cmd.append("--resume")  # the look began in an earlier session: Tune keeps its finished trials
     else:
         cmd += ["--seeds", _seeds_arg(seeds)] + (["--scale", plan.scale] if plan.scale else [])
-        cmd += [f"--max-concurrent={a.max_concurrent}"] if a.max_concurrent else []
-    cmd += [f"--num-cpus={a.num_cpus}"] if a.num_cpus else []
+        cmd += [f"--max-concurrent={limit}"] if limit else []
+    cmd += [f"--num-cpus={cpus}"] if cpus else []
     print(f"look {k}: {arm.name}: seeds {','.join(map(str, seeds))}: {' '.join(cmd[1:])}", file=sys.stderr, flush=True)
-    return subprocess.run(cmd, check=False).returncode
+    return cmd
+
+
+def cpu_shares(n: int, cpus: int) -> list[list[int]]:
+    """``n`` arms side by side on ``cpus`` CPUs: groups of at most ``cpus`` arms, one after another, and
+    each arm's CPUs within its group (the remainder to the first arms)."""
+    out = []
+    for g in range(0, n, cpus):
+        w = min(cpus, n - g)
+        out.append([cpus // w + (i < cpus % w) for i in range(w)])
+    return out
+
+
+def _train(plan: Plan, to_train: list[tuple[Arm, list[int]]], k: int, a: argparse.Namespace) -> int:
+    """Train the arms' seeds of look ``k``; 2 as soon as a ``cher_sweep.run`` refuses its input, 130 on
+    Ctrl-C, else the last exit status. With ``--arms-at-once`` up to ``--num-cpus`` arms train side by side, one
+    ``cher_sweep.run`` (and one local Ray) each, the CPUs split between them: one after another, each arm's
+    last seeds would leave cores idle while the next arm waits."""
+    shares = cpu_shares(len(to_train), a.num_cpus) if a.arms_at_once else [[a.num_cpus]] * len(to_train)
+    rc, g = 0, 0
+    for cpus in shares:
+        group, g = to_train[g:g + len(cpus)], g + len(cpus)
+        # side by side, each arm's trial limit is its share of the CPUs (or less, with --max-concurrent)
+        limits = [min(c, a.max_concurrent or c) for c in cpus] if a.arms_at_once else [a.max_concurrent] * len(group)
+        procs = [subprocess.Popen(_command(plan, arm, seeds, k, a, c, lim))
+                 for (arm, seeds), c, lim in zip(group, cpus, limits)]
+        try:
+            rcs = [p.wait() for p in procs]
+        except KeyboardInterrupt:
+            for p in procs:  # the same Ctrl-C reached each run, which stops its trials where they resume
+                p.wait()
+            print(f"\ninterrupted in look {k}; continue with: python -m cher_sweep.decide {plan.path}",
+                  file=sys.stderr)
+            return 130
+        if 2 in rcs:
+            return 2
+        rc = rcs[-1]
+    return rc
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -413,6 +453,9 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if a.max_looks_now is not None and a.max_looks_now < 1:
             raise ConfigError("--max-looks-now", a.max_looks_now, "allowed: an integer ≥ 1", "command line")
+        if a.arms_at_once and (a.num_cpus is None or a.num_cpus < 2):
+            raise ConfigError("--num-cpus", a.num_cpus, "allowed with --arms-at-once: an integer ≥ 2, the CPUs "
+                              "split between the arms trained side by side", "command line")
         plan = load_plan(a.plan)
         state = read_state(plan, data) or {"plan": plan.path, "plan_sha256": plan.sha256, "looks": []}
     except ConfigError as e:
@@ -456,13 +499,10 @@ def main(argv: list[str] | None = None) -> int:
             return 0
         if not state_path(plan, data).exists():
             _record(plan, data, reports, state)  # the plan's hash, before anything of look 1 trains
-        for arm_name, seeds in missing.items():
-            arm = plan.arm(arm_name)
-            if seeds:
-                rc = _train(plan, arm, seeds, k, a)
-                if rc == 2:
-                    return 2
-            look_src = Path(a.storage) / plan.name / f"look{k}" / arm.spec_name
+        if (rc := _train(plan, [(plan.arm(n), s) for n, s in missing.items() if s], k, a)) in (2, 130):
+            return rc
+        for arm_name in missing:
+            look_src = Path(a.storage) / plan.name / f"look{k}" / plan.arm(arm_name).spec_name
             if look_src.is_dir():
                 from analysis.export import export_sweep  # noqa: PLC0415
                 dest, n = export_sweep(look_src, _look_dir(data, plan, k))
