@@ -437,6 +437,20 @@ def slug(claim: Claim) -> str:
 FOREST_DIR = "claims"
 
 
+def pending(d: Decided, plans: Sequence[looks.PlanState]) -> list[str]:
+    """The claim's plans that still take seeds for one of its checks."""
+    at = dict(d.claim.plan_checks)
+    return [s.plan.name for s in plans if s.plan.claim == d.claim.figure
+            and any(c.stop == "open" and c.check.label() in at for c in s.checks)]
+
+
+def verdict_cell(d: Decided, plans: Sequence[looks.PlanState]) -> str:
+    # "cannot tell at this budget" says the seeds run could not decide it: not so while a plan adds seeds
+    if d.verdict == OPEN and (names := pending(d, plans)):
+        return f"**cannot tell yet**: its plan {', '.join(f'`{n}`' for n in names)} takes seeds"
+    return f"**{d.verdict}**"
+
+
 def markdown(decided: Sequence[Decided], results=None, plans: Sequence[looks.PlanState] = ()) -> str:
     """The claims table (a column per claim for the plans that decide it with seeds in looks, when
     ``plans`` are given), the per-check outcomes, the forest plots' links and the core-hours."""
@@ -448,7 +462,8 @@ def markdown(decided: Sequence[Decided], results=None, plans: Sequence[looks.Pla
         head, rule = head + " its plan, seeds in looks |", rule + "---|"
     rows = [head, rule]
     for d in decided:
-        row = f"| {d.claim.figure}: {d.claim.text} | {d.ran or '—'} | **{d.verdict}** | {d.why} |"
+        row = f"| {d.claim.figure}: {d.claim.text} | {d.ran or '—'} | {verdict_cell(d, by_claim.get(d.claim.figure, []))} " \
+              f"| {d.why} |"
         if plans:
             row += f" {'; '.join(plan_tables.claim_cell(s) for s in by_claim.get(d.claim.figure, [])) or '—'} |"
         rows.append(row)

@@ -317,6 +317,9 @@ def test_a_claim_takes_the_outcome_of_the_check_its_plan_stopped(tmp_path, xs, y
     assert d.verdict == C.OPEN
     [got] = C.with_plans([d], [state])
     assert got.verdict == want and got.outcomes == sweep
+    row = C.markdown([got], plans=[state]).splitlines()[2]
+    assert ("| **cannot tell yet**: its plan `t20` takes seeds |" in row) == (want == C.OPEN), row
+    assert "cannot tell yet" not in C.markdown([got]).splitlines()[2]  # no plan given: the sweep's word
     if want == C.OPEN:
         assert got is d
     else:
