@@ -9,7 +9,8 @@ source holds finished yet — ``python -m cher_sweep.run SPEC --seeds … --stor
 ``analysis.export`` to ``<data>/<plan>/look<k>/``, re-tests the checks (``analysis.sequential``:
 O'Brien–Fleming-type spending, Holm with α recycling) and appends the look to
 ``<data>/<plan>/looks.json``, then writes ``<reports>/<plan>/decision.md``. A session can stop in the
-middle of a look: the same command continues it, and a finished trial is never trained again. The
+middle of a look: the same command continues it, and a finished trial is never trained again. A look's
+arms train one after another, or side by side with ``--arms-at-once`` (``cpu_shares``). The
 plan's SHA-256 is recorded before look 1 trains; a plan edited afterwards is refused.
 
 The one module of ``cher_sweep`` that imports ``analysis``: it reads what the sweeps wrote through
