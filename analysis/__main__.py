@@ -1,10 +1,12 @@
 """python -m analysis SWEEP_DIR [SWEEP_DIR ...] [--out DIR] [--format md,csv,tex] [--metric NAME]
                      [--tables-only | --figures-only | --report]
-                     [--final-epochs K] [--bootstrap N]
+                     [--final-epochs K] [--bootstrap N] [--pool NAME]
 
 Reads Ray Tune experiment folders (finished or still running), prints the comparison tables as
 Markdown and writes tables (CSV, LaTeX, Markdown), figures (PNG, PDF) and, with --report, one
-Markdown report to --out. Errors about the input folders are one line and exit status 2.
+Markdown report to --out. With --pool NAME the folders are read as one sweep, NAME (the seeds of one
+configuration spread over a plan's looks and earlier sweeps; a run in several folders counts once).
+Errors about the input folders are one line and exit status 2.
 """
 
 from __future__ import annotations
@@ -36,6 +38,10 @@ def main(argv: list[str] | None = None) -> int:
                    help="'final' = the mean over each run's last K epochs (default 1: the last epoch, the paper's "
                         "reading; use 3-5 where one epoch's test estimate is noisy, e.g. 20 test episodes)")
     p.add_argument("--quiet", action="store_true", help="do not print the tables")
+    p.add_argument("--pool", metavar="NAME",
+                   help="read all the folders as one sweep called NAME, written to <out>/NAME: each configuration's "
+                        "seeds from every folder together; a run (configuration × seed) in several folders counts "
+                        "once, the copy with the most epochs, with a warning")
     a = p.parse_args(argv)
 
     formats = [f.strip() for f in a.format.split(",") if f.strip()]
@@ -47,9 +53,14 @@ def main(argv: list[str] | None = None) -> int:
 
     from .load import AnalysisError, load_sweeps  # after argparse: --help stays instant
     from . import report
+    from .pool import check_name, pool
 
     try:
+        if a.pool is not None:
+            check_name(a.pool)  # before reading anything
         results = load_sweeps(a.sweeps)
+        if a.pool is not None:
+            results = pool(results, a.pool)
         analyses = report.analyse(results, a.metric, reps=a.bootstrap, final_epochs=a.final_epochs)
     except AnalysisError as e:
         print(f"error: {e}", file=sys.stderr)

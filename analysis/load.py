@@ -601,7 +601,7 @@ def load_sweeps(paths: Sequence[str | os.PathLike] | str | os.PathLike, cache: s
     df = df[order + rest + ["trial_dir"]]
     df = df.sort_values(["sweep", "env", "method", "trial_dir", "seed", M.EPOCH], kind="stable").reset_index(drop=True)
     for s in sweeps:
-        s.warnings.extend(_sweep_warnings(s, df[df["sweep"] == s.name]))
+        s.warnings.extend(sweep_warnings(s, df[df["sweep"] == s.name]))
     return Results(frame=df, sweeps=sweeps, extra_columns=extra_cols)
 
 
@@ -613,7 +613,9 @@ def run_progress(df: pd.DataFrame) -> pd.DataFrame:
     return out
 
 
-def _sweep_warnings(s: Sweep, df: pd.DataFrame) -> list[str]:
+def sweep_warnings(s: Sweep, df: pd.DataFrame) -> list[str]:
+    """What a reader of ``s``'s rows ``df`` should know: trials with no epoch yet, diverged or errored ones,
+    unfinished runs, and seeds its provenance lists that have no row."""
     w = []
     if s.trials_without_curves:
         w.append(f"{s.name}: {len(s.trials_without_curves)} of {s.n_trial_dirs} trials have not reported an epoch "

@@ -1,0 +1,92 @@
+"""analysis.pool (python -m analysis --pool NAME): several folders read as one sweep, each run once."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from analysis import AnalysisError, load_sweeps
+from analysis.__main__ import main
+from analysis.curves import config_curves
+from analysis.pool import pool
+from analysis.synthetic import TrialSpec, make_sweep, paper_like
+from analysis.tables import summarize
+from cher_sweep import metrics as M
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def shifted(cfg, seed, epoch):
+    """Another run of the same seed: 0.05·e + 0.01·s (folder B's copy, told apart from A's by its values)."""
+    return 0.05 * epoch + 0.01 * seed
+
+
+def test_seeds_of_one_configuration_in_two_folders_are_one_set(tmp_path):
+    """Seeds 0–2 in one folder and 3–4 in another give the summary of one folder holding seeds 0–4."""
+    a = make_sweep(tmp_path / "a", "look1", paper_like(methods=("her", "cher"), seeds=range(3)))
+    b = make_sweep(tmp_path / "b", "look2", paper_like(methods=("her", "cher"), seeds=range(3, 5)))
+    whole = make_sweep(tmp_path / "c", "whole", paper_like(methods=("her", "cher"), seeds=range(5)))
+    pooled = pool(load_sweeps([a, b]), "both")
+    assert [s.name for s in pooled.sweeps] == ["both"] and set(pooled.frame["sweep"]) == {"both"}
+    got = summarize(config_curves(pooled.frame)).set_index("method")
+    want = summarize(config_curves(load_sweeps(whole).frame)).set_index("method")
+    assert (got["n_seeds"] == 5).all()
+    for col in ("final_median", "final_q25", "final_q75", "auc_of_median"):
+        assert got[col].to_dict() == pytest.approx(want[col].to_dict()), col
+    assert pooled.warnings == []
+
+
+def test_a_run_in_two_folders_counts_once_the_longest_copy(tmp_path):
+    stopped = make_sweep(tmp_path / "a", "partial", [TrialSpec(method="her", seeds=(0, 1), epochs_done={0: 4})])
+    full = make_sweep(tmp_path / "b", "look1", [TrialSpec(method="her", seeds=(0,))], curve=shifted)
+    # The longer copy is kept whichever folder is named first.
+    for order in ([stopped, full], [full, stopped]):
+        res = pool(load_sweeps(order), "p")
+        runs = res.frame.groupby("seed")["trial_dir"].unique()
+        assert {s: list(t) for s, t in runs.items()} == {0: [str(next(full.glob("train_*")))],
+                                                         1: [str(next(stopped.glob("train_*")))]}
+        seed0 = res.frame[res.frame["seed"] == 0]
+        assert list(seed0[M.EPOCH]) == list(range(1, 11))
+        assert list(seed0[M.TEST_SUCCESS]) == pytest.approx([shifted({}, 0, e) for e in range(1, 11)])
+        [w] = res.warnings  # the left-out stopped copy is neither "unfinished" nor a "missing" seed
+        assert "her seed 0 is in 2 folders" in w and "(10 epochs)" in w and "(4 epochs)" in w
+
+
+def test_equal_copies_the_folder_named_later_wins(tmp_path):
+    a = make_sweep(tmp_path / "a", "old", [TrialSpec(method="her", seeds=(0,))])
+    b = make_sweep(tmp_path / "b", "new", [TrialSpec(method="her", seeds=(0,))], curve=shifted)
+    for order, want in (([a, b], b), ([b, a], a)):
+        df = pool(load_sweeps(order), "p").frame
+        assert set(df["trial_dir"]) == {str(next(want.glob("train_*")))}
+
+
+def test_configurations_stay_apart(tmp_path):
+    """Pooling joins seeds of one configuration only: CHER at λ0 = 2 is not CHER at λ0 = 1."""
+    a = make_sweep(tmp_path / "a", "x", [TrialSpec(method="cher", seeds=(0, 1))])
+    b = make_sweep(tmp_path / "b", "y", [TrialSpec(method="cher", seeds=(0, 1), cher={"lambda0": 2.0})])
+    res = pool(load_sweeps([a, b]), "p")
+    assert sorted(len(c.run_ids) for c in config_curves(res.frame)) == [2, 2]
+    assert res.warnings == []
+
+
+@pytest.mark.parametrize("name", ["../x", "a/b", "", ".", "-x"])
+def test_a_bad_pool_name_is_one_line_and_writes_nothing(tmp_path, name):
+    a = make_sweep(tmp_path / "a", "x", [TrialSpec(method="her", seeds=(0,))])
+    with pytest.raises(AnalysisError, match=r"--pool: got"):
+        pool(load_sweeps(a), name)
+    out = tmp_path / "out"
+    r = subprocess.run([sys.executable, "-m", "analysis", str(a), f"--pool={name}", "--out", str(out)],
+                       cwd=ROOT, capture_output=True, text=True)
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and r.stderr.startswith("error: --pool: got")
+    assert "Traceback" not in r.stderr and not out.exists()
+
+
+def test_cli_writes_the_pooled_sweep_under_its_name(tmp_path):
+    a = make_sweep(tmp_path / "a", "look1", paper_like(methods=("her", "cher"), seeds=range(3)))
+    b = make_sweep(tmp_path / "b", "look2", paper_like(methods=("her", "cher"), seeds=range(3, 5)))
+    out = tmp_path / "out"
+    assert main([str(a), str(b), "--pool", "fig3", "--out", str(out), "--quiet", "--format", "csv"]) == 0
+    assert sorted(p.name for p in out.iterdir()) == ["fig3"]
+    main_csv = (out / "fig3" / "main.csv").read_text()
+    assert (out / "fig3" / "curves.png").stat().st_size > 0 and main_csv.count("\n") >= 3
