@@ -8,6 +8,10 @@ A run (configuration × seed) found in more than one folder is read once. The co
 kept, since a shorter one was stopped; between copies of equal length, the folder named later wins, as a
 newer run is listed after an older one. A warning names every copy left out, so a pooled table never counts
 a seed twice without saying so.
+
+A pool of a plan's looks is for the figure and the descriptive tables. Its pairwise p-values are fixed-sample
+ones, which seeds added look by look overstate; the plan's ``decision.md`` holds the decision corrected for
+its looks, and a warning says so.
 """
 
 from __future__ import annotations
@@ -68,5 +72,14 @@ def pool(results: Results, name: str) -> Results:
                    errored_trials=sorted(t for s in sweeps for t in s.errored_trials), provenance=prov)
     df = df.reset_index(drop=True)
     # Recomputed on the pooled runs: a folder's "unfinished" run that a longer copy replaced is not one.
-    merged.warnings = sweep_warnings(merged, df) + warnings
+    merged.warnings = sweep_warnings(merged, df) + warnings + _plan_warnings(name, sweeps)
     return Results(frame=df, sweeps=[merged], extra_columns=list(results.extra_columns))
+
+
+def _plan_warnings(name: str, sweeps: list[Sweep]) -> list[str]:
+    """One warning per plan whose looks (``<data>/<plan>/lookK/<sweep>``, beside its looks.json) are pooled."""
+    plans = sorted({Path(s.path).parent.parent.name for s in sweeps
+                    if re.fullmatch(r"look\d+", Path(s.path).parent.name)
+                    and (Path(s.path).parent.parent / "looks.json").is_file()})
+    return [f"{name}: pools the looks of plan {p}: the p-values here are fixed-sample ones, which seeds added "
+            f"look by look overstate; its decision.md has the decision corrected for its looks" for p in plans]

@@ -90,3 +90,16 @@ def test_cli_writes_the_pooled_sweep_under_its_name(tmp_path):
     assert sorted(p.name for p in out.iterdir()) == ["fig3"]
     main_csv = (out / "fig3" / "main.csv").read_text()
     assert (out / "fig3" / "curves.png").stat().st_size > 0 and main_csv.count("\n") >= 3
+
+
+def test_pooling_a_plans_looks_warns_that_its_decision_is_the_plans(tmp_path):
+    plan = tmp_path / "data" / "fig3_handreach"
+    a = make_sweep(plan / "look1", "handreach_her", [TrialSpec(method="her", seeds=(0, 1))])
+    b = make_sweep(plan / "look2", "handreach_her", [TrialSpec(method="her", seeds=(2, 3))])
+    other = make_sweep(tmp_path / "data" / "handreach_calibration", "handreach_calibration",
+                       [TrialSpec(method="her", seeds=(4,))])
+    assert not [w for w in pool(load_sweeps([a, b, other]), "p").warnings if "plan" in w]  # no looks.json yet
+    (plan / "looks.json").write_text("{}")
+    [w] = [w for w in pool(load_sweeps([a, b, other]), "p").warnings if "plan" in w]
+    assert "pools the looks of plan fig3_handreach" in w and "decision.md" in w
+    assert not [w for w in pool(load_sweeps([other]), "p").warnings if "plan" in w]
