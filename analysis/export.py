@@ -2,7 +2,9 @@
 
 Copies what the tables and figures are computed from, and nothing that only resumes a run:
 ``sweep.json``, and per trial ``curves.csv``, ``provenance.json`` and ``error.txt`` (so a failed
-trial stays visible), plus CHER's selection snapshots (``--snapshots``, for Fig. 2b/c). Tune's
+trial stays visible), plus CHER's selection snapshots (``--snapshots``, for Fig. 2b/c). With
+``--finished-only`` it copies only the trials whose every seed has reached its planned epochs, so a sweep
+still running can be exported and committed a finished trial at a time. Tune's
 own state, checkpoints and replay chunks stay behind. ``python -m analysis DIR/<sweep>`` reads the
 copy exactly as it reads the original folder.
 
@@ -14,6 +16,8 @@ place, so a failure midway leaves the earlier copy as it was (exit 1).
 from __future__ import annotations
 
 import argparse
+import csv
+import json
 import shutil
 import sys
 import tempfile
@@ -57,7 +61,29 @@ def check_destinations(sources: list[Path], dest_root: Path) -> None:
         seen[src.name] = src
 
 
-def export_sweep(src: Path, dest_root: Path, snapshots: bool = False) -> tuple[Path, int]:
+def trial_finished(trial: Path) -> bool:
+    """Whether every seed of ``trial`` (those its provenance.json lists, else those in its curves.csv) has a
+    row at its planned last epoch (curves.csv's ``epochs_planned``)."""
+    last: dict[str, int] = {}
+    planned: dict[str, int] = {}
+    try:
+        with open(trial / "curves.csv", newline="") as f:
+            for row in csv.DictReader(f):
+                try:
+                    seed, epoch, plan = row["seed"], int(row["epoch"]), int(row["epochs_planned"])
+                except (KeyError, TypeError, ValueError):
+                    continue  # a half-written last line of a running trial
+                last[seed] = max(last.get(seed, 0), epoch)
+                planned[seed] = plan
+        seeds = [str(x) for x in json.loads((trial / "provenance.json").read_text()).get("seeds") or []]
+    except (OSError, ValueError):
+        return False
+    seeds = seeds or list(last)
+    return bool(seeds) and all(s in last and last[s] >= planned[s] for s in seeds)
+
+
+def export_sweep(src: Path, dest_root: Path, snapshots: bool = False,
+                 finished_only: bool = False) -> tuple[Path, int]:
     """Copy ``src``'s small data to ``dest_root/<src.name>``, replacing an earlier copy.
     Returns the copy's folder and its number of trials.
 
@@ -69,7 +95,7 @@ def export_sweep(src: Path, dest_root: Path, snapshots: bool = False) -> tuple[P
     dest_root.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{src.name}.export-", dir=dest_root))
     try:
-        n = _copy(src, tmp, snapshots)
+        n = _copy(src, tmp, snapshots, finished_only)
         if dest.exists():
             old = Path(tempfile.mkdtemp(prefix=f".{src.name}.old-", dir=dest_root))
             dest.rename(old / src.name)
@@ -83,11 +109,13 @@ def export_sweep(src: Path, dest_root: Path, snapshots: bool = False) -> tuple[P
     return dest, n
 
 
-def _copy(src: Path, out_root: Path, snapshots: bool) -> int:
+def _copy(src: Path, out_root: Path, snapshots: bool, finished_only: bool = False) -> int:
     if (src / "sweep.json").exists():
         shutil.copy2(src / "sweep.json", out_root / "sweep.json")
     n = 0
     for trial in sorted(p for p in src.iterdir() if p.is_dir() and (p / "curves.csv").exists()):
+        if finished_only and not trial_finished(trial):
+            continue
         n += 1
         out = out_root / trial.name
         out.mkdir()
@@ -108,6 +136,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("sweeps", nargs="+", help="Tune experiment folders (results/<sweep>), or a storage folder of them")
     p.add_argument("--to", required=True, help="folder to copy into (each sweep lands in <to>/<sweep>)")
     p.add_argument("--snapshots", action="store_true", help="also copy CHER's selection snapshots (.npz)")
+    p.add_argument("--finished-only", action="store_true",
+                   help="copy only the trials whose every seed has reached its planned epochs (a running sweep's "
+                        "finished trials, for committing as they finish)")
     a = p.parse_args(argv)
     try:
         dirs = resolve_sweep_dirs(a.sweeps)
@@ -117,7 +148,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     for d in dirs:
         try:
-            dest, n = export_sweep(d, Path(a.to), a.snapshots)
+            dest, n = export_sweep(d, Path(a.to), a.snapshots, a.finished_only)
         except OSError as e:
             print(f"error: exporting {d}: {e} (an earlier copy in {a.to} is left as it was)", file=sys.stderr)
             return 1

@@ -78,3 +78,22 @@ def test_a_failure_midway_leaves_the_earlier_copy_as_it_was(tmp_path, capsys):
     assert err.startswith(f"error: exporting {src}: ") and "left as it was" in err, err
     assert snapshot(out / "X") == first
     assert sorted(p.name for p in out.iterdir()) == ["X"]
+
+
+def test_finished_only_copies_the_trials_every_seed_of_which_reached_its_planned_epochs(tmp_path):
+    from analysis.synthetic import TrialSpec
+
+    src = make_sweep(tmp_path / "results", "X", [
+        TrialSpec(method="her", seeds=(0,)),                                # finished
+        TrialSpec(method="cher", seeds=(1,), epochs_done=2),                # at epoch 2 of 3
+        TrialSpec(method="ddpg", seeds=(2, 3), epochs_done={2: 3, 3: 1}),   # one seed of two finished
+        TrialSpec(method="herebp", seeds=(4,), epochs_done=0),              # listed, no epoch yet
+    ], epochs=3)
+    # A running trial's half-written last line is not an epoch.
+    her = next(p for p in src.iterdir() if "method=her_" in p.name)
+    with open(her / "curves.csv", "a") as f:
+        f.write("X,abc")
+    assert export([str(src), "--to", str(tmp_path / "a"), "--finished-only"]) == 0
+    assert sorted(p.name for p in (tmp_path / "a" / "X").iterdir()) == sorted(["sweep.json", her.name])
+    assert export([str(src), "--to", str(tmp_path / "b")]) == 0  # without it: every trial with a curves.csv
+    assert len([p for p in (tmp_path / "b" / "X").iterdir() if p.is_dir()]) == 4
