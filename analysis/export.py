@@ -4,7 +4,8 @@ Copies what the tables and figures are computed from, and nothing that only resu
 ``sweep.json``, and per trial ``curves.csv``, ``provenance.json`` and ``error.txt`` (so a failed
 trial stays visible), plus CHER's selection snapshots (``--snapshots``, for Fig. 2b/c). With
 ``--finished-only`` it copies only the trials whose every seed has reached its planned epochs, so a sweep
-still running can be exported and committed a finished trial at a time. Tune's
+still running can be exported and committed a finished trial at a time; with ``--merge`` the earlier
+copy's trials that the sweep lacks stay (a sweep run in parts, each in a fresh storage folder). Tune's
 own state, checkpoints and replay chunks stay behind. ``python -m analysis DIR/<sweep>`` reads the
 copy exactly as it reads the original folder.
 
@@ -83,9 +84,13 @@ def trial_finished(trial: Path) -> bool:
 
 
 def export_sweep(src: Path, dest_root: Path, snapshots: bool = False,
-                 finished_only: bool = False) -> tuple[Path, int]:
+                 finished_only: bool = False, merge: bool = False) -> tuple[Path, int]:
     """Copy ``src``'s small data to ``dest_root/<src.name>``, replacing an earlier copy.
     Returns the copy's folder and its number of trials.
+
+    ``merge``: the earlier copy's trial folders that ``src`` does not have stay in the new copy (a sweep run
+    in parts on several machines, each part a fresh storage folder: a plan's look); a trial folder in both is
+    the source's.
 
     The copy is written to a temporary folder beside the destination and renamed into place, so
     a failure midway leaves an earlier copy as it was; the earlier copy is replaced whole, since
@@ -96,6 +101,11 @@ def export_sweep(src: Path, dest_root: Path, snapshots: bool = False,
     tmp = Path(tempfile.mkdtemp(prefix=f".{src.name}.export-", dir=dest_root))
     try:
         n = _copy(src, tmp, snapshots, finished_only)
+        if merge and dest.is_dir():
+            for trial in sorted(p for p in dest.iterdir() if p.is_dir() and not p.name.startswith(".")):
+                if not (tmp / trial.name).exists():
+                    shutil.copytree(trial, tmp / trial.name)
+                    n += 1
         if dest.exists():
             old = Path(tempfile.mkdtemp(prefix=f".{src.name}.old-", dir=dest_root))
             dest.rename(old / src.name)
@@ -139,6 +149,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--finished-only", action="store_true",
                    help="copy only the trials whose every seed has reached its planned epochs (a running sweep's "
                         "finished trials, for committing as they finish)")
+    p.add_argument("--merge", action="store_true",
+                   help="keep the earlier copy's trial folders that the sweep does not have (a sweep run in parts, "
+                        "each in a fresh storage folder); without it the earlier copy is replaced whole")
     a = p.parse_args(argv)
     try:
         dirs = resolve_sweep_dirs(a.sweeps)
@@ -148,7 +161,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     for d in dirs:
         try:
-            dest, n = export_sweep(d, Path(a.to), a.snapshots, a.finished_only)
+            dest, n = export_sweep(d, Path(a.to), a.snapshots, a.finished_only, a.merge)
         except OSError as e:
             print(f"error: exporting {d}: {e} (an earlier copy in {a.to} is left as it was)", file=sys.stderr)
             return 1

@@ -134,6 +134,33 @@ def test_look_one_of_fig3_trains_only_what_no_source_holds_finished():
     assert 0 in runs["cher"] and runs["cher"][0].final == pytest.approx(0.46, abs=0.01)
 
 
+def test_a_look_finished_on_a_second_machine_keeps_what_the_first_exported(tmp_path):
+    """A session ends mid-look with seeds 0–1 exported; the next, on a fresh machine, trains 2–3 into a fresh
+    storage folder. Exporting that folder adds to the look's export rather than replacing it, so the look
+    is whole; a trial in both is the new copy."""
+    from analysis.synthetic import TrialSpec, make_sweep
+
+    plan = D.load_plan(_plan(tmp_path))
+    cher = plan.arm("cher")
+    data, storage = tmp_path / "data", tmp_path / "storage"
+    first = make_sweep(data / "t20" / "look1", cher.spec_name, [TrialSpec(method="cher", seeds=(s,)) for s in (0, 1)])
+    earlier = sorted(p.name for p in first.iterdir() if p.is_dir())
+    second = make_sweep(storage / "t20" / "look1", cher.spec_name,
+                        [TrialSpec(method="cher", seeds=(s,)) for s in (2, 3)], seed=1)
+    for t in [p for p in second.iterdir() if p.is_dir()]:  # Tune names a fresh experiment's trials anew
+        t.rename(t.with_name(t.name.replace("train_", "train_m2_")))
+    later = sorted(p.name for p in second.iterdir() if p.is_dir())
+    assert not set(earlier) & set(later)
+    dest = D.export_look(plan, cher, storage, data, 1)
+    assert dest == first and sorted(p.name for p in dest.iterdir() if p.is_dir()) == sorted(earlier + later)
+    assert D.export_look(plan, plan.arm("her"), storage, data, 1) is None  # nothing of her's trained here
+    # The same trial exported again (the look's Tune folder resumed) is the source's copy, once.
+    (second / later[0] / "error.txt").write_text("retried")
+    D.export_look(plan, cher, storage, data, 1)
+    assert sorted(p.name for p in first.iterdir() if p.is_dir()) == sorted(earlier + later)
+    assert (first / later[0] / "error.txt").read_text() == "retried"
+
+
 def test_the_first_record_writes_its_decision_beside_it(tmp_path):
     """The record made before look 1 trains (the plan's hash, no look) comes with its decision.md, so a
     committed looks.json always has its words beside it, at every stage."""

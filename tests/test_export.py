@@ -97,3 +97,20 @@ def test_finished_only_copies_the_trials_every_seed_of_which_reached_its_planned
     assert sorted(p.name for p in (tmp_path / "a" / "X").iterdir()) == sorted(["sweep.json", her.name])
     assert export([str(src), "--to", str(tmp_path / "b")]) == 0  # without it: every trial with a curves.csv
     assert len([p for p in (tmp_path / "b" / "X").iterdir() if p.is_dir()]) == 4
+
+
+def test_merge_keeps_the_earlier_copys_trials_the_sweep_lacks(tmp_path):
+    from analysis.synthetic import TrialSpec
+
+    a = make_sweep(tmp_path / "one", "X", [TrialSpec(method="her", seeds=(0,)), TrialSpec(method="cher", seeds=(1,))])
+    b = make_sweep(tmp_path / "two", "X", [TrialSpec(method="ddpg", seeds=(2,))], seed=1)
+    out = tmp_path / "data"
+    assert export([str(a), "--to", str(out)]) == 0
+    before = snapshot(out / "X")
+    assert export([str(b), "--to", str(out), "--merge"]) == 0
+    trials = lambda d: sorted(p.name for p in d.iterdir() if p.is_dir())  # noqa: E731
+    assert trials(out / "X") == sorted(trials(a) + trials(b))
+    after = snapshot(out / "X")
+    assert all(after[k] == v for k, v in before.items() if k != "sweep.json")  # a's trials kept as they were
+    assert export([str(b), "--to", str(out)]) == 0  # without --merge the copy is b's alone
+    assert trials(out / "X") == trials(b)

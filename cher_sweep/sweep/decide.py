@@ -143,6 +143,20 @@ def arm_runs(plan: Plan, arm: Arm, data: Path, looks_done: int, storage: Path | 
     return runs
 
 
+def export_look(plan: Plan, arm: Arm, storage: Path, data: Path, k: int) -> Path | None:
+    """Export look ``k``'s Tune folder of ``arm`` to ``<data>/<plan>/look<k>/``, keeping the trials an
+    earlier part of the look exported there: a session that ends mid-look leaves its finished trials
+    exported, and the next one, on a fresh machine, trains the rest into a fresh storage folder."""
+    src = _look_dir(storage, plan, k) / arm.spec_name
+    if not src.is_dir():
+        return None
+    from analysis.export import export_sweep  # noqa: PLC0415
+
+    dest, n = export_sweep(src, _look_dir(data, plan, k), merge=True)
+    print(f"exported: {src} → {dest} ({n} trials)", file=sys.stderr)
+    return dest
+
+
 # --------------------------------------------------------------------------------------
 # the state: looks.json
 
@@ -503,11 +517,7 @@ def main(argv: list[str] | None = None) -> int:
         if (rc := _train(plan, [(plan.arm(n), s) for n, s in missing.items() if s], k, a)) in (2, 130):
             return rc
         for arm_name in missing:
-            look_src = Path(a.storage) / plan.name / f"look{k}" / plan.arm(arm_name).spec_name
-            if look_src.is_dir():
-                from analysis.export import export_sweep  # noqa: PLC0415
-                dest, n = export_sweep(look_src, _look_dir(data, plan, k))
-                print(f"exported: {look_src} → {dest} ({n} trials)", file=sys.stderr)
+            export_look(plan, plan.arm(arm_name), Path(a.storage), data, k)
         runs = {arm.name: arm_runs(plan, arm, data, len(state["looks"])) for arm in plan.arms}
         if short := {arm: s for arm, s in _missing(plan, per_arm, runs).items() if s}:
             print(f"error: look {k} is not complete: unfinished seeds "
