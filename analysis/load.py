@@ -116,6 +116,8 @@ class Sweep:
     errored_trials: list[str] = field(default_factory=list)
     provenance: dict[str, dict[str, Any]] = field(default_factory=dict)  # trial dir path → provenance.json
     warnings: list[str] = field(default_factory=list)
+    # Plans whose looks this (pooled) sweep holds: they decide its pairs, so it makes no decisions itself.
+    decided_by: tuple[str, ...] = ()
 
     @property
     def versions(self) -> dict[str, Any]:

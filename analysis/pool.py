@@ -9,9 +9,9 @@ kept, since a shorter one was stopped; between copies of equal length, the folde
 newer run is listed after an older one. A warning names every copy left out, so a pooled table never counts
 a seed twice without saying so.
 
-A pool of a plan's looks is for the figure and the descriptive tables. Its pairwise p-values are fixed-sample
-ones, which seeds added look by look overstate; the plan's ``decision.md`` holds the decision corrected for
-its looks, and a warning says so.
+A pool of a plan's looks is for the figure and the descriptive tables: it makes no pairwise decisions
+(``Sweep.decided_by``), since fixed-sample tests of seeds added look by look would overstate them and give a
+pair a second verdict beside the plan's ``decision.md``; a warning and its ``stats.md`` say so.
 """
 
 from __future__ import annotations
@@ -72,14 +72,15 @@ def pool(results: Results, name: str) -> Results:
                    errored_trials=sorted(t for s in sweeps for t in s.errored_trials), provenance=prov)
     df = df.reset_index(drop=True)
     # Recomputed on the pooled runs: a folder's "unfinished" run that a longer copy replaced is not one.
-    merged.warnings = sweep_warnings(merged, df) + warnings + _plan_warnings(name, sweeps)
+    merged.decided_by = _plans(sweeps)
+    merged.warnings = sweep_warnings(merged, df) + warnings + [
+        f"{name}: pools the looks of plan {p}, which decides these pairs (its decision.md): no pairwise decisions "
+        f"here, as fixed-sample tests of seeds added look by look would overstate them" for p in merged.decided_by]
     return Results(frame=df, sweeps=[merged], extra_columns=list(results.extra_columns))
 
 
-def _plan_warnings(name: str, sweeps: list[Sweep]) -> list[str]:
-    """One warning per plan whose looks (``<data>/<plan>/lookK/<sweep>``, beside its looks.json) are pooled."""
-    plans = sorted({Path(s.path).parent.parent.name for s in sweeps
-                    if re.fullmatch(r"look\d+", Path(s.path).parent.name)
-                    and (Path(s.path).parent.parent / "looks.json").is_file()})
-    return [f"{name}: pools the looks of plan {p}: the p-values here are fixed-sample ones, which seeds added "
-            f"look by look overstate; its decision.md has the decision corrected for its looks" for p in plans]
+def _plans(sweeps: list[Sweep]) -> tuple[str, ...]:
+    """The plans whose looks (``<data>/<plan>/lookK/<sweep>``, beside its looks.json) are among ``sweeps``."""
+    return tuple(sorted({Path(s.path).parent.parent.name for s in sweeps
+                         if re.fullmatch(r"look\d+", Path(s.path).parent.name)
+                         and (Path(s.path).parent.parent / "looks.json").is_file()}))

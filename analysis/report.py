@@ -89,7 +89,11 @@ def analyse(results: Results, metric: str = M.TEST_SUCCESS, rng: np.random.Gener
         # which pairwise does not make, stays here, so no pair gets a second, unadjusted verdict.
         agg = comps["epoch"].isna().to_numpy() if len(comps) else np.zeros(0, bool)
         comps, cl = comps[agg].reset_index(drop=True), [c for c, keep in zip(cl, agg) if keep]
-        pw, decisions = tables.pairwise(curves, seed, reps=pair_reps)
+        if s.decided_by:  # a pool of a plan's looks: the plan decides its pairs, once (analysis.pool)
+            pw, decisions = pd.DataFrame(), []
+            comps, cl = comps.iloc[0:0], []
+        else:
+            pw, decisions = tables.pairwise(curves, seed, reps=pair_reps)
         out.append(SweepAnalysis(s, d, curves, summary, factors, iqm, comps, [c.statement for c in cl],
                                  list(s.warnings) + tables.seed_warnings(curves), pairwise=pw, decisions=decisions,
                                  final_epochs=final_epochs))
@@ -109,7 +113,12 @@ def stats_text(a: SweepAnalysis) -> str:
         parts.append("Per run, over seeds (95 % bootstrap CIs): AUC = the mean of a run's test curve (mean AUC: its mean "
                      "over seeds; not the tables' AUC of median); epochs to 0.9 = its first epoch at ≥ 0.9 (never = not "
                      "within the budget).\n\n" + runs)
-    if len(a.pairwise) or a.decisions:
+    if a.sweep.decided_by:
+        parts.append("No pairwise decisions here: these runs include the looks of "
+                     + ", ".join(f"plan `{p}`" for p in a.sweep.decided_by)
+                     + ", which decides them with its seeds in looks (`reports/<plan>/decision.md`). Fixed-sample "
+                     "tests of seeds added look by look would overstate them.\n")
+    elif len(a.pairwise) or a.decisions:
         k = a.final_epochs
         parts.append(f"Decisions, on final ({'the last epoch' if k == 1 else f'the mean of the last {k} epochs'}) and "
                      "on per-run AUC, each configuration against its references (HER; in an ablation also CHER at "

@@ -12,14 +12,27 @@ STORAGE=${STORAGE:-$PWD/results/reports}
 
 # row: spec seeds  (rows of issue 12; the spec's name is the sweep's folder)
 # (calibration and fig3: issue 10's HandReach rows, about 32 core-min per trial)
+# (herebp: HEREBP's arm of Fig. 3 alone, which reports/plans/fig3_handreach.yaml leaves out; its seed 0 ran in
+#  reports/partial/handreach, so the committed copy holds seeds 1-4. fig3_methods trains nothing: it pools the
+#  plan's runs and HEREBP's, the folders of reports/pools/fig3_handreach_methods.txt, into Fig. 3's
+#  four-method figure, reports/fig3_handreach_methods/.)
 declare -A SPEC=([fig2a]=fetchreach [lambda0]=fetchreach_lambda0 [fixed_lambda]=fetchreach_fixed_lambda
                  [eta]=fetchreach_eta [variants]=fetchreach_cher_variants [calibration]=handreach_calibration
-                 [fig3]=handreach)
-declare -A SEEDS=([fig2a]=20 [lambda0]=10 [fixed_lambda]=10 [eta]=10 [variants]=10 [calibration]=5 [fig3]=5)
-ORDER=(fig2a lambda0 fixed_lambda variants eta calibration fig3)
+                 [fig3]=handreach [herebp]=handreach_herebp [fig3_methods]=-)
+declare -A SEEDS=([fig2a]=20 [lambda0]=10 [fixed_lambda]=10 [eta]=10 [variants]=10 [calibration]=5 [fig3]=5
+                  [herebp]=5)
+ORDER=(fig2a lambda0 fixed_lambda variants eta calibration fig3 herebp fig3_methods)
 ROWS=("${@:-${ORDER[@]}}")
 
 for row in "${ROWS[@]}"; do
+  if [ "$row" = fig3_methods ]; then
+    # The plan decides Fig. 3 (reports/fig3_handreach/decision.md); this pool is its figure with HEREBP beside
+    # it, and descriptive tables whose fixed-sample p-values the plan's looks overstate (analysis warns).
+    # shellcheck disable=SC2046  # the globs of the list expand here, as intended
+    "$PY" -m analysis $(grep -v '^#' reports/pools/fig3_handreach_methods.txt) \
+      --pool fig3_handreach_methods --out reports --quiet
+    continue
+  fi
   spec=${SPEC[$row]:?unknown row $row (rows: ${ORDER[*]})}
   if [ -d "$STORAGE/$spec" ]; then mode=(--resume); else mode=(--seeds "${SEEDS[$row]}"); fi
   start=$(date +%s)

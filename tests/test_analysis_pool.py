@@ -100,6 +100,29 @@ def test_pooling_a_plans_looks_warns_that_its_decision_is_the_plans(tmp_path):
                        [TrialSpec(method="her", seeds=(4,))])
     assert not [w for w in pool(load_sweeps([a, b, other]), "p").warnings if "plan" in w]  # no looks.json yet
     (plan / "looks.json").write_text("{}")
-    [w] = [w for w in pool(load_sweeps([a, b, other]), "p").warnings if "plan" in w]
+    pooled = pool(load_sweeps([a, b, other]), "p")
+    [w] = [w for w in pooled.warnings if "plan" in w]
     assert "pools the looks of plan fig3_handreach" in w and "decision.md" in w
+    assert pooled.sweeps[0].decided_by == ("fig3_handreach",)
     assert not [w for w in pool(load_sweeps([other]), "p").warnings if "plan" in w]
+
+
+def test_a_pool_of_a_plans_looks_makes_no_decisions_of_its_own(tmp_path):
+    """The plan decides its pairs once; the pool's stats.md and pairwise.csv give no second verdict, while a pool
+    of plain sweeps decides as any sweep does."""
+    from analysis import report
+
+    plan = tmp_path / "data" / "fig3_handreach"
+    (plan).mkdir(parents=True)
+    (plan / "looks.json").write_text("{}")
+    looks = [make_sweep(plan / f"look{k}", "arms", paper_like(methods=("her", "cher"), seeds=range(5 * k - 5, 5 * k)))
+             for k in (1, 2)]
+    plain = [make_sweep(tmp_path / f"plain{k}", "arms", paper_like(methods=("her", "cher"), seeds=range(5 * k - 5, 5 * k)))
+             for k in (1, 2)]
+    [of_plan] = report.analyse(pool(load_sweeps(looks), "p"), pair_reps=2000)
+    [of_plain] = report.analyse(pool(load_sweeps(plain), "q"), pair_reps=2000)
+    assert len(of_plain.pairwise) and of_plain.decisions
+    assert not len(of_plan.pairwise) and not of_plan.decisions
+    text = report.stats_text(of_plan)
+    assert "No pairwise decisions here" in text and "plan `fig3_handreach`" in text and "Holm" not in text
+    assert of_plan.summary["final_median"].tolist() == of_plain.summary["final_median"].tolist()

@@ -39,6 +39,30 @@ def test_committed_tables_regenerate_exactly(data, tmp_path):
     assert list((REPORTS / data.name).glob("curves.png")), "each sweep's curves are committed as PNG"
 
 
+POOLS = sorted((REPORTS / "pools").glob("*.txt"))
+
+
+def pool_folders(listing: Path) -> list[str]:
+    """The folders a pool's list names (reports/sweeps.sh expands the same lines with the shell's sorted globs)."""
+    lines = [ln.strip() for ln in listing.read_text().splitlines() if ln.strip() and not ln.startswith("#")]
+    return [str(p) for ln in lines for p in sorted(ROOT.glob(ln))]
+
+
+@pytest.mark.parametrize("listing", POOLS, ids=[p.stem for p in POOLS])
+def test_committed_pools_regenerate_exactly(listing, tmp_path):
+    """A pooled sweep's tables (``python -m analysis FOLDERS --pool NAME``, reports/sweeps.sh's fig3_methods)
+    regenerate from the folders its list names."""
+    folders = pool_folders(listing)
+    assert folders, f"{listing.name} names no folder"
+    assert analysis_cli.main(folders + ["--pool", listing.stem, "--out", str(tmp_path), "--tables-only",
+                                        "--quiet"]) == 0
+    made = sorted(p.relative_to(tmp_path) for p in tmp_path.rglob("*") if p.suffix in GENERATED)
+    committed = sorted(p.relative_to(REPORTS) for p in (REPORTS / listing.stem).rglob("*") if p.suffix in GENERATED)
+    assert made and made == committed
+    for rel in made:
+        assert (tmp_path / rel).read_text() == (REPORTS / rel).read_text(), f"reports/{rel} differs from its data"
+
+
 BUDGETS = "budgets.md"  # analysis.calibration's table (reports/sweeps.sh), where a sweep has one
 
 
