@@ -17,14 +17,13 @@ place, so a failure midway leaves the earlier copy as it was (exit 1).
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import shutil
 import sys
 import tempfile
 from pathlib import Path
 
-from .load import AnalysisError, resolve_sweep_dirs
+from .load import AnalysisError, read_curve_files, resolve_sweep_dirs, run_progress
 
 TRIAL_FILES = ("curves.csv", "provenance.json", "error.txt")
 
@@ -62,25 +61,23 @@ def check_destinations(sources: list[Path], dest_root: Path) -> None:
         seen[src.name] = src
 
 
-def trial_finished(trial: Path) -> bool:
-    """Whether every seed of ``trial`` (those its provenance.json lists, else those in its curves.csv) has a
-    row at its planned last epoch (curves.csv's ``epochs_planned``)."""
-    last: dict[str, int] = {}
-    planned: dict[str, int] = {}
-    try:
-        with open(trial / "curves.csv", newline="") as f:
-            for row in csv.DictReader(f):
-                try:
-                    seed, epoch, plan = row["seed"], int(row["epoch"]), int(row["epochs_planned"])
-                except (KeyError, TypeError, ValueError):
-                    continue  # a half-written last line of a running trial
-                last[seed] = max(last.get(seed, 0), epoch)
-                planned[seed] = plan
-        seeds = [str(x) for x in json.loads((trial / "provenance.json").read_text()).get("seeds") or []]
-    except (OSError, ValueError):
-        return False
-    seeds = seeds or list(last)
-    return bool(seeds) and all(s in last and last[s] >= planned[s] for s in seeds)
+def finished_trials(src: Path) -> set[str]:
+    """The trial folders of ``src`` whose every seed (those its provenance.json lists, else those in its
+    curves.csv) has finished, as ``load.run_progress`` reads them (a half-written last line is no epoch)."""
+    trials = sorted(p for p in src.iterdir() if p.is_dir() and (p / "curves.csv").exists())
+    prog = run_progress(read_curve_files([(str(t), str(t / "curves.csv")) for t in trials]))
+    out = set()
+    for t in trials:
+        try:
+            listed = {int(x) for x in json.loads((t / "provenance.json").read_text()).get("seeds") or []}
+        except (OSError, ValueError, TypeError, AttributeError):
+            continue  # no readable provenance: its seeds are unknown, so it is not known to be finished
+        runs = prog[prog["trial_dir"] == str(t)]
+        finished = {int(x) for x in runs.loc[runs["finished"], "seed"]}
+        wanted = listed or {int(x) for x in runs["seed"]}
+        if wanted and wanted <= finished:
+            out.add(t.name)
+    return out
 
 
 def export_sweep(src: Path, dest_root: Path, snapshots: bool = False,
@@ -123,8 +120,9 @@ def _copy(src: Path, out_root: Path, snapshots: bool, finished_only: bool = Fals
     if (src / "sweep.json").exists():
         shutil.copy2(src / "sweep.json", out_root / "sweep.json")
     n = 0
+    done = finished_trials(src) if finished_only else None
     for trial in sorted(p for p in src.iterdir() if p.is_dir() and (p / "curves.csv").exists()):
-        if finished_only and not trial_finished(trial):
+        if done is not None and trial.name not in done:
             continue
         n += 1
         out = out_root / trial.name

@@ -246,7 +246,7 @@ def fetch_storage(uri: str, dest: str | os.PathLike) -> Path:
 # reading
 
 
-def _read_curve_files(files: list[tuple[str, str]]) -> pd.DataFrame:
+def read_curve_files(files: list[tuple[str, str]]) -> pd.DataFrame:
     """Parse many curves.csv at once: files with the same header are concatenated and parsed in one
     ``read_csv`` call (≈100× faster than one call per file). files: [(trial_dir, path)]."""
     groups: dict[bytes, tuple[list[bytes], list[str], list[int]]] = {}
@@ -336,7 +336,7 @@ def _load_one(path: Path) -> tuple[Sweep, pd.DataFrame]:
         if os.path.exists(pj):
             prov[e.path] = _read_provenance(Path(pj))
     files.sort()
-    df = _read_curve_files(files)
+    df = read_curve_files(files)
     # A trial writes provenance.json before its first epoch, so rows without one are a damaged copy.
     for tdir in sorted(set(df["trial_dir"]) - set(prov)) if len(df) else ():
         seeds = ", ".join(sorted({str(x) for x in df.loc[df["trial_dir"] == tdir, "seed"]}))

@@ -71,8 +71,8 @@ def pool(results: Results, name: str) -> Results:
                    trials_without_curves=sorted(t for s in sweeps for t in s.trials_without_curves),
                    errored_trials=sorted(t for s in sweeps for t in s.errored_trials), provenance=prov)
     df = df.reset_index(drop=True)
-    # Recomputed on the pooled runs: a folder's "unfinished" run that a longer copy replaced is not one.
     merged.decided_by = _plans(sweeps)
+    # Recomputed on the pooled runs: a folder's "unfinished" run that a longer copy replaced is not one.
     merged.warnings = sweep_warnings(merged, df) + warnings + [
         f"{name}: pools the looks of plan {p}, which decides these pairs (its decision.md): no pairwise decisions "
         f"here, as fixed-sample tests of seeds added look by look would overstate them" for p in merged.decided_by]

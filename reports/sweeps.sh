@@ -27,7 +27,7 @@ ROWS=("${@:-${ORDER[@]}}")
 for row in "${ROWS[@]}"; do
   if [ "$row" = fig3_methods ]; then
     # The plan decides Fig. 3 (reports/fig3_handreach/decision.md); this pool is its figure with HEREBP beside
-    # it, and descriptive tables whose fixed-sample p-values the plan's looks overstate (analysis warns).
+    # it, and descriptive tables with no decisions of their own (a pool of a plan's looks makes none).
     # shellcheck disable=SC2046  # the globs of the list expand here, as intended
     "$PY" -m analysis $(grep -v '^#' reports/pools/fig3_handreach_methods.txt) \
       --pool fig3_handreach_methods --out reports --quiet
