@@ -44,17 +44,21 @@ def files(fs: pafs.FileSystem, root: str) -> dict[str, int]:
     return {i.path[len(root) + 1:]: i.size for i in infos if i.type == pafs.FileType.File}
 
 
-def mid_run(paths) -> set[str]:
-    """Trials whose epoch-1 checkpoint (checkpoint_000000) is whole in the bucket, and none later."""
-    ckpts: dict[str, set[str]] = {}
-    whole: set[str] = set()
+def resumable(paths) -> set[str]:
+    """Trials that the driver holds a checkpoint of, and that are at least two epochs from their end.
+
+    A function trainable blocks in ``tune.report`` until the driver has processed the result and
+    saved its checkpoint (Tune's synchronous result reporting), so a file of checkpoint k + 1 in the
+    bucket proves the driver registered checkpoint k. A whole checkpoint_000000 alone proves nothing:
+    killed between its upload and the driver's bookkeeping, the trial starts again from scratch (seen
+    in CI). Checkpoint k is epoch k + 1's; the last epoch's is checkpoint EPOCHS - 1.
+    """
+    latest: dict[str, int] = {}
     for p in paths:
         parts = p.split("/")
         if len(parts) > 2 and parts[1].startswith("checkpoint_"):
-            ckpts.setdefault(parts[0], set()).add(parts[1])
-            if parts[1] == "checkpoint_000000" and parts[2] == "replay.json":
-                whole.add(parts[0])
-    return {t for t, c in ckpts.items() if c == {"checkpoint_000000"} and t in whole}
+            latest[parts[0]] = max(latest.get(parts[0], -1), int(parts[1].removeprefix("checkpoint_")))
+    return {t for t, k in latest.items() if 1 <= k <= EPOCHS - 3}
 
 
 def read(fs: pafs.FileSystem, path: str) -> str:
@@ -85,21 +89,20 @@ def test_smoke_sweep_on_two_nodes_with_s3_survives_losing_a_node(tmp_path, s3, m
         driver = subprocess.Popen(
             [sys.executable, "-m", "cher_sweep.run", "search_spaces/smoke.yaml", "--address", cluster.address,
              "--storage", f"s3://{PREFIX}", "--verbose", "1",
-             # Six epochs of 8 cycles: a smoke epoch alone (~0.5 s) ends before a kill can land, and with
-             # three epochs a running trial could finish, and a fresh one start on the second node, between
-             # seeing two epoch-1 checkpoints and the kill (seen once in CI).
+             # Six epochs of 8 cycles: a smoke epoch alone (~0.5 s) ends before a kill can land, and
+             # the two running trials must both be between their second checkpoint and their last two
+             # epochs at once (see resumable).
              "--set", f"epochs={EPOCHS}", "--set", "cycles=8"],
             cwd=ROOT, env={**os.environ, "PYTHONUNBUFFERED": "1"}, start_new_session=True,
             stdout=open(log, "w"), stderr=subprocess.STDOUT)
 
-        # Kill the second node once two trials have their epoch-1 checkpoint in the bucket and neither
-        # has finished: with one CPU per node they run one on each node, so the trial on the killed
-        # node has a checkpoint to go on from. (The first checkpoint alone may be the head's trial's,
-        # and the other trial's restart would then begin from scratch.)
+        # Kill the second node once two trials have a checkpoint the driver holds and two epochs still
+        # to go: with one CPU per node they run one on each node, so the trial on the killed node has a
+        # checkpoint to go on from, and can't finish (and a fresh trial start there) before the kill.
         deadline = time.time() + 240
-        while len(mid_run(files(s3, EXP))) < 2:
+        while len(resumable(files(s3, EXP))) < 2:
             assert driver.poll() is None, log.read_text()[-3000:]
-            assert time.time() < deadline, "no two trials checkpointed at once\n" + log.read_text()[-3000:]
+            assert time.time() < deadline, "no two trials resumable at once\n" + log.read_text()[-3000:]
             time.sleep(0.2)
         recorded = {**process_tree(os.getpid()), **process_tree(driver.pid)}
         recorded.pop(os.getpid())
