@@ -235,6 +235,27 @@ def test_seed_ranges():
     assert D.seed_ranges([8, 0, 1, 2, 5, 7]) == "0–2, 5, 7–8" and D.seed_ranges([]) == ""
 
 
+def test_the_cost_estimate_counts_measured_cpu_time_over_wall_time(tmp_path):
+    from analysis.load import load_sweeps
+
+    # The lead's CHER seeds 1-4 ran before cpu_time_s (wall time only); HEREBP's seeds recorded it.
+    plan = D.load_plan(ROOT / "reports/plans/fig3_handreach.yaml")
+    cher = next(a for a in plan.arms if a.name == "cher")
+    old = D.finished_runs(ROOT / "reports/data/handreach_cher", cher.group_id)
+    herebp = ROOT / "reports/data/handreach_herebp"
+    new = D.finished_runs(herebp, load_sweeps([herebp]).frame["group_id"].iloc[0])
+    assert old and not any(r.cpu_measured for r in old.values())
+    assert new and all(r.cpu_measured for r in new.values())
+
+    wall, cpu = D.RunValue(0, .5, .5, 7200.0, "a"), D.RunValue(1, .5, .5, 1800.0, "b", cpu_measured=True)
+    mixed = D._cost(plan, cher, [10, 11], {0: wall, 1: cpu, 2: D.RunValue(2, .5, .5, 3000.0, "c", True)}, tmp_path)
+    assert mixed.startswith("≈ 1.33 core-hours (40.0 core-min a trial: the mean CPU time of 2 finished run(s)")
+    assert mixed.endswith("1 with wall time only left out)"), mixed
+    only_wall = D._cost(plan, cher, [10], {0: wall, 1: D.RunValue(1, .5, .5, 3600.0, "b")}, tmp_path)
+    assert only_wall.startswith("≈ 1.50 core-hours (90.0 core-min a trial: the mean wall time of 2"), only_wall
+    assert "left out" not in only_wall
+
+
 def _runs(xs, ys, seeds):
     mk = lambda v, s: D.RunValue(s, float(v), float(v), 30.0, "t")  # noqa: E731
     return {"cher": {s: mk(v, s) for v, s in zip(xs, seeds)}, "her": {s: mk(v, s) for v, s in zip(ys, seeds)}}

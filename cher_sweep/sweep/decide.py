@@ -91,12 +91,14 @@ class RunValue:
     final: float
     time_s: float  # core seconds (analysis.load.core_s): its CPU time, else wall time
     where: str
+    cpu_measured: bool = False  # time_s is its CPU time (runs begun before cpu_time_s have wall time only)
 
 
 def finished_runs(folder: str | Path, gid: str) -> dict[int, RunValue]:
     """The runs of configuration ``gid`` in one sweep folder (exported or Tune's) that trained every
     planned epoch, by seed. A missing folder holds none."""
     from analysis.load import core_s, load_sweeps  # noqa: PLC0415
+    from cher_sweep.metrics import CPU_TIME_S  # noqa: PLC0415
 
     folder = Path(folder)
     if not folder.is_dir():
@@ -114,8 +116,9 @@ def finished_runs(folder: str | Path, gid: str) -> dict[int, RunValue]:
         if int(d["epoch"].max()) < planned or len(d) < planned:
             continue  # stopped short: not finished, so it is trained again
         curve = d["test/success_rate"].to_numpy(float)
+        cpu = CPU_TIME_S in d and bool(d[CPU_TIME_S].notna().all())
         out[int(seed)] = RunValue(int(seed), float(curve.mean()), float(curve[-1]), float(core_s(d).max()),
-                                  str(trial))
+                                  str(trial), cpu)
     return out
 
 
@@ -392,7 +395,8 @@ def _seeds_arg(seeds: Sequence[int]) -> str:
 def _cost(plan: Plan, arm: Arm, seeds: list[int], runs: dict[int, RunValue], data: Path) -> str:
     """Core-hours of ``seeds`` at the mean time of this configuration's finished runs (the plan's, else
     any committed sweep's under ``data`` with the same group_id: the estimate only, never counted), or
-    the sweep runner's own estimate when none has finished anywhere."""
+    the sweep runner's own estimate when none has finished anywhere. Runs that measured their CPU time
+    are averaged alone when there are any: a wall time taken beside other trials overstates the cost."""
     where = "in the plan's sources"
     if not runs:
         where = "in committed sweeps, not counted"
@@ -400,9 +404,12 @@ def _cost(plan: Plan, arm: Arm, seeds: list[int], runs: dict[int, RunValue], dat
             if (d / "sweep.json").exists():
                 runs = {**runs, **{f"{d.name}/{k}": v for k, v in finished_runs(d, arm.group_id).items()}}
     if runs:
-        per = float(np.mean([r.time_s for r in runs.values()])) / 3600
-        return (f"≈ {per * len(seeds):.2f} core-hours ({per * 60:.1f} core-min a trial: the mean of {len(runs)} "
-                f"finished run(s) of this configuration, {where})")
+        cpu = [r for r in runs.values() if r.cpu_measured]
+        used, what = (cpu, "CPU time") if cpu else (list(runs.values()), "wall time")
+        left = f"; {len(runs) - len(cpu)} with wall time only left out" if cpu and len(cpu) < len(runs) else ""
+        per = float(np.mean([r.time_s for r in used])) / 3600
+        return (f"≈ {per * len(seeds):.2f} core-hours ({per * 60:.1f} core-min a trial: the mean {what} of "
+                f"{len(used)} finished run(s) of this configuration, {where}{left})")
     cmd = [sys.executable, "-m", "cher_sweep.run", arm.spec, "--seeds", _seeds_arg(seeds),
            "--dry-run"] + (["--scale", plan.scale] if plan.scale else [])
     r = subprocess.run(cmd, capture_output=True, text=True, check=False)
