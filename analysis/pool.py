@@ -11,11 +11,15 @@ a seed twice without saying so.
 
 A pool of a plan's looks is for the figure and the descriptive tables: it makes no pairwise decisions
 (``Sweep.decided_by``), since fixed-sample tests of seeds added look by look would overstate them and give a
-pair a second verdict beside the plan's ``decision.md``; a warning and its ``stats.md`` say so.
+pair a second verdict beside the plan's ``decision.md``; a warning and its ``stats.md`` say so. A look that
+its ``looks.json`` has not recorded yet (one under way, its finished trials committed as they end) is left
+out, with a warning, until it is recorded: the pool shows the runs the plan has looked at, as the plan's own
+figure does, and its committed tables stay what they were while a look fills in.
 """
 
 from __future__ import annotations
 
+import json
 import re
 from pathlib import Path
 
@@ -37,6 +41,7 @@ def check_name(name: str) -> str:
 def pool(results: Results, name: str) -> Results:
     """``results`` with every folder's rows under one sweep called ``name``, each run once (see the module)."""
     check_name(name)
+    results, pending = _recorded_looks_only(results, name)
     df = results.frame.copy()
     config = [c for c in results.config_columns if c != "sweep"]
     order = {str(s.path): i for i, s in enumerate(results.sweeps)}
@@ -73,14 +78,51 @@ def pool(results: Results, name: str) -> Results:
     df = df.reset_index(drop=True)
     merged.decided_by = _plans(sweeps)
     # Recomputed on the pooled runs: a folder's "unfinished" run that a longer copy replaced is not one.
-    merged.warnings = sweep_warnings(merged, df) + warnings + [
+    merged.warnings = sweep_warnings(merged, df) + warnings + pending + [
         f"{name}: pools the looks of plan {p}, which decides these pairs (its decision.md): no pairwise decisions "
         f"here, as fixed-sample tests of seeds added look by look would overstate them" for p in merged.decided_by]
     return Results(frame=df, sweeps=[merged], extra_columns=list(results.extra_columns))
 
 
+def _look(s: Sweep) -> tuple[Path, int] | None:
+    """(the plan's data folder, K) for a look's export ``<data>/<plan>/lookK/<sweep>`` beside its looks.json."""
+    m = re.fullmatch(r"look(\d+)", Path(s.path).parent.name)
+    plan_dir = Path(s.path).parent.parent
+    return (plan_dir, int(m.group(1))) if m and (plan_dir / "looks.json").is_file() else None
+
+
 def _plans(sweeps: list[Sweep]) -> tuple[str, ...]:
-    """The plans whose looks (``<data>/<plan>/lookK/<sweep>``, beside its looks.json) are among ``sweeps``."""
-    return tuple(sorted({Path(s.path).parent.parent.name for s in sweeps
-                         if re.fullmatch(r"look\d+", Path(s.path).parent.name)
-                         and (Path(s.path).parent.parent / "looks.json").is_file()}))
+    """The plans whose looks are among ``sweeps``."""
+    return tuple(sorted({look[0].name for s in sweeps if (look := _look(s))}))
+
+
+def looks_recorded(path: Path) -> int:
+    """How many looks ``path`` (a plan's looks.json) records; one AnalysisError naming it if it is not one."""
+    try:
+        looks = json.loads(path.read_text()).get("looks")
+    except (OSError, ValueError, AttributeError) as e:
+        raise AnalysisError(f"{path}: not a looks.json cher_sweep.decide wrote ({e})") from None
+    if not isinstance(looks, list) or any(not isinstance(x, dict) or x.get("look") != k + 1
+                                          for k, x in enumerate(looks)):
+        raise AnalysisError(f"{path}: not a looks.json cher_sweep.decide wrote: looks must be a list of looks 1, 2, …")
+    return len(looks)
+
+
+def _recorded_looks_only(results: Results, name: str) -> tuple[Results, list[str]]:
+    """``results`` less the folders of looks their plan has not recorded yet, and a warning for each."""
+    recorded: dict[Path, int] = {}
+    keep, warnings = [], []
+    for s in results.sweeps:
+        look = _look(s)
+        if look is not None and look[1] > recorded.setdefault(look[0], looks_recorded(look[0] / "looks.json")):
+            warnings.append(f"{name}: left out {s.path}: look {look[1]} of plan {look[0].name} is not recorded "
+                            f"yet (its looks.json holds {recorded[look[0]]}); its runs join once it is")
+        else:
+            keep.append(s)
+    if len(keep) == len(results.sweeps):
+        return results, []
+    if not keep:
+        raise AnalysisError(f"--pool {name}: every folder is a look its plan has not recorded yet: nothing to pool")
+    folders = {str(s.path) for s in keep}
+    frame = results.frame[[str(Path(t).parent) in folders for t in results.frame["trial_dir"]]]
+    return Results(frame=frame, sweeps=keep, extra_columns=list(results.extra_columns)), warnings

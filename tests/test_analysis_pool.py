@@ -1,5 +1,6 @@
 """analysis.pool (python -m analysis --pool NAME): several folders read as one sweep, each run once."""
 
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -92,6 +93,14 @@ def test_cli_writes_the_pooled_sweep_under_its_name(tmp_path):
     assert (out / "fig3" / "curves.png").stat().st_size > 0 and main_csv.count("\n") >= 3
 
 
+def recorded(plan: Path, n: int) -> None:
+    """A looks.json in the shape cher_sweep.decide writes, recording looks 1..n (their records aside)."""
+    plan.mkdir(parents=True, exist_ok=True)
+    (plan / "looks.json").write_text(json.dumps({"plan": "p.yaml", "plan_sha256": "0" * 64,
+                                                 "looks": [{"look": k, "runs": {}, "hypotheses": []}
+                                                           for k in range(1, n + 1)]}))
+
+
 def test_pooling_a_plans_looks_warns_that_its_decision_is_the_plans(tmp_path):
     plan = tmp_path / "data" / "fig3_handreach"
     a = make_sweep(plan / "look1", "handreach_her", [TrialSpec(method="her", seeds=(0, 1))])
@@ -99,7 +108,7 @@ def test_pooling_a_plans_looks_warns_that_its_decision_is_the_plans(tmp_path):
     other = make_sweep(tmp_path / "data" / "handreach_calibration", "handreach_calibration",
                        [TrialSpec(method="her", seeds=(4,))])
     assert not [w for w in pool(load_sweeps([a, b, other]), "p").warnings if "plan" in w]  # no looks.json yet
-    (plan / "looks.json").write_text("{}")
+    recorded(plan, 2)
     pooled = pool(load_sweeps([a, b, other]), "p")
     [w] = [w for w in pooled.warnings if "plan" in w]
     assert "pools the looks of plan fig3_handreach" in w and "decision.md" in w
@@ -113,8 +122,7 @@ def test_a_pool_of_a_plans_looks_makes_no_decisions_of_its_own(tmp_path):
     from analysis import report
 
     plan = tmp_path / "data" / "fig3_handreach"
-    (plan).mkdir(parents=True)
-    (plan / "looks.json").write_text("{}")
+    recorded(plan, 2)
     looks = [make_sweep(plan / f"look{k}", "arms", paper_like(methods=("her", "cher"), seeds=range(5 * k - 5, 5 * k)))
              for k in (1, 2)]
     plain = [make_sweep(tmp_path / f"plain{k}", "arms", paper_like(methods=("her", "cher"), seeds=range(5 * k - 5, 5 * k)))
@@ -126,3 +134,32 @@ def test_a_pool_of_a_plans_looks_makes_no_decisions_of_its_own(tmp_path):
     text = report.stats_text(of_plan)
     assert "No pairwise decisions here" in text and "plan `fig3_handreach`" in text and "Holm" not in text
     assert of_plan.summary["final_median"].tolist() == of_plain.summary["final_median"].tolist()
+
+
+def test_a_look_not_recorded_yet_stays_out_of_the_pool_until_it_is(tmp_path):
+    """A look under way has its finished trials committed one by one; the pool shows what the plan looked at."""
+    plan = tmp_path / "data" / "fig3_handreach"
+    looks = [make_sweep(plan / f"look{k}", "handreach_her", [TrialSpec(method="her", seeds=(2 * k - 2, 2 * k - 1))])
+             for k in (1, 2, 3)]
+    recorded(plan, 2)
+    pooled = pool(load_sweeps(looks), "p")
+    assert sorted(pooled.frame["seed"].unique()) == [0, 1, 2, 3]
+    [w] = [w for w in pooled.warnings if "left out" in w]
+    assert f"left out {looks[2]}" in w and "look 3 of plan fig3_handreach is not recorded yet" in w and "holds 2" in w
+    recorded(plan, 3)
+    pooled = pool(load_sweeps(looks), "p")
+    assert sorted(pooled.frame["seed"].unique()) == [0, 1, 2, 3, 4, 5]
+    assert not [w for w in pooled.warnings if "left out" in w]
+    recorded(plan, 0)
+    with pytest.raises(AnalysisError, match="every folder is a look its plan has not recorded yet"):
+        pool(load_sweeps(looks), "p")
+
+
+@pytest.mark.parametrize("text", ["{}", "[]", "not json", '{"looks": [{"look": 2}]}'])
+def test_a_looks_json_that_decide_did_not_write_is_one_line(tmp_path, text):
+    plan = tmp_path / "data" / "fig3_handreach"
+    look = make_sweep(plan / "look1", "handreach_her", [TrialSpec(method="her", seeds=(0,))])
+    (plan / "looks.json").write_text(text)
+    with pytest.raises(AnalysisError, match=r"looks\.json: not a looks\.json cher_sweep\.decide wrote") as e:
+        pool(load_sweeps([look]), "p")
+    assert "\n" not in str(e.value)
