@@ -330,9 +330,9 @@ def _check_record(plan: PlanFile, k: int, h: int, rec: Any) -> str | None:
     return None
 
 
-def read_looks(path: str | Path, plan: PlanFile) -> list[dict[str, Any]]:
-    """The looks of ``plan`` recorded in ``path``; one ``AnalysisError`` naming the file for a file the
-    runner did not write for this plan, or for impossible values (a p or a CI end outside [0, 1])."""
+def read_state(path: str | Path, for_plan: str = "") -> dict[str, Any]:
+    """A looks.json, checked for its shape: plan, plan_sha256 and looks numbered 1, 2, …; one
+    ``AnalysisError`` naming the file (and ``for_plan``, the plan it should be for) otherwise."""
     path = Path(path)
     try:
         state = json.loads(path.read_text())
@@ -342,11 +342,26 @@ def read_looks(path: str | Path, plan: PlanFile) -> list[dict[str, Any]]:
         raise AnalysisError(f"{path}: not a looks.json cher_sweep.decide wrote: not JSON ({e})") from None
 
     def bad(why: str) -> AnalysisError:
-        return AnalysisError(f"{path}: not a looks.json cher_sweep.decide wrote for {plan.path}: {why}")
+        return AnalysisError(f"{path}: not a looks.json cher_sweep.decide wrote{for_plan}: {why}")
 
     if not isinstance(state, dict) or not isinstance(state.get("looks"), list) \
             or not isinstance(state.get("plan_sha256"), str) or not isinstance(state.get("plan"), str):
         raise bad("it needs plan, plan_sha256 and a list of looks")
+    for j, look in enumerate(state["looks"]):
+        if not isinstance(look, dict) or look.get("look") != j + 1:
+            raise bad(f"looks[{j}]: look = {look.get('look') if isinstance(look, dict) else look!r}; allowed: {j + 1}")
+    return state
+
+
+def read_looks(path: str | Path, plan: PlanFile) -> list[dict[str, Any]]:
+    """The looks of ``plan`` recorded in ``path``; one ``AnalysisError`` naming the file for a file the
+    runner did not write for this plan, or for impossible values (a p or a CI end outside [0, 1])."""
+    path = Path(path)
+    state = read_state(path, f" for {plan.path}")
+
+    def bad(why: str) -> AnalysisError:
+        return AnalysisError(f"{path}: not a looks.json cher_sweep.decide wrote for {plan.path}: {why}")
+
     if state["plan_sha256"] != plan.sha256:
         raise AnalysisError(f"{path}: recorded for plan SHA-256 {state['plan_sha256'][:12]}…, but {plan.path} is now "
                             f"{plan.sha256[:12]}…: the plan changed after its first look")
@@ -354,8 +369,6 @@ def read_looks(path: str | Path, plan: PlanFile) -> list[dict[str, Any]]:
     H = len(plan.hypotheses())
     for j, look in enumerate(state["looks"]):
         k = j + 1
-        if not isinstance(look, dict) or look.get("look") != k:
-            raise bad(f"looks[{j}]: look = {look.get('look') if isinstance(look, dict) else look!r}; allowed: {k}")
         runs = look.get("runs")
         if not isinstance(runs, dict) or not set(runs) <= arms or not all(
                 isinstance(v, list) and all(s in plan.seeds for s in v) for v in runs.values()):

@@ -19,13 +19,13 @@ figure does, and its committed tables stay what they were while a look fills in.
 
 from __future__ import annotations
 
-import json
 import re
 from pathlib import Path
 
 from cher_sweep import metrics as M
 
 from .load import AnalysisError, Results, Sweep, sweep_warnings
+from .looks import read_state
 
 NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]*")
 
@@ -96,25 +96,13 @@ def _plans(sweeps: list[Sweep]) -> tuple[str, ...]:
     return tuple(sorted({look[0].name for s in sweeps if (look := _look(s))}))
 
 
-def looks_recorded(path: Path) -> int:
-    """How many looks ``path`` (a plan's looks.json) records; one AnalysisError naming it if it is not one."""
-    try:
-        looks = json.loads(path.read_text()).get("looks")
-    except (OSError, ValueError, AttributeError) as e:
-        raise AnalysisError(f"{path}: not a looks.json cher_sweep.decide wrote ({e})") from None
-    if not isinstance(looks, list) or any(not isinstance(x, dict) or x.get("look") != k + 1
-                                          for k, x in enumerate(looks)):
-        raise AnalysisError(f"{path}: not a looks.json cher_sweep.decide wrote: looks must be a list of looks 1, 2, …")
-    return len(looks)
-
-
 def _recorded_looks_only(results: Results, name: str) -> tuple[Results, list[str]]:
     """``results`` less the folders of looks their plan has not recorded yet, and a warning for each."""
     recorded: dict[Path, int] = {}
     keep, warnings = [], []
     for s in results.sweeps:
         look = _look(s)
-        if look is not None and look[1] > recorded.setdefault(look[0], looks_recorded(look[0] / "looks.json")):
+        if look is not None and look[1] > recorded.setdefault(look[0], len(read_state(look[0] / "looks.json")["looks"])):
             warnings.append(f"{name}: left out {s.path}: look {look[1]} of plan {look[0].name} is not recorded "
                             f"yet (its looks.json holds {recorded[look[0]]}); its runs join once it is")
         else:
