@@ -38,6 +38,7 @@ from analysis.looks import PlanArm, PlanError, PlanFile, plan_state, read_plan, 
 from analysis.looks import outcome as _outcome
 
 from ..config import ConfigError, group_id
+from ..metrics import CPU_TIME_S
 from .spec import SpecError, load_spec
 
 # --------------------------------------------------------------------------------------
@@ -98,7 +99,6 @@ def finished_runs(folder: str | Path, gid: str) -> dict[int, RunValue]:
     """The runs of configuration ``gid`` in one sweep folder (exported or Tune's) that trained every
     planned epoch, by seed. A missing folder holds none."""
     from analysis.load import core_s, load_sweeps  # noqa: PLC0415
-    from cher_sweep.metrics import CPU_TIME_S  # noqa: PLC0415
 
     folder = Path(folder)
     if not folder.is_dir():
