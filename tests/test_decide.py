@@ -526,12 +526,14 @@ def test_two_sessions_take_two_looks_without_retraining(tmp_path):
     assert r.returncode == 0, r.stderr[-3000:]
     assert sum("--num-cpus=1" in line and "--max-concurrent=1" in line for line in r.stderr.splitlines()
                if line.startswith("look 2: ")) == 2
+    # Each arm's Tune folder, from its first file to its last write (ns mtimes): the two runs' Tuner.fit
+    # overlapped. Not the trials' own result timestamps: those are whole seconds, and a smoke trial lasts about
+    # one, so two side-by-side arms whose Ray inits took a second apart read as one after the other.
     spans = {}
-    for f in (tmp_path / "results/t20/look2").rglob("result.json"):
-        stamps = [json.loads(line)["timestamp"] for line in f.read_text().splitlines() if line.strip()]
-        arm = f.parent.name.split("_")[0]
-        lo, hi = spans.get(arm, (min(stamps), max(stamps)))
-        spans[arm] = (min(lo, *stamps), max(hi, *stamps))
+    for d in (tmp_path / "results/t20/look2").iterdir():
+        if d.is_dir():
+            stamps = [f.stat().st_mtime_ns for f in d.rglob("*") if f.is_file()]
+            spans[d.name.removeprefix("t20_")] = (min(stamps), max(stamps))
     assert spans["her"][0] < spans["cher"][1] and spans["cher"][0] < spans["her"][1], spans  # they overlapped
     looks = json.loads((tmp_path / "reports/data/t20/looks.json").read_text())
     assert [lk["look"] for lk in looks["looks"]] == [1, 2]
