@@ -84,15 +84,14 @@ def analyse(results: Results, metric: str = M.TEST_SUCCESS, rng: np.random.Gener
         summary = tables.summarize(curves, rng.spawn(1)[0], reps)
         factors = varying_factors(c for c in curves if c.method == "cher")
         iqm = tables.iqm_table(curves, rng, reps)
-        comps, cl = tables.comparisons(curves, rng, reps=reps)
-        # Per env, CHER against HER is pairwise's (Holm-adjusted) decision; only the aggregate over envs,
-        # which pairwise does not make, stays here, so no pair gets a second, unadjusted verdict.
-        agg = comps["epoch"].isna().to_numpy() if len(comps) else np.zeros(0, bool)
-        comps, cl = comps[agg].reset_index(drop=True), [c for c, keep in zip(cl, agg) if keep]
         if s.decided_by:  # a pool of a plan's looks: the plan decides its pairs, once (analysis.pool)
-            pw, decisions = pd.DataFrame(), []
-            comps, cl = comps.iloc[0:0], []
+            pw, decisions, comps, cl = pd.DataFrame(), [], pd.DataFrame(columns=tables.COMPARISON_COLUMNS), []
         else:
+            comps, cl = tables.comparisons(curves, rng, reps=reps)
+            # Per env, CHER against HER is pairwise's (Holm-adjusted) decision; only the aggregate over envs,
+            # which pairwise does not make, stays here, so no pair gets a second, unadjusted verdict.
+            agg = comps["epoch"].isna().to_numpy() if len(comps) else np.zeros(0, bool)
+            comps, cl = comps[agg].reset_index(drop=True), [c for c, keep in zip(cl, agg) if keep]
             pw, decisions = tables.pairwise(curves, seed, reps=pair_reps)
         out.append(SweepAnalysis(s, d, curves, summary, factors, iqm, comps, [c.statement for c in cl],
                                  list(s.warnings) + tables.seed_warnings(curves), pairwise=pw, decisions=decisions,

@@ -227,6 +227,10 @@ def iqm_table(curves: Sequence[ConfigCurve], rng: np.random.Generator, reps: int
     return pd.DataFrame(rows, columns=["sweep", "env", "label", "n_runs", "iqm", "lo", "hi"])
 
 
+COMPARISON_COLUMNS = ("sweep", "env", "epoch", "x", "y", "n_x", "n_y", "p_improve", "lo", "hi", "mann_whitney_p",
+                      "separated", "statement")
+
+
 def comparisons(curves: Sequence[ConfigCurve], rng: np.random.Generator, x_method: str = "cher",
                 y_method: str = "her", reps: int = 2000) -> tuple[pd.DataFrame, list[stats.PairTest]]:
     """P(X improves on Y) on final scores, per env and aggregated over envs, for every X configuration
@@ -257,9 +261,7 @@ def comparisons(curves: Sequence[ConfigCurve], rng: np.random.Generator, x_metho
                                 where=f"all {len(ps)} envs", reps=reps)
             comps.append(cmp)
             rows.append(_cmp_row(sw, f"all ({len(ps)} envs)", cmp, None))
-    cols = ["sweep", "env", "epoch", "x", "y", "n_x", "n_y", "p_improve", "lo", "hi", "mann_whitney_p", "separated",
-            "statement"]
-    return pd.DataFrame(rows, columns=cols), comps
+    return pd.DataFrame(rows, columns=COMPARISON_COLUMNS), comps
 
 
 def _at_cher_default(c: ConfigCurve) -> bool:

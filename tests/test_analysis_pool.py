@@ -131,6 +131,8 @@ def test_a_pool_of_a_plans_looks_makes_no_decisions_of_its_own(tmp_path):
     [of_plain] = report.analyse(pool(load_sweeps(plain), "q"), pair_reps=2000)
     assert len(of_plain.pairwise) and of_plain.decisions
     assert not len(of_plan.pairwise) and not of_plan.decisions
+    # none computed, yet comparisons.csv keeps its header, as a plain sweep's does
+    assert not len(of_plan.comparisons) and list(of_plan.comparisons.columns) == list(of_plain.comparisons.columns)
     text = report.stats_text(of_plan)
     assert "No pairwise decisions here" in text and "plan `fig3_handreach`" in text and "Holm" not in text
     assert of_plan.summary["final_median"].tolist() == of_plain.summary["final_median"].tolist()
