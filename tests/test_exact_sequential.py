@@ -1,0 +1,215 @@
+"""analysis.sequential against plain-loop oracles, written to kill what `make mutation` left alive there:
+the per-look statistics pair by pair, the boundaries' edges, Holm's two implementations against each
+other, the adjusted p against the fixed design's, and a whole simulated plan replayed look by look."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy import stats as sps
+
+from analysis import sequential as S
+
+
+# --------------------------------------------------------------------------------------
+# oracles: one pair, one look, one plan at a time
+
+
+def _u_and_ties(x, y):
+    """U of X (ties ½) over every pair, and the pooled sample's tie sizes."""
+    u = sum((a > b) + 0.5 * (a == b) for a in x for b in y)
+    counts: dict[float, int] = {}
+    for v in list(x) + list(y):
+        counts[float(v)] = counts.get(float(v), 0) + 1
+    return u, list(counts.values())
+
+
+def mw_z_loop(x, y):
+    n, m = len(x), len(y)
+    u, sizes = _u_and_ties(x, y)
+    N = n + m
+    var = n * m / 12 * ((N + 1) - sum(t ** 3 - t for t in sizes) / (N * (N - 1)))
+    return 0.0 if var <= 1e-12 else (u - n * m / 2) / math.sqrt(var)
+
+
+def p_se_loop(x, y):
+    """P(X > Y) + ½P(X = Y) and DeLong's se (placements' variances, ddof 1), floored at the null's."""
+    n, m = len(x), len(y)
+    h = [[(a > b) + 0.5 * (a == b) for b in y] for a in x]
+    v10 = [sum(row) / m for row in h]
+    v01 = [sum(h[i][j] for i in range(n)) / n for j in range(m)]
+
+    def var(v):
+        if len(v) < 2:
+            return 0.0
+        mu = sum(v) / len(v)
+        return sum((a - mu) ** 2 for a in v) / (len(v) - 1)
+
+    se = math.sqrt(var(v10) / n + var(v01) / m)
+    return sum(v10) / n, max(se, math.sqrt((n + m + 1) / (12 * n * m)))
+
+
+def ruled_out_loop(expect, lo, hi):
+    return hi < 0.71 if expect in (">", "≤") else (lo > 0.29 and hi < 0.71)
+
+
+def replay_plan(xs, ys, looks, expects, alpha, futility):
+    """One simulated plan, look by look, with the scalar oracles above and ``holm_reject_one``:
+    → (rejected (H,), runs (H,), look (H,), z at the stopping look (H,))."""
+    H, K = len(looks), max(len(lk) for lk in looks)
+    z: list[list[float]] = [[] for _ in range(H)]
+    t: list[list[float]] = [[] for _ in range(H)]
+    stop = [0] * H
+    rej = np.zeros(H, bool)
+    for k in range(K):
+        for i, lk in enumerate(looks):
+            if k < len(lk) and not stop[i]:
+                z[i].append(mw_z_loop(xs[i, :lk[k]], ys[i, :lk[k]]))
+                t[i].append(lk[k] / lk[-1])  # equal arms: (n·n/2n) / (N·N/2N)
+        rej = S.holm_reject_one([np.array(zi) for zi in z], t, alpha)
+        r = int(rej.sum())
+        for i, lk in enumerate(looks):
+            if k >= len(lk) or stop[i]:
+                continue
+            closing = bool(rej[i])
+            if futility:
+                p, se = p_se_loop(xs[i, :lk[k]], ys[i, :lk[k]])
+                full = [lk[j] / lk[-1] for j in range(len(lk))]  # a stopped look's fractions as planned
+                c = S.obf_boundaries(full, alpha / (H - min(r, H - 1)))[k]
+                closing |= ruled_out_loop(expects[i], p - c * se, p + c * se)
+            if closing or k == len(lk) - 1:
+                stop[i] = k + 1
+    runs = [looks[i][stop[i] - 1] for i in range(H)]
+    return rej, runs, stop, [z[i][stop[i] - 1] for i in range(H)]
+
+
+# --------------------------------------------------------------------------------------
+# per-look statistics
+
+
+@pytest.mark.parametrize("n, m", [(1, 1), (1, 5), (2, 2), (2, 7), (6, 4), (13, 11)])
+def test_statistics_match_the_pair_loops_small_samples_included(n, m):
+    rng = np.random.default_rng(n * 100 + m)
+    for vals in (rng.random, lambda k: rng.integers(0, 3, k) / 2):  # continuous, and many ties
+        x, y = vals(n), vals(m)
+        assert float(S.mann_whitney_z(x, y)) == pytest.approx(mw_z_loop(x, y), abs=1e-12)
+        p, se = S.prob_improvement_se(x, y)
+        want_p, want_se = p_se_loop(x, y)
+        assert (float(p), float(se)) == pytest.approx((want_p, want_se), abs=1e-12)
+    # one run each, apart: (U − ½)/σ with U = 1, σ² = 1·1/12·3
+    assert float(S.mann_whitney_z([1.0], [0.0])) == pytest.approx(1.0)
+
+
+def test_delong_se_above_its_floor_matches_the_placements():
+    """Bimodal X against a constant Y: the placements spread, so DeLong's se (not the floor) is the answer."""
+    x, y = np.array([0, 0, 0, 1, 1, 1.0]), np.full(6, 0.5)
+    p, se = S.prob_improvement_se(x, y)
+    assert float(se) == pytest.approx(math.sqrt(0.3 / 6), abs=1e-12)
+    assert math.sqrt(0.3 / 6) > math.sqrt(13 / 432)  # the floor, √((N + 1)/(12nm)), is below it
+    assert float(p) == 0.5
+
+
+def test_statistics_batched_row_by_row():
+    rng = np.random.default_rng(11)
+    x, y = rng.integers(0, 4, (5, 7)) / 3, rng.integers(0, 4, (5, 9)) / 3
+    z = S.mann_whitney_z(x, y)
+    p, se = S.prob_improvement_se(x, y)
+    assert z.shape == p.shape == se.shape == (5,)
+    for b in range(5):
+        assert z[b] == pytest.approx(mw_z_loop(x[b], y[b]), abs=1e-12)
+        assert (p[b], se[b]) == pytest.approx(p_se_loop(x[b], y[b]), abs=1e-12)
+
+
+def test_information_fractions_and_their_cap():
+    n, m = np.array([3, 5, 8, 12]), np.array([4, 5, 9, 14])
+    want = [(a * b / (a + b)) / (10 * 10 / 20) for a, b in zip(n, m)]
+    np.testing.assert_allclose(S.information_fractions(n, m, 10, 10), np.minimum(want, 1.0), rtol=1e-12)
+    assert S.information_fractions(np.array([12]), np.array([14]), 10, 10).tolist() == [1.0]  # past the end
+    assert S.information_fractions(np.array([0]), np.array([3]), 10, 10).tolist() == [0.0]
+
+
+# --------------------------------------------------------------------------------------
+# boundaries and stopping rules at their edges
+
+
+def test_spending_and_boundary_inputs_at_their_edges():
+    assert S.obf_spending(np.array([0.0, 0.5]), 0.05)[0] == 0.0
+    for bad in ([0.0, 1.0], [0.5, 1.5]):
+        with pytest.raises(ValueError, match="increase within"):
+            S.obf_boundaries(bad, 0.05)
+    with pytest.raises(ValueError, match="alpha"):
+        S.obf_boundaries([1.0], 1.0)
+
+
+def test_large_effect_ruled_out_is_strict_at_the_bands():
+    lo, hi = np.array([0.29, 0.3, 0.3]), np.array([0.6, 0.71, 0.7])
+    for expect in (">", "≤", "≈"):
+        got = S.large_effect_ruled_out(expect, lo, hi).tolist()
+        assert got == [ruled_out_loop(expect, a, b) for a, b in zip(lo, hi)], expect
+    assert S.large_effect_ruled_out("≈", lo, hi).tolist() == [False, False, True]
+    with pytest.raises(ValueError, match="expect must be one of"):
+        S.large_effect_ruled_out("<", lo, hi)
+
+
+# --------------------------------------------------------------------------------------
+# Holm with α recycling
+
+
+def test_holm_rejects_at_the_boundary_itself_and_both_implementations_agree():
+    t = [[0.25, 0.5, 1.0], [1.0], [0.5, 1.0]]
+    b = S.family_bounds(t, 0.05)
+    z = np.full((3, 3), np.nan)
+    z[1, 0] = b[1, 0, 0]  # exactly on its α/3 boundary: |Z| ≥ c rejects
+    assert S.holm_reject(z, b).tolist() == [False, True, False]
+    assert S.holm_reject_one([np.array([np.nan] * 3), np.array([b[1, 0, 0]]), np.array([np.nan] * 2)], t, 0.05)[1]
+    rng = np.random.default_rng(2)
+    for _ in range(300):
+        zs = [rng.normal(0, 2.2, len(ti)) for ti in t]
+        padded = np.full((3, 3), np.nan)
+        for i, zi in enumerate(zs):
+            padded[i, :len(zi)] = zi
+        assert S.holm_reject(padded, b).tolist() == S.holm_reject_one(zs, t, 0.05).tolist()
+
+
+def test_adjusted_p_is_the_fixed_designs_at_one_look_and_recycles_to_later_hypotheses():
+    for zv in (1.2, 2.1, 2.9):
+        want = 2 * sps.norm.sf(zv)
+        assert S.holm_adjusted_p([[zv]], [[1.0]])[0] == pytest.approx(want, rel=0.011)
+    # two one-look hypotheses: Holm's adjusted p's are 2·p_min and max(2·p_min, p_other)
+    got = S.holm_adjusted_p([[1.0], [2.5]], [[1.0], [1.0]])
+    p1, p2 = 2 * sps.norm.sf(1.0), 2 * sps.norm.sf(2.5)
+    assert got[1] == pytest.approx(2 * p2, rel=0.011) and got[0] == pytest.approx(max(p1, 2 * p2), rel=0.011)
+    # below the floor, and an unrejected first hypothesis leaves the others' p's computed
+    assert S.holm_adjusted_p([[9.0], [0.1]], [[1.0], [1.0]]).tolist()[0] == 1e-4
+    assert S.holm_adjusted_p([[0.0], [9.0]], [[1.0], [1.0]]).tolist() == [1.0, 1e-4]
+
+
+# --------------------------------------------------------------------------------------
+# a simulated plan, replayed
+
+
+@pytest.mark.parametrize("futility", [True, False])
+def test_simulated_plans_replay_look_by_look(futility):
+    """simulate_family's vectorised plans against the same draws replayed one plan at a time (its draw
+    order: X for every plan, hypothesis and run, then Y). Effects on some hypotheses, so plans separate,
+    rule out and run to the end."""
+    pool = np.round(np.random.default_rng(0).beta(2, 5, 40), 2)
+    effect = np.sort(pool)[8:]
+    looks, expects, alpha, plans = ([10, 20, 30, 40], [5], [12, 24]), (">", "≈", "≤"), 0.05, 40
+    kwargs = {} if futility else {"futility": False}  # futility is on by default
+    out = S.simulate_family(pool, looks, expects, alpha, plans, np.random.default_rng(9), effect=effect, **kwargs)
+    rng = np.random.default_rng(9)
+    xs = rng.choice(effect, size=(plans, 3, 40))
+    ys = rng.choice(pool, size=(plans, 3, 40))
+    seen = set()
+    for q in range(plans):
+        rej, runs, stop, z = replay_plan(xs[q], ys[q], looks, expects, alpha, futility)
+        assert out["rejected"][q].tolist() == rej.tolist(), q
+        assert out["runs"][q].tolist() == runs and out["look"][q].tolist() == stop, q
+        np.testing.assert_allclose(out["z"][q], z, atol=1e-12)
+        seen |= {(bool(r), s == len(lk)) for r, s, lk in zip(rej, stop, looks)}
+    assert (True, False) in seen and (False, True) in seen  # some stop early separated, some run to the end
+    if futility:
+        assert ((~out["rejected"]) & (out["look"] < np.array([len(lk) for lk in looks]))).any()  # ruled out
