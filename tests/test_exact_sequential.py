@@ -52,7 +52,7 @@ def p_se_loop(x, y):
 
 
 def ruled_out_loop(expect, lo, hi):
-    return hi < 0.71 if expect in (">", "≤") else (lo > 0.29 and hi < 0.71)
+    return hi < S.LARGE if expect in (">", "≤") else (lo > 1 - S.LARGE and hi < S.LARGE)
 
 
 def replay_plan(xs, ys, looks, expects, alpha, futility):
@@ -109,6 +109,8 @@ def test_delong_se_above_its_floor_matches_the_placements():
     assert float(se) == pytest.approx(math.sqrt(0.3 / 6), abs=1e-12)
     assert math.sqrt(0.3 / 6) > math.sqrt(13 / 432)  # the floor, √((N + 1)/(12nm)), is below it
     assert float(p) == 0.5
+    # and the other way round, with two Y runs: Y's placements carry the whole variance
+    assert float(S.prob_improvement_se(np.full(6, 0.5), np.array([0.0, 1.0]))[1]) == pytest.approx(0.5, abs=1e-12)
 
 
 def test_statistics_batched_row_by_row():
@@ -144,7 +146,7 @@ def test_spending_and_boundary_inputs_at_their_edges():
 
 
 def test_large_effect_ruled_out_is_strict_at_the_bands():
-    lo, hi = np.array([0.29, 0.3, 0.3]), np.array([0.6, 0.71, 0.7])
+    lo, hi = np.array([1 - S.LARGE, 0.3, 0.3]), np.array([0.6, S.LARGE, 0.7])
     for expect in (">", "≤", "≈"):
         got = S.large_effect_ruled_out(expect, lo, hi).tolist()
         assert got == [ruled_out_loop(expect, a, b) for a, b in zip(lo, hi)], expect
@@ -181,8 +183,9 @@ def test_adjusted_p_is_the_fixed_designs_at_one_look_and_recycles_to_later_hypot
     got = S.holm_adjusted_p([[1.0], [2.5]], [[1.0], [1.0]])
     p1, p2 = 2 * sps.norm.sf(1.0), 2 * sps.norm.sf(2.5)
     assert got[1] == pytest.approx(2 * p2, rel=0.011) and got[0] == pytest.approx(max(p1, 2 * p2), rel=0.011)
-    # below the floor, and an unrejected first hypothesis leaves the others' p's computed
-    assert S.holm_adjusted_p([[9.0], [0.1]], [[1.0], [1.0]]).tolist()[0] == 1e-4
+    # below the floor, and neither a floored nor an unrejected hypothesis ends the others' search
+    got = S.holm_adjusted_p([[9.0], [2.5]], [[1.0], [1.0]])
+    assert got[0] == 1e-4 and got[1] == pytest.approx(p2, rel=0.011)
     assert S.holm_adjusted_p([[0.0], [9.0]], [[1.0], [1.0]]).tolist() == [1.0, 1e-4]
 
 
@@ -190,13 +193,13 @@ def test_adjusted_p_is_the_fixed_designs_at_one_look_and_recycles_to_later_hypot
 # a simulated plan, replayed
 
 
-@pytest.mark.parametrize("futility", [True, False])
-def test_simulated_plans_replay_look_by_look(futility):
+@pytest.mark.parametrize("futility, cut", [(True, 8), (False, 8), (True, 20)])
+def test_simulated_plans_replay_look_by_look(futility, cut):
     """simulate_family's vectorised plans against the same draws replayed one plan at a time (its draw
-    order: X for every plan, hypothesis and run, then Y). Effects on some hypotheses, so plans separate,
-    rule out and run to the end."""
+    order: X for every plan, hypothesis and run, then Y). X from the pool's top values (a milder and a
+    stronger effect), so plans separate, rule out and run to the end, some at their first looks."""
     pool = np.round(np.random.default_rng(0).beta(2, 5, 40), 2)
-    effect = np.sort(pool)[8:]
+    effect = np.sort(pool)[cut:]
     looks, expects, alpha, plans = ([10, 20, 30, 40], [5], [12, 24]), (">", "≈", "≤"), 0.05, 40
     kwargs = {} if futility else {"futility": False}  # futility is on by default
     out = S.simulate_family(pool, looks, expects, alpha, plans, np.random.default_rng(9), effect=effect, **kwargs)
@@ -211,5 +214,8 @@ def test_simulated_plans_replay_look_by_look(futility):
         np.testing.assert_allclose(out["z"][q], z, atol=1e-12)
         seen |= {(bool(r), s == len(lk)) for r, s, lk in zip(rej, stop, looks)}
     assert (True, False) in seen and (False, True) in seen  # some stop early separated, some run to the end
-    if futility:
-        assert ((~out["rejected"]) & (out["look"] < np.array([len(lk) for lk in looks]))).any()  # ruled out
+    early = out["look"] < np.array([len(lk) for lk in looks])
+    if futility and cut == 8:
+        assert ((~out["rejected"]) & early).any()  # ruled out
+    if cut == 20:
+        assert (out["rejected"][:, 0] & (out["look"][:, 0] <= 2)).any()  # separated at look 2 of 4
