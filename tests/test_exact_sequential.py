@@ -193,19 +193,22 @@ def test_adjusted_p_is_the_fixed_designs_at_one_look_and_recycles_to_later_hypot
 # a simulated plan, replayed
 
 
-@pytest.mark.parametrize("futility, cut", [(True, 8), (False, 8), (True, 20)])
+@pytest.mark.parametrize("futility, cut", [(True, 8), (False, 8), (True, 20), (True, None)])
 def test_simulated_plans_replay_look_by_look(futility, cut):
     """simulate_family's vectorised plans against the same draws replayed one plan at a time (its draw
     order: X for every plan, hypothesis and run, then Y). X from the pool's top values (a milder and a
-    stronger effect), so plans separate, rule out and run to the end, some at their first looks."""
+    stronger effect), so plans separate, rule out and run to the end, some at their first looks; or,
+    under the null, a long "≈" check whose repeated CI fits the bands before its last look."""
     pool = np.round(np.random.default_rng(0).beta(2, 5, 40), 2)
-    effect = np.sort(pool)[cut:]
-    looks, expects, alpha, plans = ([10, 20, 30, 40], [5], [12, 24]), (">", "≈", "≤"), 0.05, 40
+    effect = None if cut is None else np.sort(pool)[cut:]
+    looks, expects = (([20, 40, 60], [10, 20]), ("≈", ">")) if cut is None else \
+        (([10, 20, 30, 40], [5], [12, 24]), (">", "≈", "≤"))
+    alpha, plans, nmax = 0.05, 40, max(lk[-1] for lk in looks)
     kwargs = {} if futility else {"futility": False}  # futility is on by default
     out = S.simulate_family(pool, looks, expects, alpha, plans, np.random.default_rng(9), effect=effect, **kwargs)
     rng = np.random.default_rng(9)
-    xs = rng.choice(effect, size=(plans, 3, 40))
-    ys = rng.choice(pool, size=(plans, 3, 40))
+    xs = rng.choice(pool if effect is None else effect, size=(plans, len(looks), nmax))
+    ys = rng.choice(pool, size=(plans, len(looks), nmax))
     seen = set()
     for q in range(plans):
         rej, runs, stop, z = replay_plan(xs[q], ys[q], looks, expects, alpha, futility)
@@ -213,6 +216,9 @@ def test_simulated_plans_replay_look_by_look(futility, cut):
         assert out["runs"][q].tolist() == runs and out["look"][q].tolist() == stop, q
         np.testing.assert_allclose(out["z"][q], z, atol=1e-12)
         seen |= {(bool(r), s == len(lk)) for r, s, lk in zip(rej, stop, looks)}
+    if cut is None:
+        assert (out["look"][:, 0] < 3).any() and not out["rejected"][:, 0].all()  # "≈" ruled in early
+        return
     assert (True, False) in seen and (False, True) in seen  # some stop early separated, some run to the end
     early = out["look"] < np.array([len(lk) for lk in looks])
     if futility and cut == 8:
