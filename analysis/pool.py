@@ -102,7 +102,9 @@ def _recorded_looks_only(results: Results, name: str) -> tuple[Results, list[str
     keep, warnings = [], []
     for s in results.sweeps:
         look = _look(s)
-        if look is not None and look[1] > recorded.setdefault(look[0], len(read_state(look[0] / "looks.json")["looks"])):
+        if look is not None and look[0] not in recorded:  # one read per plan, not per look folder
+            recorded[look[0]] = len(read_state(look[0] / "looks.json")["looks"])
+        if look is not None and look[1] > recorded[look[0]]:
             warnings.append(f"{name}: left out {s.path}: look {look[1]} of plan {look[0].name} is not recorded "
                             f"yet (its looks.json holds {recorded[look[0]]}); its runs join once it is")
         else:
