@@ -330,6 +330,11 @@ def _check_record(plan: PlanFile, k: int, h: int, rec: Any) -> str | None:
     return None
 
 
+def _not_decides(path: Path, why: str, for_plan: str = "") -> AnalysisError:
+    """The one line for a looks.json that cher_sweep.decide did not write (``for_plan``: " for PLAN")."""
+    return AnalysisError(f"{path}: not a looks.json cher_sweep.decide wrote{for_plan}: {why}")
+
+
 def read_state(path: str | Path, for_plan: str = "") -> dict[str, Any]:
     """A looks.json, checked for its shape: plan, plan_sha256 and looks numbered 1, 2, …; one
     ``AnalysisError`` naming the file (and ``for_plan``, the plan it should be for) otherwise."""
@@ -339,29 +344,22 @@ def read_state(path: str | Path, for_plan: str = "") -> dict[str, Any]:
     except OSError as e:
         raise AnalysisError(f"{path}: cannot read it: {e.strerror}") from None
     except ValueError as e:
-        raise AnalysisError(f"{path}: not a looks.json cher_sweep.decide wrote: not JSON ({e})") from None
-
-    def bad(why: str) -> AnalysisError:
-        return AnalysisError(f"{path}: not a looks.json cher_sweep.decide wrote{for_plan}: {why}")
-
+        raise _not_decides(path, f"not JSON ({e})") from None
     if not isinstance(state, dict) or not isinstance(state.get("looks"), list) \
             or not isinstance(state.get("plan_sha256"), str) or not isinstance(state.get("plan"), str):
-        raise bad("it needs plan, plan_sha256 and a list of looks")
+        raise _not_decides(path, "it needs plan, plan_sha256 and a list of looks", for_plan)
     for j, look in enumerate(state["looks"]):
         if not isinstance(look, dict) or look.get("look") != j + 1:
-            raise bad(f"looks[{j}]: look = {look.get('look') if isinstance(look, dict) else look!r}; allowed: {j + 1}")
+            got = look.get("look") if isinstance(look, dict) else look
+            raise _not_decides(path, f"looks[{j}]: look = {got!r}; allowed: {j + 1}", for_plan)
     return state
 
 
 def read_looks(path: str | Path, plan: PlanFile) -> list[dict[str, Any]]:
     """The looks of ``plan`` recorded in ``path``; one ``AnalysisError`` naming the file for a file the
     runner did not write for this plan, or for impossible values (a p or a CI end outside [0, 1])."""
-    path = Path(path)
-    state = read_state(path, f" for {plan.path}")
-
-    def bad(why: str) -> AnalysisError:
-        return AnalysisError(f"{path}: not a looks.json cher_sweep.decide wrote for {plan.path}: {why}")
-
+    path, for_plan = Path(path), f" for {plan.path}"
+    state = read_state(path, for_plan)
     if state["plan_sha256"] != plan.sha256:
         raise AnalysisError(f"{path}: recorded for plan SHA-256 {state['plan_sha256'][:12]}…, but {plan.path} is now "
                             f"{plan.sha256[:12]}…: the plan changed after its first look")
@@ -372,13 +370,13 @@ def read_looks(path: str | Path, plan: PlanFile) -> list[dict[str, Any]]:
         runs = look.get("runs")
         if not isinstance(runs, dict) or not set(runs) <= arms or not all(
                 isinstance(v, list) and all(s in plan.seeds for s in v) for v in runs.values()):
-            raise bad(f"looks[{j}].runs: allowed: per arm of the plan, seeds of its seed list")
+            raise _not_decides(path, f"looks[{j}].runs: allowed: per arm of the plan, seeds of its seed list", for_plan)
         hyps = look.get("hypotheses")
         if not isinstance(hyps, list) or len(hyps) != H:
-            raise bad(f"looks[{j}].hypotheses: allowed: one record per check × measure ({H})")
+            raise _not_decides(path, f"looks[{j}].hypotheses: allowed: one record per check × measure ({H})", for_plan)
         for h, rec in enumerate(hyps):
             if why := _check_record(plan, k, h, rec):
-                raise bad(f"looks[{j}].hypotheses[{h}]: {why}")
+                raise _not_decides(path, f"looks[{j}].hypotheses[{h}]: {why}", for_plan)
     return state["looks"]
 
 
