@@ -1,0 +1,14 @@
+name: handreach_cher_lambda0_10
+description: >
+  Fig. 4 / Fig. 5 on HandReach: DDPG+CHER with lambda0 = 10, at the calibrated budget
+  of search_spaces/handreach.yaml (the paper's shape for 10 epochs). One configuration, for
+  reports/plans/handreach_ablations.yaml (python -m cher_sweep.decide adds its seeds a look at a
+  time). About 35 core-min per trial.
+scale: paper
+base:
+  env: HandReach-v3
+  method: cher
+  epochs: 10
+  cher:
+    lambda0: 10
+seeds: 5
