@@ -66,7 +66,7 @@ from scipy import stats as sps
 from . import looks, plan_tables, stats, tables
 from .curves import ConfigCurve, fmt_value
 from .load import AnalysisError, core_s, load_sweeps
-from .verdicts import FAILED, FAILS, HOLDS, OPEN, combine, truth  # noqa: F401 (FAILED: part of claims' API)
+from .verdicts import FAILED, FAILS, HOLDS, OPEN, All, Any_, Rule, combine, evaluate, truth  # noqa: F401 (FAILED: part of claims' API)
 
 LARGE = 0.71
 ALPHA = 0.05
@@ -100,23 +100,6 @@ class Check:
     x: Pick
     y: Pick | None
     expect: Expect
-
-
-@dataclass(frozen=True)
-class Rule:
-    """How a claim's checks combine: ``op`` over parts, each the index of a check in ``Claim.checks`` or a
-    nested rule (three-valued: see the module docstring)."""
-
-    op: Literal["all", "any"]
-    parts: tuple["int | Rule", ...]
-
-
-def All(*parts: "int | Rule") -> Rule:
-    return Rule("all", parts)
-
-
-def Any_(*parts: "int | Rule") -> Rule:
-    return Rule("any", parts)
 
 
 @dataclass(frozen=True)
@@ -240,11 +223,7 @@ def verdict(claim: Claim, outcomes: Sequence[Outcome]) -> str:
     pairs or measures holds only on all of them."""
     per_check = {i: combine("all", [truth(o.result) for o in outcomes if o.check == i])
                  for i in range(len(claim.checks))}
-
-    def ev(r: "int | Rule") -> str:
-        return per_check[r] if isinstance(r, int) else combine(r.op, [ev(p) for p in r.parts])
-
-    return ev(claim.the_rule)
+    return evaluate(claim.the_rule, per_check)
 
 
 def _check_words(claim: Claim, i: int) -> str:

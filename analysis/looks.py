@@ -20,10 +20,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Sequence
 
-from cher_sweep.config import ConfigError, _suggest
+from cher_sweep.config import MAX_SEED, ConfigError, YAMLTooBig, _suggest, load_yaml
 
 from .load import AnalysisError
-from .verdicts import combine, truth
+from .verdicts import Rule, combine, evaluate, rule_checks, truth
 
 STOPS = ("open", "separated", "large effect ruled out", "last look")
 MEASURES = ("auc", "final")
@@ -45,7 +45,10 @@ def seed_ranges(seeds: Sequence[int]) -> str:
 
 def outcome(expect: str, rec: dict[str, Any]) -> str:
     """A hypothesis record's outcome in ``analysis.claims.outcome``'s words, from the sequential test
-    (its stop reason and the side P(X > Y) is on); "open" while it still takes seeds."""
+    (its stop reason and the side P(X > Y) is on); "open" while it still takes seeds. A paired record
+    (``diff``: the median X − Y) reads by ``paired_outcome``."""
+    if "diff" in rec:
+        return paired_outcome(expect, rec)
     better = rec.get("p_improve", 0.5) > 0.5
     if rec["stop"] == "separated":
         if expect == "≈":
@@ -55,6 +58,23 @@ def outcome(expect: str, rec: dict[str, Any]) -> str:
     if rec["stop"] == "large effect ruled out":
         # claims' words for the same CI: a ">" that cannot be a large gain is "no large gain"
         return "no large gain" if expect == ">" else "supported"
+    return "cannot tell" if rec["stop"] == "last look" else "open"
+
+
+def paired_outcome(expect: str, rec: dict[str, Any]) -> str:
+    """A paired record's outcome (the plan's words: ``reports/plans/handreach_ablations.yaml``).
+    ">": supported / contradicted when separated with X / Y better; "≠": supported when separated;
+    "≤": supported when its margin test rejected on the low side (the repeated CI of X − Y under the
+    margin), contradicted when that CI lies above 0 (X better) or its margin test rejected on the high
+    side; otherwise "cannot tell" at the last look, "open" before it."""
+    if rec["stop"] == "separated":
+        if expect == "≠":
+            return "supported"
+        if expect == ">":
+            return "supported" if rec["diff"] > 0 else "contradicted"
+        return "supported" if rec.get("z", 0.0) < 0 else "contradicted"  # "≤": z of X − Y − margin
+    if rec["stop"] == "x better":
+        return "contradicted"
     return "cannot tell" if rec["stop"] == "last look" else "open"
 
 
@@ -83,9 +103,14 @@ class PlanCheck:
 
     x: str
     y: str
-    expect: str  # ">", "≈" or "≤"
-    seeds_per_look: int
+    expect: str  # ">", "≈" or "≤"; a paired plan's: ">", "≤" or "≠"
+    seeds_per_look: int  # a paired plan's pairs_per_look
     max_looks: int
+    name: str = ""  # a paired plan's name of the check (its key under checks:)
+    margin: tuple[tuple[str, float], ...] = ()  # a paired "≤" check's margin per measure, in success-rate units
+
+    def margin_of(self, measure: str) -> float:
+        return dict(self.margin)[measure]
 
     @property
     def max_seeds(self) -> int:
@@ -95,15 +120,36 @@ class PlanCheck:
         return f"{self.x} {self.expect} {self.y}"
 
     def design(self) -> str:
-        """"looks of 20, up to 100 per arm"; "one look of 5" (a fixed design)."""
+        """"looks of 20, up to 100 per arm"; "one look of 5" (a fixed design); paired: "looks of 5 pairs,
+        up to 15", with a "≤" check's margin."""
+        unit = " pairs" if self.name else ""
         if self.max_looks == 1:
-            return f"one look of {self.seeds_per_look}"
-        return f"looks of {self.seeds_per_look}, up to {self.max_seeds} per arm"
+            out = f"one look of {self.seeds_per_look}{unit}"
+        else:
+            out = f"looks of {self.seeds_per_look}{unit}, up to {self.max_seeds}{' per arm' if not unit else ''}"
+        if self.margin:
+            out += ", margin " + ", ".join(f"{m} {v:g}" for m, v in self.margin)
+        return out
+
+
+@dataclass(frozen=True)
+class PlanClaim:
+    """One claim a plan decides: the paper's figure, its statement, and how its checks combine (a rule
+    over indices of ``PlanFile.checks``). An unpaired plan decides one claim, by ``combine``."""
+
+    figure: str
+    text: str
+    rule: Rule
 
 
 @dataclass(frozen=True)
 class PlanFile:
-    """A plan file, validated (``read_plan``); ``cher_sweep.decide.Plan`` adds what its specs say."""
+    """A plan file, validated (``read_plan``); ``cher_sweep.decide.Plan`` adds what its specs say.
+
+    Two formats. Unpaired (``claim:``, a list of checks): one claim, one Holm family of every check ×
+    measure, Mann–Whitney per look. Paired (``pairing: seed``, ``claims:``, checks by name): each claim is
+    a Holm family of its checks × measures, tested on complete seed pairs (Wilcoxon signed-rank per look);
+    a check two claims name is one test, recorded once per family."""
 
     path: str  # as given: it is recorded in looks.json and decision.md
     sha256: str
@@ -117,14 +163,31 @@ class PlanFile:
     seeds: tuple[int, ...]
     arms: tuple[PlanArm, ...]
     checks: tuple[PlanCheck, ...]
+    pairing: str = "none"  # "seed": a paired plan
+    claims: tuple[PlanClaim, ...] = ()  # a paired plan's; an unpaired plan's one claim is ``claim``
+
+    @property
+    def paired(self) -> bool:
+        return self.pairing == "seed"
 
     @property
     def max_looks(self) -> int:
         return max(c.max_looks for c in self.checks)
 
+    def the_claims(self) -> tuple[PlanClaim, ...]:
+        """The claims the plan decides: a paired plan's ``claims:``; an unpaired plan's one claim."""
+        if self.claims:
+            return self.claims
+        return (PlanClaim(self.claim, self.text, Rule(self.combine, tuple(range(len(self.checks))))),)
+
     def hypotheses(self) -> list[tuple[int, str]]:
-        """(check index, measure) of every test of the family, in the runner's order."""
-        return [(i, m) for i in range(len(self.checks)) for m in self.measures]
+        """(check index, measure) of every test, in the runner's order: family by family (``families``),
+        each family's checks in the order its rule names them, each on every measure."""
+        return [(i, m) for f in self.the_claims() for i in rule_checks(f.rule) for m in self.measures]
+
+    def families(self) -> list[int]:
+        """Per hypothesis (``hypotheses``' order), the index of its claim: its Holm family."""
+        return [j for j, f in enumerate(self.the_claims()) for _ in rule_checks(f.rule) for _ in self.measures]
 
     def first_look(self) -> dict[str, tuple[int, ...]]:
         """Per arm, the seeds look 1 needs (the first seeds_per_look of the seed list, the most any of
@@ -137,6 +200,12 @@ class PlanFile:
 
 
 EXPECTS = (">", "≈", "≤")
+PAIRED_EXPECTS = (">", "≤", "≠")
+PAIRED_STOPS = ("open", "separated", "x better", "last look")
+PAIRINGS = ("seed", "none")
+# A plan is a page of YAML with at most a few hundred seeds: these bound what reading one may cost.
+MAX_PLAN_BYTES = 256 * 1024
+MAX_PLAN_SEEDS = 10_000
 SCALES = ("paper", "laptop", "smoke")
 _NAME = re.compile(r"^[a-z0-9][a-z0-9_]*$")
 
@@ -170,34 +239,81 @@ def _int(v: Any, key: str, lo: int, src: str) -> int:
 
 
 def _seed_list(v: Any, key: str, src: str) -> tuple[int, ...]:
+    """A seed list, bounded as cher_sweep.run's (at most MAX_PLAN_SEEDS seeds, each ≤ 2**32 − 1): a plan
+    whose seeds no run would take is refused before its hash is recorded."""
     if isinstance(v, dict):
         _keys(v, key, ("start", "count"), ("start", "count"), src)
         start, count = _int(v["start"], f"{key}.start", 0, src), _int(v["count"], f"{key}.count", 1, src)
+        if count > MAX_PLAN_SEEDS:
+            raise PlanError(f"{key}.count", count, f"allowed: at most {MAX_PLAN_SEEDS:,} seeds", src)
+        if start + count - 1 > MAX_SEED:
+            raise PlanError(f"{key}.start", start, f"allowed: seeds ≤ 2**32 − 1 (start + count − 1 ≤ {MAX_SEED})", src)
         return tuple(range(start, start + count))
-    if not isinstance(v, list) or not v or not all(_is_int(s, 0) for s in v) or len(set(v)) != len(v):
-        raise PlanError(key, v, "allowed: a list of distinct integers ≥ 0, or {start: S, count: N}", src)
+    if not isinstance(v, list) or not v or len(v) > MAX_PLAN_SEEDS or not all(_is_int(s, 0) and s <= MAX_SEED
+                                                                            for s in v) or len(set(v)) != len(v):
+        raise PlanError(key, v, f"allowed: a list of at most {MAX_PLAN_SEEDS:,} distinct integers in [0, 2**32 − 1], "
+                        "or {start: S, count: N}", src)
     return tuple(v)
 
 
 def read_plan(path: str | Path) -> PlanFile:
     """Read and validate a plan file: everything but its specs, which ``cher_sweep.decide.load_plan``
-    loads on top (one configuration per arm, one sweep name per arm). Every mistake is one ``PlanError``
-    naming the file and the dotted key."""
+    loads on top (one configuration per arm, one sweep name per arm). Bounded like a spec (bytes, YAML
+    values and depth, seed count and range). Every mistake is one ``PlanError`` naming the file and the
+    dotted key."""
     import yaml  # noqa: PLC0415
 
     src = str(path)
     try:
-        blob = Path(path).read_bytes()
+        with open(path, "rb") as f:
+            blob = f.read(MAX_PLAN_BYTES + 1)
     except OSError as e:
         raise PlanError("(file)", src, f"cannot read it: {e.strerror}", src) from None
+    if len(blob) > MAX_PLAN_BYTES:
+        raise PlanError("(file)", src, f"allowed: a plan file of at most {MAX_PLAN_BYTES:,} bytes", src)
     try:
-        raw = yaml.safe_load(blob)
+        raw = load_yaml(blob.decode("utf-8"))
+    except UnicodeDecodeError:
+        raise PlanError("(file)", src, "not UTF-8 text", src) from None
+    except YAMLTooBig as e:
+        raise PlanError("(file)", src, str(e), src) from None
     except yaml.YAMLError as e:
         line = getattr(getattr(e, "problem_mark", None), "line", None)
         raise PlanError("(file)", src, f"not valid YAML{f' (line {line + 1})' if line is not None else ''}",
                         src) from None
+    sha = hashlib.sha256(blob).hexdigest()
+    if isinstance(raw, dict) and "claims" in raw:
+        return _read_paired(raw, src, sha)
     top = ("name", "claim", "text", "alpha", "measures", "combine", "scale", "seeds", "arms", "checks")
     _keys(raw, "", top, ("name", "claim", "alpha", "seeds", "arms", "checks"), src)
+    name, alpha, measures, scale, seeds, arms = _common(raw, src)
+    combine_op = raw.get("combine", "all")
+    if combine_op not in ("all", "any"):
+        raise PlanError("combine", combine_op, "allowed: all (every check must hold), any (one, none contradicted)",
+                        src)
+    checks_raw = raw["checks"]
+    if not isinstance(checks_raw, list) or not checks_raw:
+        raise PlanError("checks", checks_raw, "allowed: a non-empty list of {x, y, expect, seeds_per_look, "
+                        "max_looks}", src)
+    names = [a.name for a in arms]
+    checks = []
+    for i, c in enumerate(checks_raw):
+        key = f"checks[{i}]"
+        _keys(c, key, ("x", "y", "expect", "seeds_per_look", "max_looks"),
+              ("x", "y", "expect", "seeds_per_look", "max_looks"), src)
+        _sides(c, key, names, src)
+        if c["expect"] not in EXPECTS:
+            raise PlanError(f"{key}.expect", c["expect"], f"allowed: {', '.join(EXPECTS)}", src)
+        checks.append(_sized(PlanCheck(c["x"], c["y"], c["expect"],
+                                       _int(c["seeds_per_look"], f"{key}.seeds_per_look", 2, src),
+                                       _int(c["max_looks"], f"{key}.max_looks", 1, src)), key, seeds, src))
+    _every_arm_used(checks, names, src)
+    return PlanFile(src, sha, name, str(raw["claim"]), str(raw.get("text", "")), float(alpha), tuple(measures),
+                    combine_op, scale, seeds, tuple(arms), tuple(checks))
+
+
+def _common(raw: dict, src: str) -> tuple[str, float, tuple[str, ...], str | None, tuple[int, ...], list[PlanArm]]:
+    """What both formats share: name, alpha, measures, scale, seeds and arms."""
     name = raw["name"]
     if not isinstance(name, str) or not _NAME.match(name):
         raise PlanError("name", name, "allowed: lower-case letters, digits and _ (it names folders)", src)
@@ -208,15 +324,10 @@ def read_plan(path: str | Path) -> PlanFile:
     if not isinstance(measures, list) or not measures or any(m not in MEASURES for m in measures) \
             or len(set(measures)) != len(measures):
         raise PlanError("measures", measures, f"allowed: a list of distinct {', '.join(MEASURES)}", src)
-    combine_op = raw.get("combine", "all")
-    if combine_op not in ("all", "any"):
-        raise PlanError("combine", combine_op, "allowed: all (every check must hold), any (one, none contradicted)",
-                        src)
     scale = raw.get("scale")
     if scale is not None and scale not in SCALES:
         raise PlanError("scale", scale, f"allowed: {', '.join(SCALES)} (or leave it out: each spec's own)", src)
     seeds = _seed_list(raw["seeds"], "seeds", src)
-
     arms_raw = raw["arms"]
     if not isinstance(arms_raw, dict) or not arms_raw:
         raise PlanError("arms", arms_raw, "allowed: a mapping of arm names to {spec, existing}", src)
@@ -243,37 +354,95 @@ def read_plan(path: str | Path) -> PlanFile:
                                 f"({seeds[0]}…{seeds[-1]})", src)
             existing.append(Source(s["data"], ss))
         arms.append(PlanArm(an, a["spec"], tuple(existing)))
+    return name, float(alpha), tuple(measures), scale, seeds, arms
 
-    checks_raw = raw["checks"]
-    if not isinstance(checks_raw, list) or not checks_raw:
-        raise PlanError("checks", checks_raw, "allowed: a non-empty list of {x, y, expect, seeds_per_look, "
-                        "max_looks}", src)
-    checks, names = [], [a.name for a in arms]
-    for i, c in enumerate(checks_raw):
-        key = f"checks[{i}]"
-        _keys(c, key, ("x", "y", "expect", "seeds_per_look", "max_looks"),
-              ("x", "y", "expect", "seeds_per_look", "max_looks"), src)
-        for side in ("x", "y"):
-            if c[side] not in names:
-                raise PlanError(f"{key}.{side}", c[side], f"allowed: an arm ({', '.join(names)})"
-                                f"{_suggest(str(c[side]), names)}", src)
-        if c["x"] == c["y"]:
-            raise PlanError(f"{key}.y", c["y"], "allowed: an arm other than x", src)
-        if c["expect"] not in EXPECTS:
-            raise PlanError(f"{key}.expect", c["expect"], f"allowed: {', '.join(EXPECTS)}", src)
-        ch = PlanCheck(c["x"], c["y"], c["expect"], _int(c["seeds_per_look"], f"{key}.seeds_per_look", 2, src),
-                       _int(c["max_looks"], f"{key}.max_looks", 1, src))
-        if ch.max_seeds > len(seeds):
-            raise PlanError(f"{key}.max_looks", ch.max_looks, f"allowed: seeds_per_look × max_looks ≤ the "
-                            f"{len(seeds)} seeds of the seed list", src)
-        checks.append(ch)
+
+def _sides(c: dict, key: str, names: list[str], src: str) -> None:
+    for side in ("x", "y"):
+        if c[side] not in names:
+            raise PlanError(f"{key}.{side}", c[side], f"allowed: an arm ({', '.join(names)})"
+                            f"{_suggest(str(c[side]), names)}", src)
+    if c["x"] == c["y"]:
+        raise PlanError(f"{key}.y", c["y"], "allowed: an arm other than x", src)
+
+
+def _sized(ch: PlanCheck, key: str, seeds: tuple[int, ...], src: str) -> PlanCheck:
+    if ch.max_seeds > len(seeds):
+        raise PlanError(f"{key}.max_looks", ch.max_looks, f"allowed: seeds_per_look × max_looks ≤ the "
+                        f"{len(seeds)} seeds of the seed list", src)
+    return ch
+
+
+def _every_arm_used(checks: Sequence[PlanCheck], names: list[str], src: str) -> None:
     if len({(c.x, c.y) for c in checks}) != len(checks):
         raise PlanError("checks", [c.label() for c in checks], "allowed: each pair of arms once", src)
     used = {a for c in checks for a in (c.x, c.y)}
     if unused := [a for a in names if a not in used]:
         raise PlanError(f"arms.{unused[0]}", unused[0], "allowed: arms that a check compares", src)
-    return PlanFile(src, hashlib.sha256(blob).hexdigest(), name, str(raw["claim"]), str(raw.get("text", "")),
-                    float(alpha), tuple(measures), combine_op, scale, seeds, tuple(arms), tuple(checks))
+
+
+def _read_paired(raw: dict, src: str, sha: str) -> PlanFile:
+    """The paired format: ``pairing: seed``, checks by name (``pairs_per_look``; a "≤" check's ``margin``
+    per measure), and ``claims:`` whose ``rule`` combines check names with ``{all: [...]}`` / ``{any: [...]}``."""
+    top = ("name", "text", "pairing", "alpha", "measures", "scale", "seeds", "arms", "checks", "claims")
+    _keys(raw, "", top, ("name", "alpha", "seeds", "arms", "checks", "claims"), src)
+    if raw.get("pairing", "seed") != "seed":
+        raise PlanError("pairing", raw["pairing"], "allowed: seed (a plan with claims: is paired; an unpaired plan "
+                        "states one claim: and a list of checks)", src)
+    name, alpha, measures, scale, seeds, arms = _common(raw, src)
+    names = [a.name for a in arms]
+    checks_raw = raw["checks"]
+    if not isinstance(checks_raw, dict) or not checks_raw:
+        raise PlanError("checks", checks_raw, "allowed: a mapping of check names to {x, y, expect, pairs_per_look, "
+                        "max_looks}", src)
+    checks = []
+    for cn, c in checks_raw.items():
+        key = f"checks.{cn}"
+        if not isinstance(cn, str) or not _NAME.match(cn):
+            raise PlanError(key, cn, "allowed: a check name of lower-case letters, digits and _", src)
+        _keys(c, key, ("x", "y", "expect", "margin", "pairs_per_look", "max_looks"),
+              ("x", "y", "expect", "pairs_per_look", "max_looks"), src)
+        _sides(c, key, names, src)
+        if c["expect"] not in PAIRED_EXPECTS:
+            raise PlanError(f"{key}.expect", c["expect"], f"allowed: {', '.join(PAIRED_EXPECTS)}", src)
+        margin: tuple[tuple[str, float], ...] = ()
+        if c["expect"] == "≤":
+            m = c.get("margin")
+            if not isinstance(m, dict) or set(m) != set(measures) or not all(
+                    _number(v) and 0 < v < 1 for v in m.values()):
+                raise PlanError(f"{key}.margin", m, f"allowed: per measure ({', '.join(measures)}) a margin in "
+                                "(0, 1), in success-rate units (\"≤\" is supported only within it)", src)
+            margin = tuple((mm, float(m[mm])) for mm in measures)
+        elif "margin" in c:
+            raise PlanError(f"{key}.margin", c["margin"], "allowed: only on a \"≤\" check", src)
+        checks.append(_sized(PlanCheck(c["x"], c["y"], c["expect"],
+                                       _int(c["pairs_per_look"], f"{key}.pairs_per_look", 2, src),
+                                       _int(c["max_looks"], f"{key}.max_looks", 1, src), cn, margin), key, seeds, src))
+    _every_arm_used(checks, names, src)
+    index = {c.name: i for i, c in enumerate(checks)}
+
+    def rule(v: Any, key: str, depth: int = 0) -> Rule | int:
+        if isinstance(v, str) and v in index:
+            return index[v]
+        if isinstance(v, dict) and len(v) == 1 and next(iter(v)) in ("all", "any") and depth < 10:
+            op, parts = next(iter(v.items()))
+            if isinstance(parts, list) and parts:
+                return Rule(op, tuple(rule(p, f"{key}.{op}[{j}]", depth + 1) for j, p in enumerate(parts)))
+        raise PlanError(key, v, f"allowed: a check's name ({', '.join(index)}), or {{all: [...]}} / {{any: [...]}} "
+                        f"of them{_suggest(v, list(index)) if isinstance(v, str) else ''}", src)
+
+    claims_raw = raw["claims"]
+    if not isinstance(claims_raw, dict) or not claims_raw:
+        raise PlanError("claims", claims_raw, "allowed: a mapping of the paper's figures to {text, rule}", src)
+    claims = []
+    for fig, c in claims_raw.items():
+        key = f"claims.{fig}"
+        _keys(c, key, ("text", "rule"), ("text", "rule"), src)
+        claims.append(PlanClaim(str(fig), str(c["text"]), rule(c["rule"], f"{key}.rule")))
+    if unused := [c.name for i, c in enumerate(checks) if not any(i in rule_checks(f.rule) for f in claims)]:
+        raise PlanError(f"checks.{unused[0]}", unused[0], "allowed: checks that a claim's rule names", src)
+    return PlanFile(src, sha, name, ", ".join(f.figure for f in claims), str(raw.get("text", "")), alpha, measures,
+                    "all", scale, seeds, tuple(arms), tuple(checks), "seed", tuple(claims))
 
 
 # --------------------------------------------------------------------------------------
@@ -292,8 +461,9 @@ def _check_record(plan: PlanFile, k: int, h: int, rec: Any) -> str | None:
     """Why hypothesis h's record at look k is not one the runner writes for this plan (None: it is)."""
     if not isinstance(rec, dict):
         return "not a mapping"
-    if rec.get("stop") not in STOPS:
-        return f"stop = {rec.get('stop')!r}; allowed: {', '.join(STOPS)}"
+    stops = PAIRED_STOPS if plan.paired else STOPS
+    if rec.get("stop") not in stops:
+        return f"stop = {rec.get('stop')!r}; allowed: {', '.join(stops)}"
     if not isinstance(rec.get("tested"), bool) or not isinstance(rec.get("rejected"), bool):
         return "tested and rejected must be true or false"
     if not _unit(rec.get("p_adjusted")):
@@ -305,8 +475,12 @@ def _check_record(plan: PlanFile, k: int, h: int, rec: Any) -> str | None:
     i, measure = plan.hypotheses()[h]
     ch = plan.checks[i]
     want = {"check": i, "x": ch.x, "y": ch.y, "expect": ch.expect, "measure": measure}
+    if plan.paired:
+        want["family"] = plan.the_claims()[plan.families()[h]].figure
     if diff := [f"{key} = {rec.get(key)!r} (the plan's: {v!r})" for key, v in want.items() if rec.get(key) != v]:
         return "; ".join(diff)
+    if plan.paired:
+        return _check_paired(plan, k, ch, rec)
     for key in ("p_improve", "lo", "hi"):
         if not _unit(rec.get(key)):
             return f"{key} = {rec.get(key)!r}; allowed: a number in [0, 1]"
@@ -327,6 +501,37 @@ def _check_record(plan: PlanFile, k: int, h: int, rec: Any) -> str | None:
     seeds = rec.get("seeds")
     if not isinstance(seeds, list) or not all(s in plan.seeds for s in seeds) or len(set(seeds)) != len(seeds):
         return "seeds: allowed: distinct seeds of the plan's seed list"
+    return None
+
+
+def _check_paired(plan: PlanFile, k: int, ch: PlanCheck, rec: dict[str, Any]) -> str | None:
+    """A paired record's statistics (``_check_record`` has checked its identity): the median X − Y and
+    its repeated CI in [−1, 1] (success rates differ by at most 1), the share of seeds X beats Y in [0, 1],
+    its pairs and seeds."""
+    for key in ("diff", "lo", "hi"):
+        if not _number(rec.get(key)) or not -1 <= rec[key] <= 1:
+            return f"{key} = {rec.get(key)!r}; allowed: a number in [-1, 1] (a difference of success rates)"
+    if not rec["lo"] <= rec["diff"] <= rec["hi"]:
+        return f"the CI [{rec['lo']}, {rec['hi']}] does not hold the median difference {rec['diff']}"
+    for key in ("p_improve", "p_exact"):
+        if not _unit(rec.get(key)):
+            return f"{key} = {rec.get(key)!r}; allowed: a number in [0, 1]"
+    for key in ("z", "t", "bound", "median_x", "median_y"):
+        if not _number(rec.get(key)):
+            return f"{key} = {rec.get(key)!r}; allowed: a finite number"
+    if not 0 < rec["t"] <= 1 or rec["bound"] <= 0:
+        return f"t = {rec['t']}, bound = {rec['bound']}; allowed: t in (0, 1], bound > 0"
+    n = rec.get("n_pairs")
+    if not _is_int(n, 1) or n > ch.max_seeds or rec.get("n_x") != n or rec.get("n_y") != n:
+        return f"n_pairs = {n!r}; allowed: 1 to the check's {ch.max_seeds} pairs, as n_x and n_y"
+    if not _is_int(rec.get("look"), 1) or rec["look"] > k or (rec["tested"] and rec["look"] != k):
+        return f"look = {rec.get('look')!r} in look {k}"
+    if "stop_look" in rec and (not _is_int(rec["stop_look"], 1) or rec["stop_look"] > k):
+        return f"stop_look = {rec['stop_look']!r} in look {k}"
+    seeds = rec.get("seeds")
+    if not isinstance(seeds, list) or len(seeds) != n or not all(s in plan.seeds for s in seeds) \
+            or len(set(seeds)) != n:
+        return f"seeds: allowed: the {n} distinct seeds of its pairs, of the plan's seed list"
     return None
 
 
@@ -397,10 +602,16 @@ class CheckState:
     n_x: int = 0
     n_y: int = 0
     seeds: tuple[int, ...] = ()
-    p_improve: float = math.nan
-    lo: float = math.nan  # the repeated CI at the level in force when it was last tested
-    hi: float = math.nan
+    p_improve: float = math.nan  # P(X > Y); paired: the share of seeds at which X beats Y
+    lo: float = math.nan  # the repeated CI at the level in force when it was last tested: of P(X > Y); paired,
+    hi: float = math.nan  # of the median difference X − Y (``diff``)
     p_adjusted: float = math.nan  # at the latest look (α recycled from the others since)
+    family: str = ""  # a paired plan's claim (its Holm family)
+    diff: float = math.nan  # paired: the Hodges–Lehmann median of X − Y, in success-rate units
+
+    @property
+    def paired(self) -> bool:
+        return not math.isnan(self.diff)
 
 
 @dataclass(frozen=True)
@@ -413,28 +624,46 @@ class PlanState:
     def open(self) -> bool:
         return not self.looks or any(c.stop == "open" for c in self.checks)
 
-    def verdict(self) -> str:
-        """``analysis.claims.combine`` of the checks' outcomes by the plan's ``combine``, as decision.md
-        words it; "open" while a check takes seeds."""
+    def claim_verdicts(self) -> list[tuple[str, str]]:
+        """Per claim of the plan, its verdict: its rule (``analysis.verdicts.evaluate``, as
+        ``analysis.claims`` combines a claim's checks) over its checks' outcomes, a check holding only on
+        every measure; "open" while one of its checks takes seeds."""
+        out = []
+        for j, f in enumerate(self.plan.the_claims()):
+            mine = [c for c, fam in zip(self.checks, self.plan.families()) if fam == j]
+            if not self.looks or any(c.outcome == "open" for c in mine):
+                out.append((f.figure, "open"))
+                continue
+            per_check = {i: combine("all", [truth(c.outcome) for c in mine if c.check == ch])
+                         for i, ch in enumerate(self.plan.checks)}
+            out.append((f.figure, evaluate(f.rule, per_check)))
+        return out
 
-        outs = [c.outcome for c in self.checks]
-        if not self.looks or "open" in outs:
+    def verdict(self) -> str:
+        """The plan's claim's verdict, as decision.md words it ("open" while a check takes seeds); a paired
+        plan's, per claim ("Fig. 3: supported; Fig. 4: open")."""
+        verdicts = self.claim_verdicts()
+        if not self.plan.paired:
+            return verdicts[0][1]
+        if all(v == "open" for _, v in verdicts):
             return "open"
-        return combine(self.plan.combine, [truth(o) for o in outs])
+        return "; ".join(f"{f}: {v}" for f, v in verdicts)
 
 
 def plan_state(plan: PlanFile, looks: Sequence[dict[str, Any]]) -> PlanState:
     out = []
-    for h, (i, m) in enumerate(plan.hypotheses()):
+    figures = [f.figure for f in plan.the_claims()]
+    for h, ((i, m), f) in enumerate(zip(plan.hypotheses(), plan.families())):
         ch = plan.checks[i]
+        family = figures[f] if plan.paired else ""
         tested = [lk["hypotheses"][h] for lk in looks if lk["hypotheses"][h]["tested"]]
         if not tested:
-            out.append(CheckState(ch, m, 0, "open", None, "open"))
+            out.append(CheckState(ch, m, 0, "open", None, "open", family=family))
             continue
         at, now = tested[-1], looks[-1]["hypotheses"][h]
         out.append(CheckState(ch, m, len(tested), now["stop"], now.get("stop_look"), outcome(ch.expect, now),
                               at["n_x"], at["n_y"], tuple(at["seeds"]), at["p_improve"], at["lo"], at["hi"],
-                              now["p_adjusted"]))
+                              now["p_adjusted"], family, at.get("diff", math.nan)))
     return PlanState(plan, len(looks), tuple(out))
 
 

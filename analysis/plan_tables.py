@@ -31,19 +31,30 @@ def measure_word(m: str) -> str:
 def looks_markdown(states: Sequence[PlanState]) -> str:
     """Per plan, check and measure: looks taken of its most, seeds per arm, the stop reason, P(X > Y)
     with its repeated CI where it was last tested, the adjusted p at the latest look, the outcome."""
-    rows = ["| claim | plan | check | measure | looks | seeds per arm | stop | P(X > Y) [repeated CI] | adjusted p "
+    rows = ["| claim | plan | check | measure | looks | seeds per arm | stop | effect [repeated CI] | adjusted p "
             "| outcome |", "|---|---|---|---|---|---|---|---|---|---|"]
     for s in states:
         for c in s.checks:
-            head = f"| {s.plan.claim} | {s.plan.name} | {c.check.label()} | {measure_word(c.measure)} | " \
+            head = f"| {c.family or s.plan.claim} | {s.plan.name} | {c.check.label()} | {measure_word(c.measure)} | " \
                    f"{c.looks} / {c.check.max_looks} |"
             if not c.looks:
                 rows.append(f"{head} — | no look yet | — | — | open |")
                 continue
-            seeds = f"{c.n_x} vs {c.n_y} (seeds {seed_ranges(c.seeds)})" if c.seeds else f"{c.n_x} vs {c.n_y}"
-            rows.append(f"{head} {seeds} | {_stop(c)} | {c.p_improve:.2f} [{c.lo:.2f}, {c.hi:.2f}] | "
-                        f"{c.p_adjusted:.3g} | {c.outcome} |")
+            rows.append(f"{head} {_seeds(c)} | {_stop(c)} | {effect(c)} | {c.p_adjusted:.3g} | {c.outcome} |")
     return "\n".join(rows) + "\n"
+
+
+def _seeds(c: CheckState) -> str:
+    n = f"{c.n_x} pairs" if c.paired else f"{c.n_x} vs {c.n_y}"
+    return f"{n} (seeds {seed_ranges(c.seeds)})" if c.seeds else n
+
+
+def effect(c: CheckState) -> str:
+    """P(X > Y) with its repeated CI; paired, the median X − Y in success-rate units with its repeated CI
+    and the share of seeds X beats Y."""
+    if c.paired:
+        return f"X − Y {c.diff:+.3f} [{c.lo:+.3f}, {c.hi:+.3f}]; X better at {c.p_improve:.0%} of seeds"
+    return f"P(X > Y) {c.p_improve:.2f} [{c.lo:.2f}, {c.hi:.2f}]"
 
 
 def _link(path: Path, base: Path) -> str:
@@ -79,7 +90,8 @@ def _standing(s: PlanState, base: Path) -> str:
         return _first_look(s)
     parts = []
     for ch, stop, at in _per_check(s, _stop):
-        seeds = f"{at.n_x} vs {at.n_y} seeds, {seed_ranges(at.seeds)}" if at.looks else "no seeds yet"
+        n = f"{at.n_x} pairs" if at.paired else f"{at.n_x} vs {at.n_y} seeds"
+        seeds = f"{n}, {seed_ranges(at.seeds)}" if at.looks else "no seeds yet"
         parts.append(f"{ch.label()} {stop} ({seeds})")
     verdict = s.verdict()
     out = f"look {s.looks} of at most {s.plan.max_looks} taken: {'; '.join(parts)}; " + (

@@ -4,7 +4,8 @@ claim means the same wherever it is decided."""
 
 from __future__ import annotations
 
-from typing import Sequence
+from dataclasses import dataclass
+from typing import Literal, Mapping, Sequence
 
 HOLDS, FAILS, OPEN = "supported", "not supported", "cannot tell at this budget"
 # Outcomes that count against a claim: a separation the wrong way, a separation where "alike" was
@@ -29,3 +30,39 @@ def combine(op: str, values: Sequence[str]) -> str:
     if op == "any":
         return HOLDS if HOLDS in values else FAILS if all(v == FAILS for v in values) else OPEN
     raise ValueError(op)
+
+
+@dataclass(frozen=True)
+class Rule:
+    """How a claim's checks combine: ``op`` over parts, each the index of a check or a nested rule
+    (three-valued, by ``combine``). ``analysis.claims`` states the paper's claims with it, and a plan
+    file's ``claims:`` are read into it (``analysis.looks``), so both combine through ``evaluate``."""
+
+    op: Literal["all", "any"]
+    parts: tuple["int | Rule", ...]
+
+
+def All(*parts: "int | Rule") -> Rule:
+    return Rule("all", parts)
+
+
+def Any_(*parts: "int | Rule") -> Rule:
+    return Rule("any", parts)
+
+
+def evaluate(rule: "Rule | int", per_check: Mapping[int, str]) -> str:
+    """The rule's value from each check's HOLDS / FAILS / OPEN (a check on several measures or pairs
+    holds only on all of them: the caller combines those with ``combine("all", …)`` first)."""
+    if isinstance(rule, int):
+        return per_check[rule]
+    return combine(rule.op, [evaluate(p, per_check) for p in rule.parts])
+
+
+def rule_checks(rule: "Rule | int") -> list[int]:
+    """The check indices a rule names, in first-appearance order."""
+    if isinstance(rule, int):
+        return [rule]
+    out: list[int] = []
+    for p in rule.parts:
+        out += [i for i in rule_checks(p) if i not in out]
+    return out

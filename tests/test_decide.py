@@ -324,7 +324,7 @@ def _looked(tmp_path: Path, xs, ys, n_looks: int) -> tuple[Path, Path, Path]:
 ], ids=["separated", "large effect ruled out", "last look", "open"])
 def test_the_readme_tables_show_each_stop_reason(tmp_path, xs, ys, n_looks, stop, outcome, seeds):
     """Each check's row in the claims' plans table is its record in looks.json at the latest look: looks
-    taken of its most, seeds per arm, the stop reason, P(X > Y) [repeated CI], the adjusted p, and
+    taken of its most, seeds per arm, the stop reason, the effect (P(X > Y)) [repeated CI], the adjusted p, and
     decision.md's outcome."""
     plans, data, looks = _looked(tmp_path, xs, ys, n_looks)
     [state] = L.load_plans(plans, [data])
@@ -333,7 +333,8 @@ def test_the_readme_tables_show_each_stop_reason(tmp_path, xs, ys, n_looks, stop
     rows = T.looks_markdown([state]).splitlines()[2:]
     n = 20 * n_looks
     assert rows[0] == (f"| Fig. 2a | t20 | cher > her | AUC | {n_looks} / 2 | {n} vs {n} (seeds {seeds}) | {stop} | "
-                       f"{rec['p_improve']:.2f} [{rec['lo']:.2f}, {rec['hi']:.2f}] | {rec['p_adjusted']:.3g} | {outcome} |")
+                       f"P(X > Y) {rec['p_improve']:.2f} [{rec['lo']:.2f}, {rec['hi']:.2f}] | "
+                       f"{rec['p_adjusted']:.3g} | {outcome} |")
     assert rows[1].startswith("| Fig. 2a | t20 | cher > her | final |") and len(rows) == 2
     plan_row = T.plans_markdown([state], tmp_path).splitlines()[2]
     assert plan_row.startswith("| [`t20`](plans/t20.yaml) | Fig. 2a | cher > her (looks of 20, up to 40 per arm) | "
@@ -389,6 +390,12 @@ def test_every_committed_plan_check_decides_a_check_of_its_claim():
     claims = {c.figure: c for c in C.CLAIMS}
     for path in PLANS:
         plan = L.read_plan(path)
+        if plan.paired:
+            # A paired plan decides claims on its own env (HandReach for handreach_ablations); the claims
+            # table takes none of its checks into another env's claim: they name the paper's figures only.
+            assert {f.figure for f in plan.the_claims()} <= set(claims), path.name
+            assert not any(s.plan.claim == c for c in claims for s in [L.plan_state(plan, [])]), path.name
+            continue
         mapped = dict(claims[plan.claim].plan_checks)
         for ch in plan.checks:
             i = mapped.get(ch.label())

@@ -176,3 +176,32 @@ def test_query_uri_and_credentials_on_s3(tmp_path, s3, capsys):
     assert rc == 2 and "SECRET123" not in err, err
     assert f"s3://***@{BUCKET}/sweeps/q?endpoint_override=127.0.0.1:{port}&scheme=http" in err, err
     assert "credentials in a storage URI" in err
+
+
+@pytest.mark.parametrize("uri, shown", [
+    # a raw "/" in the secret: pyarrow's syntax error quotes the URI whole
+    ("s3://AK:Se/cret@bucket/sweeps", "s3://***@bucket/sweeps"),
+    # a query key pyarrow does not know (a typo, or the access_key form it rejects)
+    ("s3://bucket/sweeps?endpoint_overide=127.0.0.1:1", "endpoint_overide"),
+    ("s3://bucket/sweeps?access_key=AK&secret_key=Se/cret", "secret_key=***"),
+])
+def test_a_storage_uri_pyarrow_refuses_is_one_redacted_line(tmp_path, capsys, uri, shown):
+    spec_file = tmp_path / "q.yaml"
+    spec_file.write_text("name: q\nscale: smoke\nbase: {env: FetchReach-v4, method: her}\n")
+    for flags in ([], ["--resume"], ["--overwrite"]):
+        rc = run.main([str(spec_file), "--storage", uri, *flags])
+        err = capsys.readouterr().err
+        assert rc == 2, err
+        assert err.count("\n") == 1 and err.startswith("error: --storage "), err
+        assert "Se/cret" not in err and shown in err, err
+
+
+def test_the_credentials_form_docs_cluster_documents_opens():
+    """docs/cluster.md: user info with a percent-encoded "/" is the one credentials form pyarrow opens."""
+    from cher_sweep.sweep import storage as S
+    doc = (ROOT / "docs" / "cluster.md").read_text()
+    assert "`s3://KEY:SECRET@bucket/…`" in doc and "%2F" in doc
+    fs, path = S._fs("s3://AK:Se%2Fcret@bucket/sweeps?endpoint_override=127.0.0.1:1&scheme=http")
+    assert isinstance(fs, pafs.S3FileSystem) and path == "bucket/sweeps"
+    with pytest.raises(S.BadStorage):
+        S._fs("s3://bucket/sweeps?access_key=AK&secret_key=SK")
