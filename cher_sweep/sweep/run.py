@@ -252,6 +252,10 @@ def _folder(a: argparse.Namespace, spec: SweepSpec) -> _Folder:
     """--storage resolved to the sweep's folder; warns about credentials written into a storage URI."""
     from . import storage as S  # noqa: PLC0415
     storage = S.resolve_storage(a.storage)
+    try:
+        S.check_storage(storage)  # before Ray or Tune parse it, whose errors quote the URI whole
+    except S.BadStorage as e:
+        raise _Refused(str(e)) from None
     exp = S.experiment_path(storage, spec.name)
     if has_credentials(storage):
         # Tune opens the storage from the URI itself, on every node, and writes it into its state

@@ -12,7 +12,7 @@ from typing import Any
 
 from .spec import SweepSpec
 from ..metrics import to_json
-from ..uri import join, split_query
+from ..uri import join, redact, split_query
 
 
 # The lock a driver holds in its sweep folder (cher_sweep.sweep.driver_lock): not part of the sweep.
@@ -33,11 +33,22 @@ def experiment_path(storage: str, name: str) -> str:
 
 
 def _fs(uri_or_path: str):
-    """(pyarrow filesystem, path) for a local path or a storage URI."""
+    """(pyarrow filesystem, path) for a local path or a storage URI; BadStorage for a URI pyarrow does
+    not open, its message redacted (pyarrow's own quotes the URI, credentials and all)."""
     import pyarrow.fs  # noqa: PLC0415  (a Ray Tune dependency)
     if "://" not in uri_or_path:
         return pyarrow.fs.LocalFileSystem(), uri_or_path
-    return pyarrow.fs.FileSystem.from_uri(uri_or_path)
+    try:
+        return pyarrow.fs.FileSystem.from_uri(uri_or_path)
+    except (OSError, ValueError) as e:  # ArrowInvalid is a ValueError: a syntax error, an unknown query key
+        raise BadStorage(redact(f"--storage {uri_or_path}: {str(e).strip().splitlines()[0]}; allowed: a local "
+                                "path, or a URI pyarrow opens (s3://BUCKET/PREFIX?endpoint_override=HOST:PORT"
+                                "&scheme=http; credentials in the environment, docs/cluster.md)")) from None
+
+
+def check_storage(storage: str) -> None:
+    """Raise BadStorage unless pyarrow opens ``storage`` (a local path always does)."""
+    _fs(storage)
 
 
 def write_text(uri_or_path: str, text: str) -> None:
@@ -111,6 +122,10 @@ class FolderInUse(FolderRefused):
 
 class NotASweepFolder(FolderRefused):
     """<storage>/<name> holds files, but no sweep: neither written into nor deleted."""
+
+
+class BadStorage(FolderRefused):
+    """--storage is a URI that pyarrow does not open (the message is redacted)."""
 
 
 # Tune's experiment-level files; a trial folder is one with Tune's params.json in it.
