@@ -64,15 +64,16 @@ def outcome(expect: str, rec: dict[str, Any]) -> str:
 def paired_outcome(expect: str, rec: dict[str, Any]) -> str:
     """A paired record's outcome (the plan's words: ``reports/plans/handreach_ablations.yaml``).
     ">": supported / contradicted when separated with X / Y better; "≠": supported when separated;
-    "≤": supported when its margin test rejected on the low side (the repeated CI of X − Y under the
-    margin), contradicted when that CI lies above 0 (X better) or its margin test rejected on the high
-    side; otherwise "cannot tell" at the last look, "open" before it."""
+    "≤": supported when its margin test rejected on the low side (X − Y under the margin), contradicted
+    when the repeated CI of X − Y lies above 0 ("x better") or its margin test rejected on the high side;
+    otherwise "cannot tell" at the last look, "open" before it."""
     if rec["stop"] == "separated":
         if expect == "≠":
             return "supported"
+        # the side is the test's own (z > 0: X beats Y; a "≤" check's z is of X − Y − margin)
         if expect == ">":
-            return "supported" if rec["diff"] > 0 else "contradicted"
-        return "supported" if rec.get("z", 0.0) < 0 else "contradicted"  # "≤": z of X − Y − margin
+            return "supported" if rec["z"] > 0 else "contradicted"
+        return "supported" if rec["z"] < 0 else "contradicted"
     if rec["stop"] == "x better":
         return "contradicted"
     return "cannot tell" if rec["stop"] == "last look" else "open"

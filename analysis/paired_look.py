@@ -1,0 +1,179 @@
+"""One look of a paired plan (``pairing: seed``): every open hypothesis re-tested on its complete seed pairs.
+
+A hypothesis is a check × measure in one claim's family (``PlanFile.hypotheses`` / ``families``). At look k
+a check with n pairs so far (the plan's first n seeds, trained for both arms) is tested on d = X − Y per
+seed: the signed-rank z (``analysis.paired``; from the exact p where scipy has one), its information
+fraction t = n / the check's most pairs (1 at its last look), against O'Brien–Fleming-type boundaries, with
+Holm and α recycling within the family (``analysis.sequential``). A "≤" check's hypothesis tests
+d − margin, and is rejected (supported) on the low side. The effect recorded is the Hodges–Lehmann
+median of d with its repeated CI at the boundary in force, beside the share of seeds X beats Y.
+
+Stops: "separated" (rejected; may come later through α recycled from the family), "x better" (a "≤"
+check whose repeated CI of d lies above 0), "last look", else "open". No futility stop.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+
+from . import paired as P
+from . import sequential as Q
+from .looks import PlanError, PlanFile, seed_ranges
+
+
+def history(looks: Sequence[dict[str, Any]], H: int) -> tuple[list[list[float]], list[list[float]], list[str]]:
+    """Per hypothesis: its z's and fractions at the looks it was tested, and its latest stop reason."""
+    z: list[list[float]] = [[] for _ in range(H)]
+    t: list[list[float]] = [[] for _ in range(H)]
+    stop = ["open"] * H
+    for look in looks:
+        for h, rec in enumerate(look["hypotheses"]):
+            if rec.get("tested"):
+                z[h].append(rec["z"])
+                t[h].append(rec["t"])
+            stop[h] = rec["stop"]
+    return z, t, stop
+
+
+def _pairs(plan: PlanFile, i: int, n: int, measure: str, runs: Mapping[str, Mapping[int, Any]],
+           k: int) -> tuple[list[int], np.ndarray, np.ndarray]:
+    ch = plan.checks[i]
+    seeds = list(plan.seeds[:n])
+    lacking = {a: [s for s in seeds if s not in runs.get(a, {})] for a in (ch.x, ch.y)}
+    if lacking := {a: s for a, s in lacking.items() if s}:
+        raise PlanError("(data)", "; ".join(f"{a} seeds {seed_ranges(s)}" for a, s in lacking.items()),
+                        f"look {k} of {ch.label()} needs its {n} pairs complete: train them (a seed one arm lacks "
+                        "is never dropped)", plan.path)
+    xs = np.array([getattr(runs[ch.x][s], measure) for s in seeds], float)
+    ys = np.array([getattr(runs[ch.y][s], measure) for s in seeds], float)
+    return seeds, xs, ys
+
+
+def paired_look(plan: PlanFile, looks: Sequence[dict[str, Any]], k: int, per_check: Mapping[int, int],
+                runs: Mapping[str, Mapping[int, Any]]) -> list[dict[str, Any]]:
+    """Look ``k``'s hypothesis records (``looks.json``'s ``hypotheses``, in ``plan.hypotheses()``' order).
+    ``per_check``: the pairs each open check takes at this look; ``runs``: arm → seed → a run with the
+    plan's measures as attributes (``cher_sweep.decide.RunValue``). Raises PlanError for a pair one arm
+    lacks, or a look with no more pairs than the one before."""
+    hyps, fams = plan.hypotheses(), plan.families()
+    figures = [f.figure for f in plan.the_claims()]
+    H = len(hyps)
+    z, t, stop = history(looks, H)
+    prev = looks[-1]["hypotheses"] if looks else [None] * H
+    recs: list[dict[str, Any]] = []
+    diffs: dict[int, np.ndarray] = {}
+    for h, ((i, m), f) in enumerate(zip(hyps, fams)):
+        ch = plan.checks[i]
+        if i not in per_check or stop[h] != "open":
+            recs.append({**(prev[h] or {}), "tested": False})
+            continue
+        n = per_check[i]
+        seeds, xs, ys = _pairs(plan, i, n, m, runs, k)
+        tk = 1.0 if k == ch.max_looks else n / ch.max_seeds
+        if t[h] and tk <= t[h][-1]:
+            raise PlanError("(data)", f"{n} pairs", f"look {k} of {ch.label()} has no more pairs than the look "
+                            "before; see the trials' error.txt", plan.path)
+        d = xs - ys
+        shifted = d - (ch.margin_of(m) if ch.expect == "≤" else 0.0)
+        p = P.signed_rank_p(shifted)
+        zk = P.z_of_p(p, float(np.sign(P.signed_rank_z(shifted))))
+        z[h].append(zk)
+        t[h].append(tk)
+        diffs[h] = d
+        rec = {"check": i, "family": figures[f], "x": ch.x, "y": ch.y, "expect": ch.expect, "measure": m,
+               "tested": True, "look": k, "n_pairs": n, "n_x": n, "n_y": n, "seeds": seeds, "t": tk, "z": zk,
+               "p_exact": p, "diff": P.hodges_lehmann(d), "p_improve": float(P.share_better(d)),
+               "median_x": float(np.median(xs)), "median_y": float(np.median(ys))}
+        if ch.expect == "≤":
+            rec["margin"] = ch.margin_of(m)
+        recs.append(rec)
+    for f in range(len(figures)):
+        _decide_family(plan, [h for h in range(H) if fams[h] == f], z, t, stop, recs, diffs, k)
+    return recs
+
+
+def _decide_family(plan: PlanFile, hs: list[int], z: list[list[float]], t: list[list[float]], stop: list[str],
+                   recs: list[dict[str, Any]], diffs: Mapping[int, np.ndarray], k: int) -> None:
+    """Holm with α recycling over one family's hypotheses ``hs``, then each one's CI and stop reason."""
+    live = [h for h in hs if t[h]]
+    rej = dict.fromkeys(hs, False)
+    adj = dict.fromkeys(hs, 1.0)
+    if live:
+        r = Q.holm_reject_one([np.array(z[h]) for h in live], [t[h] for h in live], plan.alpha)
+        a = Q.holm_adjusted_p([z[h] for h in live], [t[h] for h in live])
+        rej.update({h: bool(x) for h, x in zip(live, r)})
+        adj.update({h: float(x) for h, x in zip(live, a)})
+    n_rej = sum(rej.values())
+    for h in hs:
+        rec = recs[h]
+        if not t[h]:
+            rec.update({"stop": "open", "rejected": False, "p_adjusted": 1.0})
+            continue
+        ch = plan.checks[plan.hypotheses()[h][0]]
+        level = plan.alpha / (len(hs) - n_rej + int(rej[h]))  # α over the family's hypotheses not rejected, h's own
+        rec["p_adjusted"], rec["rejected"] = adj[h], rej[h]
+        if rec["tested"]:
+            c = float(Q.obf_boundaries(t[h], level)[-1])
+            rec["bound"], rec["level"] = c, level
+            rec["lo"], rec["hi"] = P.hl_interval(diffs[h], P.conf_of_bound(c))
+        if rej[h]:
+            if stop[h] != "separated":
+                rec["stop"], rec["stop_look"] = "separated", k
+        elif not rec["tested"]:
+            pass  # stopped at an earlier look: its reason stands
+        elif ch.expect == "≤" and rec["lo"] > 0:
+            rec["stop"], rec["stop_look"] = "x better", k
+        elif k >= ch.max_looks:
+            rec["stop"], rec["stop_look"] = "last look", k
+        else:
+            rec["stop"] = "open"
+
+
+def decision_markdown(plan: PlanFile, state: dict[str, Any]) -> str:
+    """``<reports>/<plan>/decision.md`` of a paired plan: per claim (its Holm family) a table of its checks ×
+    measures at the latest look they were tested, and the claim's verdict by its rule."""
+    from .looks import outcome, plan_state  # noqa: PLC0415
+
+    looks = state["looks"]
+    path = state.get("plan", plan.path)  # as first given: regenerated byte for byte from looks.json
+    lines = [f"# {plan.claim}: {plan.name}", "", *([plan.text, ""] if plan.text else []),
+             f"Plan `{path}` (SHA-256 `{plan.sha256[:16]}…`), paired by seed: each claim is one family at α = "
+             f"{plan.alpha} over its checks × {', '.join(plan.measures)}. Per look, the Wilcoxon signed-rank test "
+             "on X − Y per seed (zeros by Pratt; its z from scipy's exact p where n is small) against O'Brien–"
+             "Fleming-type α-spending boundaries, Holm with α recycling within the family (Maurer & Bretz 2013); a "
+             "\"≤\" check tests X − Y against its margin. The effect is the Hodges–Lehmann median of X − Y in "
+             "success-rate units, with its repeated CI at the level in force. A check stops when separated, when a "
+             "\"≤\" check's CI lies above 0, or at its last look.", "",
+             f"Looks done: {len(looks)} of at most {plan.max_looks}.", ""]
+    last = looks[-1]["hypotheses"] if looks else []
+    verdicts = dict(plan_state(plan, looks).claim_verdicts())
+    fams = plan.families()
+    for j, claim in enumerate(plan.the_claims()):
+        lines += [f"## {claim.figure}: {claim.text}", "",
+                  "| check | measure | looks | pairs | stop | X − Y [repeated CI] | X better at | z / bound | exact p "
+                  "| adjusted p | outcome |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+        for h, (i, m) in enumerate(plan.hypotheses()):
+            if fams[h] != j:
+                continue
+            ch = plan.checks[i]
+            tested = [lk["hypotheses"][h] for lk in looks if lk["hypotheses"][h].get("tested")]
+            label = ch.label() + (f" (margin {ch.margin_of(m):g})" if ch.expect == "≤" else "")
+            if not tested:
+                lines.append(f"| {label} | {m} | 0 | — | open | — | — | — | — | — | open |")
+                continue
+            at, now = tested[-1], last[h]
+            stop = now["stop"] + (f" at look {now['stop_look']}" if now.get("stop_look") else "")
+            lines.append(f"| {label} | {m} | {len(tested)} | {at['n_pairs']} (seeds {seed_ranges(at['seeds'])}) | "
+                         f"{stop} | {at['diff']:+.3f} [{at['lo']:+.3f}, {at['hi']:+.3f}] | {at['p_improve']:.0%} | "
+                         f"{at['z']:.2f} / {at['bound']:.2f} | {at['p_exact']:.3g} | {now['p_adjusted']:.3g} | "
+                         f"{outcome(ch.expect, now)} |")
+        v = verdicts[claim.figure]
+        lines += ["", f"**{claim.figure} (this plan's part of it): "
+                  f"{'open: checks still take seeds' if v == 'open' else v}.**", ""]
+    if any(r["stop"] == "open" for r in last) or not looks:
+        lines.append(f"Continue with: `python -m cher_sweep.decide {path}`")
+    else:
+        lines.append("Every check has stopped: the plan is done.")
+    return "\n".join(lines) + "\n"
