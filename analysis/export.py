@@ -11,7 +11,15 @@ copy exactly as it reads the original folder.
 
 It never deletes or writes into what it exports: a destination that is a source, holds one or lies
 inside one is refused (exit 2), and each copy is written beside the destination and renamed into
-place, so a failure midway leaves the earlier copy as it was (exit 1).
+place, so a failure midway leaves the earlier copy as it was (exit 1). It replaces only what it can
+prove is an earlier export: a folder ``<to>/<sweep>`` holding anything an export does not write (a note,
+a source tree, a link) is refused (exit 2) and left as it is. It never follows a symbolic link out of
+the source: a link among a sweep's files is left out, with a warning naming it.
+
+``--finished-only`` counts a trial as done when every seed has reached its planned epochs, diverged
+(provenance.json lists it; the trial stopped and is never retried) or errored (Tune's error.txt): the
+committed data keeps the runs that went wrong, with their error, so a method that diverges is not
+compared on its good runs alone.
 """
 
 from __future__ import annotations
@@ -61,23 +69,84 @@ def check_destinations(sources: list[Path], dest_root: Path) -> None:
         seen[src.name] = src
 
 
+def _trials(src: Path) -> list[Path]:
+    """The trial folders of ``src`` (those with a curves.csv), links left out."""
+    return sorted(p for p in src.iterdir() if not p.is_symlink() and p.is_dir()
+                  and (p / "curves.csv").is_file() and not (p / "curves.csv").is_symlink())
+
+
 def finished_trials(src: Path) -> set[str]:
-    """The trial folders of ``src`` whose every seed (those its provenance.json lists, else those in its
-    curves.csv) has finished, as ``load.run_progress`` reads them (a half-written last line is no epoch)."""
-    trials = sorted(p for p in src.iterdir() if p.is_dir() and (p / "curves.csv").exists())
+    """The trial folders of ``src`` that are done: every seed (those its provenance.json lists, else those in
+    its curves.csv) has finished, as ``load.run_progress`` reads them (a half-written last line is no
+    epoch), or diverged (provenance.json's "diverged"); or the trial errored (its error.txt)."""
+    trials = _trials(src)
     prog = run_progress(read_curve_files([(str(t), str(t / "curves.csv")) for t in trials]))
     out = set()
     for t in trials:
+        if (t / "error.txt").is_file():
+            out.add(t.name)
+            continue
         try:
-            listed = {int(x) for x in json.loads((t / "provenance.json").read_text()).get("seeds") or []}
-        except (OSError, ValueError, TypeError, AttributeError):
+            prov = json.loads((t / "provenance.json").read_text())
+            listed = {int(x) for x in prov.get("seeds") or []}
+            diverged = {int(d["seed"]) for d in prov.get("diverged") or []}
+        except (OSError, ValueError, TypeError, AttributeError, KeyError):
             continue  # no readable provenance: its seeds are unknown, so it is not known to be finished
         runs = prog[prog["trial_dir"] == str(t)]
-        finished = {int(x) for x in runs.loc[runs["finished"], "seed"]}
+        finished = {int(x) for x in runs.loc[runs["finished"], "seed"]} | diverged
         wanted = listed or {int(x) for x in runs["seed"]}
         if wanted and wanted <= finished:
             out.add(t.name)
     return out
+
+
+def _export_files(trial: Path) -> bool:
+    """Whether a trial folder holds only what an export writes: TRIAL_FILES and selection snapshots."""
+    for f in trial.rglob("*"):
+        rel = f.relative_to(trial).parts
+        if f.is_symlink():
+            return False
+        if len(rel) == 1 and (f.name in TRIAL_FILES and f.is_file() or f.is_dir() and f.name.startswith("seed_")):
+            continue
+        if len(rel) == 2 and rel[0].startswith("seed_") and rel[1] == "selection_snapshots" and f.is_dir():
+            continue
+        if len(rel) == 3 and rel[1] == "selection_snapshots" and f.suffix == ".npz" and f.is_file():
+            continue
+        return False
+    return True
+
+
+def check_replaceable(dest: Path, src: Path) -> None:
+    """Refuse (ExportError) to replace ``dest`` unless it is provably an earlier export of ``src``'s
+    sweep: a real folder holding only a sweep.json (of the same sweep name, where both have one) and
+    trial folders of export files. An absent folder is fine."""
+    if not dest.exists() and not dest.is_symlink():
+        return
+    why = ""
+    if dest.is_symlink() or not dest.is_dir():
+        why = "is a symbolic link" if dest.is_symlink() else "is not a folder"
+    else:
+        for e in sorted(dest.iterdir()):
+            if e.name == "sweep.json" and e.is_file() and not e.is_symlink():
+                if _sweep_name(e) not in (None, _sweep_name(src / "sweep.json")) and (src / "sweep.json").is_file():
+                    why = f"its sweep.json is sweep {_sweep_name(e)!r}'s, not {_sweep_name(src / 'sweep.json')!r}'s"
+                    break
+                continue
+            if e.is_dir() and not e.is_symlink() and _export_files(e):
+                continue
+            why = f"holds {e.name!r}, which an export does not write"
+            break
+    if why:
+        raise ExportError(f"--to {dest.parent}: {dest} {why}, so it is not an earlier export of {src} and is not "
+                          "replaced; move it away or export to another folder")
+
+
+def _sweep_name(path: Path) -> str | None:
+    try:
+        name = json.loads(path.read_text()).get("name")
+    except (OSError, ValueError, AttributeError):
+        return None
+    return name if isinstance(name, str) else None
 
 
 def export_sweep(src: Path, dest_root: Path, snapshots: bool = False,
@@ -94,6 +163,7 @@ def export_sweep(src: Path, dest_root: Path, snapshots: bool = False,
     a stale trial folder (one a later --overwrite removed) must not survive into it."""
     check_destinations([src], dest_root)
     dest = dest_root / src.name
+    check_replaceable(dest, src)
     dest_root.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{src.name}.export-", dir=dest_root))
     try:
@@ -116,25 +186,40 @@ def export_sweep(src: Path, dest_root: Path, snapshots: bool = False,
     return dest, n
 
 
+def _left_out(path: Path) -> None:
+    print(f"warning: not exported: {path} is a symbolic link (an export copies only the sweep's own files)",
+          file=sys.stderr)
+
+
+def _copy_file(path: Path, target: Path) -> None:
+    if path.is_symlink():
+        _left_out(path)
+    elif path.exists():
+        shutil.copy2(path, target, follow_symlinks=False)
+
+
 def _copy(src: Path, out_root: Path, snapshots: bool, finished_only: bool = False) -> int:
-    if (src / "sweep.json").exists():
-        shutil.copy2(src / "sweep.json", out_root / "sweep.json")
+    _copy_file(src / "sweep.json", out_root / "sweep.json")
     n = 0
     done = finished_trials(src) if finished_only else None
-    for trial in sorted(p for p in src.iterdir() if p.is_dir() and (p / "curves.csv").exists()):
+    for link in sorted(p for p in src.iterdir() if p.is_symlink()):
+        _left_out(link)
+    for trial in _trials(src):
         if done is not None and trial.name not in done:
             continue
         n += 1
         out = out_root / trial.name
         out.mkdir()
         for f in TRIAL_FILES:
-            if (trial / f).exists():
-                shutil.copy2(trial / f, out / f)
+            _copy_file(trial / f, out / f)
         if snapshots:
             for snap in sorted(trial.glob("seed_*/selection_snapshots/*.npz")):
+                if any(p.is_symlink() for p in (snap, snap.parent, snap.parent.parent)):
+                    _left_out(snap)
+                    continue
                 target = out / snap.relative_to(trial)
                 target.parent.mkdir(parents=True, exist_ok=True)
-                shutil.copy2(snap, target)
+                shutil.copy2(snap, target, follow_symlinks=False)
     return n
 
 
@@ -154,6 +239,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         dirs = resolve_sweep_dirs(a.sweeps)
         check_destinations([Path(d) for d in dirs], Path(a.to))
+        for d in dirs:  # every copy is checked before the first one replaces anything
+            check_replaceable(Path(a.to) / Path(d).name, Path(d))
     except (AnalysisError, ExportError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2

@@ -107,3 +107,27 @@ def test_a_lock_object_on_s3_refuses_a_second_driver_and_names_itself_when_stale
         DL.acquire(exp)
     s3.delete_file(f"{BUCKET}/sweeps/t/{DL.LOCK_FILE}")
     DL.acquire(exp).release()
+
+
+@pytest.mark.parametrize("kind", ["symlink", "hardlink"])
+def test_a_lock_that_is_a_link_is_refused_and_its_target_kept(tmp_path, capsys, kind):
+    """The reported case: store/victim/.driver.lock → ~/precious. The run refuses in one line, before Ray,
+    and the file the link names is not truncated."""
+    from cher_sweep.sweep import run
+
+    precious = tmp_path / "precious"
+    precious.write_text("years of notes")
+    lock = tmp_path / "store" / "victim" / ".driver.lock"
+    lock.parent.mkdir(parents=True)
+    (lock.symlink_to if kind == "symlink" else lock.hardlink_to)(precious)
+    spec = tmp_path / "victim.yaml"
+    spec.write_text("name: victim\nscale: smoke\nbase: {env: FetchReach-v4, method: her}\n")
+    for flags in ([], ["--resume"], ["--overwrite"]):
+        rc = run.main([str(spec), "--storage", str(tmp_path / "store"), *flags])
+        err = capsys.readouterr().err.strip()
+        assert rc == 2 and "\n" not in err, err
+        if not flags or flags == ["--overwrite"]:
+            assert ("a symbolic link" if kind == "symlink" else "a hard link") in err, err
+        assert precious.read_text() == "years of notes"
+    with pytest.raises(DL.LockRefused):
+        DL.acquire(str(lock.parent))

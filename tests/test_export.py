@@ -3,6 +3,7 @@ copy only once the new one is whole."""
 
 from __future__ import annotations
 
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -114,3 +115,71 @@ def test_merge_keeps_the_earlier_copys_trials_the_sweep_lacks(tmp_path):
     assert all(after[k] == v for k, v in before.items() if k != "sweep.json")  # a's trials kept as they were
     assert export([str(b), "--to", str(out)]) == 0  # without --merge the copy is b's alone
     assert trials(out / "X") == trials(b)
+
+
+@pytest.mark.parametrize("merge", [[], ["--merge"]])
+def test_a_folder_that_is_no_earlier_export_is_never_replaced(tmp_path, capsys, merge):
+    """The reported case: <to>/<sweep name> holding a note and a source tree is refused, with or without
+    --merge, and left as it was; an earlier export (sweep.json, trial folders of export files) is replaced."""
+    src = sweep(tmp_path / "runs", "fetchreach_lambda0")
+    home = tmp_path / "H"
+    (home / "fetchreach_lambda0" / "src").mkdir(parents=True)
+    (home / "fetchreach_lambda0" / "NOTES.txt").write_text("x")
+    (home / "fetchreach_lambda0" / "src" / "main.py").write_text("print(1)")
+    before = snapshot(home)
+    assert export([str(src), "--to", str(home), *merge]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "holds 'NOTES.txt', which an export does not write" in err, err
+    assert snapshot(home) == before
+    # a trial folder with a file an export does not write is no export's either
+    (home / "fetchreach_lambda0" / "NOTES.txt").unlink()
+    shutil.rmtree(home / "fetchreach_lambda0" / "src")
+    assert export([str(src), "--to", str(home), *merge]) == 0
+    trial = next(p for p in (home / "fetchreach_lambda0").iterdir() if p.is_dir())
+    (trial / "notes.md").write_text("mine")
+    assert export([str(src), "--to", str(home), *merge]) == 2
+    assert (trial / "notes.md").read_text() == "mine"
+    # another sweep's export under this name is not this sweep's
+    (trial / "notes.md").unlink()
+    (home / "fetchreach_lambda0" / "sweep.json").write_text('{"name": "other"}')
+    assert export([str(src), "--to", str(home), *merge]) == 2
+    assert "is sweep 'other''s" in capsys.readouterr().err
+
+
+def test_a_link_in_the_source_is_left_out_not_followed(tmp_path, capsys):
+    src = sweep(tmp_path / "runs")
+    outside = tmp_path / "secret.txt"
+    outside.write_text("host secret")
+    trial = next(p for p in src.iterdir() if (p / "curves.csv").exists())
+    (trial / "error.txt").symlink_to(outside)
+    (src / "linked_trial").symlink_to(trial)
+    assert export([str(src), "--to", str(tmp_path / "out")]) == 0
+    err = capsys.readouterr().err
+    assert f"not exported: {trial / 'error.txt'} is a symbolic link" in err and "linked_trial" in err
+    copied = snapshot(tmp_path / "out" / "X")
+    assert not any(v == b"host secret" for v in copied.values())
+    assert not (tmp_path / "out" / "X" / "linked_trial").exists()
+
+
+def test_finished_only_keeps_diverged_and_errored_trials_with_their_error(tmp_path):
+    """A diverged seed (provenance.json's "diverged") and an errored trial (error.txt) are data: they are
+    exported as they are, so the committed copy keeps what went wrong."""
+    import json
+
+    from analysis.synthetic import TrialSpec
+
+    src = make_sweep(tmp_path / "results", "X", [
+        TrialSpec(method="her", seeds=(0,)),
+        TrialSpec(method="cher", seeds=(1,), epochs_done=1),   # diverged at epoch 1 of 3
+        TrialSpec(method="ddpg", seeds=(2,), epochs_done=2),   # errored at epoch 2
+        TrialSpec(method="herebp", seeds=(3,), epochs_done=2),  # still running
+    ], epochs=3)
+    by = {m: next(p for p in src.iterdir() if f"method={m}_" in p.name) for m in ("her", "cher", "ddpg", "herebp")}
+    prov = json.loads((by["cher"] / "provenance.json").read_text())
+    prov["diverged"] = [{"seed": 1, "epoch": 1, "reason": "non-finite critic loss"}]
+    (by["cher"] / "provenance.json").write_text(json.dumps(prov))
+    (by["ddpg"] / "error.txt").write_text("RuntimeError: boom")
+    assert export([str(src), "--to", str(tmp_path / "a"), "--finished-only"]) == 0
+    got = sorted(p.name for p in (tmp_path / "a" / "X").iterdir() if p.is_dir())
+    assert got == sorted(by[m].name for m in ("her", "cher", "ddpg"))
+    assert (tmp_path / "a" / "X" / by["ddpg"].name / "error.txt").read_text() == "RuntimeError: boom"

@@ -17,10 +17,12 @@ No Ray: a second driver is refused before Ray starts.
 
 from __future__ import annotations
 
+import errno
 import json
 import os
 import secrets
 import socket
+import stat
 import time
 from typing import Any
 
@@ -30,6 +32,10 @@ from .storage import LOCK_FILE, _fs
 
 class LockHeld(Exception):
     """Another driver holds the sweep folder's lock."""
+
+
+class LockRefused(LockHeld):
+    """The lock's path is a link (or not a plain file): it is neither written through nor taken."""
 
 
 def _holder() -> dict[str, Any]:
@@ -65,7 +71,20 @@ class DriverLock:
     def _acquire_local(self) -> None:
         import fcntl  # noqa: PLC0415  (POSIX; Ray itself needs Linux or macOS)
         os.makedirs(os.path.dirname(self._path), exist_ok=True)
-        fd = os.open(self._path, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            # O_NOFOLLOW: a lock that is a symbolic link is refused, never written through (the write below
+            # truncates the file it opens); a hard link shares its inode with a file elsewhere: refused too.
+            fd = os.open(self._path, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW, 0o644)
+        except OSError as e:
+            if e.errno != errno.ELOOP:
+                raise
+            raise LockRefused(f"{self._path} is a symbolic link; a sweep's lock is a plain file it owns: remove "
+                              "the link and run again") from None
+        st = os.fstat(fd)
+        if not stat.S_ISREG(st.st_mode) or st.st_nlink > 1:
+            os.close(fd)
+            raise LockRefused(f"{self._path} is {'not a plain file' if not stat.S_ISREG(st.st_mode) else 'a hard link'}"
+                              "; a sweep's lock is a plain file it owns: remove it and run again")
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
