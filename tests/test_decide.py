@@ -143,7 +143,12 @@ def test_a_look_finished_on_a_second_machine_keeps_what_the_first_exported(tmp_p
     plan = D.load_plan(_plan(tmp_path))
     cher = plan.arm("cher")
     data, storage = tmp_path / "data", tmp_path / "storage"
-    first = make_sweep(data / "t20" / "look1", cher.spec_name, [TrialSpec(method="cher", seeds=(s,)) for s in (0, 1)])
+    from analysis.export import export_sweep
+
+    # the first machine's part of the look, as decide exported it (an export: no Tune state in it)
+    ran = make_sweep(tmp_path / "machine1" / "t20" / "look1", cher.spec_name,
+                     [TrialSpec(method="cher", seeds=(s,)) for s in (0, 1)])
+    first, _ = export_sweep(ran, data / "t20" / "look1")
     earlier = sorted(p.name for p in first.iterdir() if p.is_dir())
     second = make_sweep(storage / "t20" / "look1", cher.spec_name,
                         [TrialSpec(method="cher", seeds=(s,)) for s in (2, 3)], seed=1)
@@ -559,3 +564,60 @@ def test_two_sessions_take_two_looks_without_retraining(tmp_path):
     r = run()
     assert r.returncode == 2 and "changed since its first look" in r.stderr and "Traceback" not in r.stderr
     shutil.rmtree(tmp_path / "results", ignore_errors=True)
+
+
+def _own_arms(tmp_path: Path) -> Path:
+    """GOOD with its arms' specs copied beside it, so a test may edit them."""
+    for name in ("fetchreach_cher", "fetchreach_her"):
+        shutil.copy(ROOT / f"search_spaces/{name}.yaml", tmp_path / f"{name}.yaml")
+    return _plan(tmp_path, GOOD.replace("search_spaces/", f"{tmp_path}/"))
+
+
+@pytest.mark.parametrize("edit, says", [
+    (("method: cher", "method: her"), "resolves to another configuration since the plan's first record"),
+    (("description: >", "description: >\n  edited."), "changed since the plan's first record"),
+])
+def test_an_arm_is_pinned_at_the_plans_first_record(tmp_path, capsys, edit, says):
+    """The reported case: after look 1 the CHER arm's spec was changed to method: her, and looks 2–4 compared
+    HER with HER. The arms' spec hashes and group_ids are recorded with the plan's hash; a change is refused."""
+    p = _own_arms(tmp_path)
+    data = tmp_path / "data"
+    plan = D.load_plan(p)
+    D.write_state(plan, data, {"plan": str(p), "plan_sha256": plan.sha256,
+                               "arms": {a.name: a.pin() for a in plan.arms}, "looks": []})
+    assert D.read_state(plan, data)["arms"]["cher"]["group_id"] == plan.arm("cher").group_id
+    spec = tmp_path / "fetchreach_cher.yaml"
+    assert edit[0] in spec.read_text()
+    spec.write_text(spec.read_text().replace(*edit, 1))
+    rc = D.main([str(p), "--data", str(data), "--storage", str(tmp_path / "storage")])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and "\n" not in err and f"arms.cher.spec: got '{spec}'" in err and says in err, err
+    assert not (tmp_path / "storage").exists()  # refused before anything trained
+
+
+def test_data_and_storage_in_one_folder_are_refused_before_training(tmp_path, capsys):
+    p = _plan(tmp_path)
+    for data, storage in ((tmp_path / "x", tmp_path / "x"), (tmp_path / "x", tmp_path / "x" / "runs")):
+        rc = D.main([str(p), "--data", str(data), "--storage", str(storage)])
+        err = capsys.readouterr().err.strip()
+        assert rc == 2 and "\n" not in err and "--data" in err and "apart from --storage" in err, err
+        assert not data.exists()
+
+
+@pytest.mark.parametrize("edit, says", [
+    (lambda st: st["looks"][0]["hypotheses"][0].update(p_adjusted=7), "p_adjusted = 7"),
+    (lambda st: st["looks"][0]["hypotheses"][0].update(stop="banana"), "stop = 'banana'"),
+    (lambda st: st["looks"][0].pop("hypotheses"), "looks[0].hypotheses"),
+])
+def test_decide_reads_looks_json_through_the_validating_reader(tmp_path, capsys, edit, says):
+    """The reported cases: a forged or damaged looks.json is one line, exit 2, not a traceback and not a
+    verdict."""
+    plans, data, looks = _looked(tmp_path, np.linspace(0.6, 0.9, 40), np.linspace(0.1, 0.4, 40), 1)
+    st = json.loads(looks.read_text())
+    edit(st)
+    looks.write_text(json.dumps(st))
+    for flags in (["--dry-run"], ["--report-only"]):
+        rc = D.main([str(plans / "t20.yaml"), "--data", str(data), "--reports", str(tmp_path / "r"), *flags])
+        err = capsys.readouterr().err.strip()
+        assert rc == 2 and "\n" not in err and says in err and "Traceback" not in err, err
+    assert not (tmp_path / "r").exists()

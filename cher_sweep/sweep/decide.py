@@ -22,6 +22,7 @@ stays a subprocess.
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import subprocess
 import sys
@@ -33,6 +34,7 @@ import numpy as np
 
 # The plan file, its checks, the outcome's words and the seed ranges are analysis.looks', which reads
 # plans back for analysis.claims' README tables: one reader, so the two never disagree.
+from analysis import looks as L
 from analysis.load import AnalysisError
 from analysis.looks import PlanArm, PlanError, PlanFile, plan_state, read_plan, seed_ranges
 from analysis.looks import outcome as _outcome
@@ -50,6 +52,10 @@ from .spec import SpecError, load_spec
 class Arm(PlanArm):
     group_id: str  # the configuration's id (``cher_sweep.config.group_id``): which runs are this arm's
     spec_name: str  # the sweep's folder name under <storage>/<plan>/look<k>/
+    spec_sha256: str = ""  # the spec file's bytes, pinned in looks.json with group_id at the plan's first record
+
+    def pin(self) -> dict[str, str]:
+        return {"spec": self.spec, "spec_sha256": self.spec_sha256, "group_id": self.group_id}
 
 
 @dataclass(frozen=True)
@@ -78,7 +84,8 @@ def load_plan(path: str | Path) -> Plan:
             raise PlanError(key, a.spec, f"its sweep name {spec.name!r} is arm {spec_names[spec.name]}'s too; "
                             "allowed: one sweep name per arm", pf.path)
         spec_names[spec.name] = a.name
-        arms.append(Arm(a.name, a.spec, a.existing, group_id(spec.train_config(spec.points[0], 0)), spec.name))
+        arms.append(Arm(a.name, a.spec, a.existing, group_id(spec.train_config(spec.points[0], 0)), spec.name,
+                        hashlib.sha256(Path(a.spec).read_bytes()).hexdigest()))
     return Plan(**{f.name: getattr(pf, f.name) for f in fields(pf)} | {"arms": tuple(arms)})
 
 
@@ -170,19 +177,37 @@ def state_path(plan: Plan, data: Path) -> Path:
 
 
 def read_state(plan: Plan, data: Path) -> dict[str, Any] | None:
+    """The plan's looks.json (None before its first record), read by ``analysis.looks.read_looks``, the
+    same validating reader as the README's (a record decide could not have written is refused), after
+    the plan's hash and the arms pinned at its first record: a spec edited, or resolving to another
+    configuration, since then is refused."""
     p = state_path(plan, data)
     if not p.exists():
         return None
     try:
-        state = json.loads(p.read_text())
-        if not isinstance(state.get("plan_sha256"), str) or not isinstance(state.get("looks"), list):
-            raise ValueError(p)
-    except (ValueError, AttributeError):
-        raise PlanError("(state)", str(p), "not a looks.json this runner wrote; move it away", plan.path) from None
+        state = L.read_state(p, f" for {plan.path}")
+    except AnalysisError as e:
+        raise PlanError("(state)", str(p), f"{e}; move it away", plan.path) from None
     if state["plan_sha256"] != plan.sha256:
         raise PlanError("(file)", plan.path, f"changed since its first look (recorded SHA-256 "
                         f"{state['plan_sha256'][:12]}…, now {plan.sha256[:12]}…, in {p}); a plan is fixed once "
                         f"looked at: restore it, or write a new plan", plan.path)
+    pinned = state.get("arms")
+    if pinned is not None:  # plans first recorded before arms were pinned have none
+        now = {a.name: a.pin() for a in plan.arms}
+        if not isinstance(pinned, dict) or set(pinned) != set(now):
+            raise PlanError("(state)", str(p), "its arms are not the plan's; move it away", plan.path)
+        for name, was in pinned.items():
+            for key, what in (("group_id", "resolves to another configuration"), ("spec_sha256", "changed")):
+                if not isinstance(was, dict) or was.get(key) != now[name][key]:
+                    raise PlanError(f"arms.{name}.spec", now[name]["spec"], f"{what} since the plan's first record "
+                                    f"(pinned {key} {str((was or {}).get(key))[:12]}…, now {now[name][key][:12]}…, "
+                                    f"in {p}); an arm is fixed once its plan is recorded: restore it, or write a new "
+                                    "plan", plan.path)
+    try:
+        L.read_looks(p, plan)
+    except AnalysisError as e:
+        raise PlanError("(state)", str(p), f"{e}; move it away", plan.path) from None
     return state
 
 
@@ -353,6 +378,15 @@ def decision_markdown(plan: Plan, state: dict[str, Any]) -> str:
 # the command
 
 
+def _separate(data: Path, storage: Path, src: str) -> None:
+    """Refuse --data and --storage that are one folder or nest: a look's export would then replace, or
+    land inside, the Tune folder it copies (caught before anything trains)."""
+    d, s = data.resolve(), storage.resolve()
+    if d == s or d in s.parents or s in d.parents:
+        raise ConfigError("--data", str(data), f"allowed: a folder apart from --storage {storage} (a look is "
+                          "trained under --storage and exported to --data)", "command line")
+
+
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python -m cher_sweep.decide", description=__doc__.splitlines()[0],
                                 allow_abbrev=False)
@@ -469,7 +503,10 @@ def main(argv: list[str] | None = None) -> int:
             raise ConfigError("--num-cpus", a.num_cpus, "allowed with --arms-at-once: an integer ≥ 2, the CPUs "
                               "split between the arms trained side by side", "command line")
         plan = load_plan(a.plan)
-        state = read_state(plan, data) or {"plan": plan.path, "plan_sha256": plan.sha256, "looks": []}
+        state = read_state(plan, data) or {"plan": plan.path, "plan_sha256": plan.sha256,
+                                           "arms": {a.name: a.pin() for a in plan.arms}, "looks": []}
+        if not a.report_only and not a.dry_run:
+            _separate(data, Path(a.storage), plan.path)
     except ConfigError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
