@@ -446,6 +446,33 @@ def _read_paired(raw: dict, src: str, sha: str) -> PlanFile:
                     "all", scale, seeds, tuple(arms), tuple(checks), "seed", tuple(claims))
 
 
+def _stops(looks: Sequence[dict[str, Any]], H: int) -> list[str]:
+    stop = ["open"] * H
+    for look in looks:
+        for h, rec in enumerate(look["hypotheses"]):
+            stop[h] = rec["stop"]
+    return stop
+
+
+def open_checks(plan: PlanFile, looks: Sequence[dict[str, Any]]) -> list[int]:
+    """The checks one of whose hypotheses (a measure, in some claim's family) is still open."""
+    stop = _stops(looks, len(plan.hypotheses()))
+    return sorted({i for (i, _), s in zip(plan.hypotheses(), stop) if s == "open"})
+
+
+def targets(plan: PlanFile, looks: Sequence[dict[str, Any]]) -> tuple[int, dict[int, int], dict[str, int]]:
+    """The next look k, the cumulative seeds (pairs) per arm each open check uses at it, and per arm the
+    most seeds any of them needs: an arm stops training once every check that uses it has stopped."""
+    k = len(looks) + 1
+    per_check = {i: min(k * plan.checks[i].seeds_per_look, plan.checks[i].max_seeds)
+                 for i in open_checks(plan, looks) if k <= plan.checks[i].max_looks}
+    per_arm: dict[str, int] = {}
+    for i, n in per_check.items():
+        for a in (plan.checks[i].x, plan.checks[i].y):
+            per_arm[a] = max(per_arm.get(a, 0), n)
+    return k, per_check, per_arm
+
+
 # --------------------------------------------------------------------------------------
 # looks.json
 

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 from functools import lru_cache
+from statistics import NormalDist
 
 import numpy as np
 from scipy import stats as sps
@@ -32,6 +33,18 @@ DIFF_RANGE = (-1.0, 1.0)
 def _ranks_abs(d: np.ndarray) -> np.ndarray:
     """Average ranks of |d| along the last axis (zeros included, as Pratt ranks them)."""
     return sps.rankdata(np.abs(d), method="average", axis=-1)
+
+
+def _avg_ranks(a: np.ndarray) -> np.ndarray:
+    """Average ranks of a 1-D a: (#{< a_i} + #{≤ a_i} + 1) / 2 — scipy's rankdata(method="average"),
+    without its per-call overhead (a look ranks a dozen values a few dozen times)."""
+    s = np.sort(a)
+    return (np.searchsorted(s, a, "left") + np.searchsorted(s, a, "right") + 1) / 2.0
+
+
+@lru_cache(maxsize=64)
+def _pairs_of(n: int) -> tuple[np.ndarray, np.ndarray]:
+    return np.triu_indices(n)
 
 
 def signed_rank_z(d: np.ndarray) -> np.ndarray:
@@ -73,21 +86,41 @@ def signed_rank_p(d: np.ndarray) -> float:
     d = np.asarray(d, float)
     if not np.any(d != 0):
         return 1.0
+    a = np.abs(d)
+    if np.all(a > 0) and len(np.unique(a)) == len(a):
+        # untied, no zero: scipy's exact p, 2·min(P(T⁺ ≤ t), P(T⁺ ≥ t)), from the cached null (scipy's
+        # own call costs ~1 ms, most of a simulated plan's time)
+        t = int(round(float(np.sum(np.where(d > 0, _avg_ranks(a), 0.0)))))
+        cdf = _null_cdf(len(d))
+        return float(min(1.0, 2.0 * min(cdf[t], 1.0 - (cdf[t - 1] if t > 0 else 0.0))))
     return float(sps.wilcoxon(d, zero_method="pratt", method="auto").pvalue)
+
+
+_NORMAL = NormalDist()
 
 
 def z_of_p(p: float, sign: float) -> float:
     """The signed normal quantile of a two-sided p: the z a group-sequential boundary compares, taken from
-    the exact p where there is one (|z| = Φ⁻¹(1 − p/2))."""
+    the exact p where there is one (|z| = Φ⁻¹(1 − p/2), computed as −Φ⁻¹(p/2), exact for a tiny p)."""
     if p >= 1.0 or sign == 0:
         return 0.0
-    return float(math.copysign(sps.norm.isf(p / 2), sign))
+    return math.copysign(-_NORMAL.inv_cdf(p / 2), sign)
+
+
+def signed_rank_test(d: np.ndarray) -> tuple[float, float]:
+    """(z, p) of the two-sided signed-rank test on d (n,): p is ``signed_rank_p``'s, z its signed normal
+    quantile (``z_of_p``), > 0 when X tends to beat Y (T⁺ above its mean under Pratt's zeros)."""
+    d = np.asarray(d, float)
+    n, n0 = len(d), int(np.sum(d == 0))
+    t_plus = float(np.sum(np.where(d > 0, _avg_ranks(np.abs(d)), 0.0)))
+    p = signed_rank_p(d)
+    return z_of_p(p, float(np.sign(t_plus - (n * (n + 1) - n0 * (n0 + 1)) / 4))), p
 
 
 def walsh_averages(d: np.ndarray) -> np.ndarray:
     """(d_i + d_j)/2 for every i ≤ j, sorted. (n,) → (n(n + 1)/2,)."""
     d = np.asarray(d, float)
-    i, j = np.triu_indices(len(d))
+    i, j = _pairs_of(len(d))
     return np.sort((d[i] + d[j]) / 2)
 
 
@@ -130,4 +163,4 @@ def share_better(d: np.ndarray) -> np.ndarray:
 def conf_of_bound(c: float) -> float:
     """The two-sided confidence a critical value c stands for: 1 − 2(1 − Φ(c)) (a repeated CI at the
     boundary in force)."""
-    return float(1.0 - 2.0 * sps.norm.sf(c))
+    return 1.0 - math.erfc(c / math.sqrt(2.0))  # 1 − 2(1 − Φ(c)) = 1 − erfc(c/√2)

@@ -52,11 +52,12 @@ def _pairs(plan: PlanFile, i: int, n: int, measure: str, runs: Mapping[str, Mapp
 
 
 def paired_look(plan: PlanFile, looks: Sequence[dict[str, Any]], k: int, per_check: Mapping[int, int],
-                runs: Mapping[str, Mapping[int, Any]]) -> list[dict[str, Any]]:
+                runs: Mapping[str, Mapping[int, Any]], adjusted: bool = True) -> list[dict[str, Any]]:
     """Look ``k``'s hypothesis records (``looks.json``'s ``hypotheses``, in ``plan.hypotheses()``' order).
     ``per_check``: the pairs each open check takes at this look; ``runs``: arm → seed → a run with the
     plan's measures as attributes (``cher_sweep.decide.RunValue``). Raises PlanError for a pair one arm
-    lacks, or a look with no more pairs than the one before."""
+    lacks, or a look with no more pairs than the one before. ``adjusted=False`` leaves every adjusted p at
+    1 (``simulate``: the decisions do not depend on it, and its bisection is most of a look's cost)."""
     hyps, fams = plan.hypotheses(), plan.families()
     figures = [f.figure for f in plan.the_claims()]
     H = len(hyps)
@@ -77,8 +78,7 @@ def paired_look(plan: PlanFile, looks: Sequence[dict[str, Any]], k: int, per_che
                             "before; see the trials' error.txt", plan.path)
         d = xs - ys
         shifted = d - (ch.margin_of(m) if ch.expect == "≤" else 0.0)
-        p = P.signed_rank_p(shifted)
-        zk = P.z_of_p(p, float(np.sign(P.signed_rank_z(shifted))))
+        zk, p = P.signed_rank_test(shifted)
         z[h].append(zk)
         t[h].append(tk)
         diffs[h] = d
@@ -90,19 +90,19 @@ def paired_look(plan: PlanFile, looks: Sequence[dict[str, Any]], k: int, per_che
             rec["margin"] = ch.margin_of(m)
         recs.append(rec)
     for f in range(len(figures)):
-        _decide_family(plan, [h for h in range(H) if fams[h] == f], z, t, stop, recs, diffs, k)
+        _decide_family(plan, [h for h in range(H) if fams[h] == f], z, t, stop, recs, diffs, k, adjusted)
     return recs
 
 
 def _decide_family(plan: PlanFile, hs: list[int], z: list[list[float]], t: list[list[float]], stop: list[str],
-                   recs: list[dict[str, Any]], diffs: Mapping[int, np.ndarray], k: int) -> None:
+                   recs: list[dict[str, Any]], diffs: Mapping[int, np.ndarray], k: int, adjusted: bool) -> None:
     """Holm with α recycling over one family's hypotheses ``hs``, then each one's CI and stop reason."""
     live = [h for h in hs if t[h]]
     rej = dict.fromkeys(hs, False)
     adj = dict.fromkeys(hs, 1.0)
     if live:
         r = Q.holm_reject_one([np.array(z[h]) for h in live], [t[h] for h in live], plan.alpha)
-        a = Q.holm_adjusted_p([z[h] for h in live], [t[h] for h in live])
+        a = Q.holm_adjusted_p([z[h] for h in live], [t[h] for h in live]) if adjusted else np.ones(len(live))
         rej.update({h: bool(x) for h, x in zip(live, r)})
         adj.update({h: float(x) for h, x in zip(live, a)})
     n_rej = sum(rej.values())
@@ -177,3 +177,45 @@ def decision_markdown(plan: PlanFile, state: dict[str, Any]) -> str:
     else:
         lines.append("Every check has stopped: the plan is done.")
     return "\n".join(lines) + "\n"
+
+
+# --------------------------------------------------------------------------------------
+# plans simulated: the family-wise error and the seeds a design spends
+
+
+class _Run:
+    """A run's measures, as ``paired_look`` reads them (``auc``, ``final`` attributes)."""
+
+    __slots__ = ("auc", "final")
+
+    def __init__(self, auc: float, final: float):
+        self.auc, self.final = auc, final
+
+
+def simulate(plan: PlanFile, draw, n_plans: int, seed: int) -> dict[str, np.ndarray]:
+    """``n_plans`` runs of ``plan`` through its looks with this module's own test, on values ``draw(rng)``
+    gives: ``{arm: {measure: (len(plan.seeds),) array}}``, one value per seed of the seed list (seed s's
+    value of an arm is the run that seed would train). Returns ``outcome`` (n_plans, H) of the words
+    ``analysis.looks.outcome`` gives each hypothesis at the plan's end, ``looks`` (n_plans,) looks taken, and
+    ``pairs`` (n_plans,) the most pairs any arm trained (seeds per arm)."""
+    from .looks import outcome, targets  # noqa: PLC0415
+
+    rng = np.random.default_rng(seed)
+    H = len(plan.hypotheses())
+    out = np.empty((n_plans, H), dtype=object)
+    n_looks = np.zeros(n_plans, int)
+    pairs = np.zeros(n_plans, int)
+    for j in range(n_plans):
+        values = draw(rng)
+        runs = {a: {s: _Run(*(float(values[a][m][q]) if m in values[a] else np.nan for m in ("auc", "final")))
+                    for q, s in enumerate(plan.seeds)} for a in values}
+        looks: list[dict[str, Any]] = []
+        while True:
+            k, per_check, per_arm = targets(plan, looks)
+            if not per_check:
+                break
+            looks.append({"look": k, "hypotheses": paired_look(plan, looks, k, per_check, runs, adjusted=False)})
+            pairs[j] = max(pairs[j], max(per_arm.values()))
+        n_looks[j] = len(looks)
+        out[j] = [outcome(plan.checks[i].expect, rec) for (i, _), rec in zip(plan.hypotheses(), looks[-1]["hypotheses"])]
+    return {"outcome": out, "looks": n_looks, "pairs": pairs}

@@ -72,6 +72,14 @@ def test_signed_rank_p_is_the_exact_sign_flip_p_where_n_is_small(d):
     assert P.signed_rank_p(np.zeros(5)) == 1.0
 
 
+@pytest.mark.parametrize("n", [2, 5, 9, 15, 30])
+def test_the_untied_exact_p_is_scipys(n):
+    rng = np.random.default_rng(n)
+    for _ in range(20):
+        d = rng.normal(rng.normal(0, 0.5), 1, n)
+        assert P.signed_rank_p(d) == pytest.approx(sps.wilcoxon(d, method="exact").pvalue, rel=1e-9, abs=1e-15)
+
+
 def test_hodges_lehmann_is_the_median_of_the_walsh_averages():
     rng = np.random.default_rng(3)
     for n in (1, 2, 5, 8):
@@ -109,6 +117,11 @@ def test_the_interval_inverts_the_exact_test(conf):
     assert not rejected(lo + eps) and not rejected(hi - eps)
     assert rejected(lo - eps) and rejected(hi + eps)
     assert P.hl_interval(d[:5], 0.95) == P.DIFF_RANGE  # 2⁻⁵ > 0.025: five pairs bound nothing at 95 %
+
+
+@pytest.mark.parametrize("d", SAMPLES)
+def test_the_fast_ranks_are_scipys_average_ranks(d):
+    assert np.array_equal(P._avg_ranks(np.abs(d)), sps.rankdata(np.abs(d), method="average"))
 
 
 def test_share_better_counts_a_tie_half():
@@ -222,3 +235,11 @@ def test_a_paired_record_decide_could_not_have_written_is_refused(tmp_path, edit
     with pytest.raises(L.AnalysisError) as e:
         L.load_plans(path.parent, [tmp_path / "data"])
     assert says in str(e.value) and "not a looks.json cher_sweep.decide wrote" in str(e.value)
+
+
+@pytest.mark.parametrize("d", SAMPLES)
+def test_the_looks_z_is_the_exact_p_as_a_normal_quantile_with_the_tests_sign(d):
+    z, p = P.signed_rank_test(d)
+    assert p == P.signed_rank_p(d)
+    assert abs(z) == pytest.approx(sps.norm.isf(p / 2), rel=1e-9) and np.sign(z) == np.sign(P.signed_rank_z(d))
+    assert P.conf_of_bound(1.959963984540054) == pytest.approx(0.95, abs=1e-12)

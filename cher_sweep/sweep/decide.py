@@ -220,22 +220,12 @@ def write_state(plan: Plan, data: Path, state: dict[str, Any]) -> None:
 
 
 def open_checks(plan: Plan, state: dict[str, Any]) -> list[int]:
-    hyps = plan.hypotheses()
-    _, _, stop = history(state["looks"], len(hyps))
-    return sorted({i for (i, _), s in zip(hyps, stop) if s == "open"})
+    return L.open_checks(plan, state["looks"])
 
 
 def targets(plan: Plan, state: dict[str, Any]) -> tuple[int, dict[int, int], dict[str, int]]:
-    """The next look k, the cumulative seeds per arm each open check uses at it, and per arm the most
-    seeds any of them needs."""
-    k = len(state["looks"]) + 1
-    per_check = {i: min(k * plan.checks[i].seeds_per_look, plan.checks[i].max_seeds)
-                 for i in open_checks(plan, state) if k <= plan.checks[i].max_looks}
-    per_arm: dict[str, int] = {}
-    for i, n in per_check.items():
-        for a in (plan.checks[i].x, plan.checks[i].y):
-            per_arm[a] = max(per_arm.get(a, 0), n)
-    return k, per_check, per_arm
+    """``analysis.looks.targets`` of the plan's state."""
+    return L.targets(plan, state["looks"])
 
 
 # --------------------------------------------------------------------------------------
