@@ -82,7 +82,8 @@ def _tie_term(a: np.ndarray) -> np.ndarray:
 def signed_rank_p(d: np.ndarray) -> float:
     """Two-sided p of the signed-rank test on d (n,), zeros by Pratt: ``scipy.stats.wilcoxon``'s
     ``method="auto"`` (exact when untied; a sign-flip enumeration of all 2ⁿ when tied and n ≤ 13; the
-    normal approximation above). 1.0 when every d is 0."""
+    normal approximation above; scipy's own calls are left for n > 13, since they cost a millisecond or
+    more). 1.0 when every d is 0."""
     d = np.asarray(d, float)
     if not np.any(d != 0):
         return 1.0
@@ -93,7 +94,19 @@ def signed_rank_p(d: np.ndarray) -> float:
         t = int(round(float(np.sum(np.where(d > 0, _avg_ranks(a), 0.0)))))
         cdf = _null_cdf(len(d))
         return float(min(1.0, 2.0 * min(cdf[t], 1.0 - (cdf[t - 1] if t > 0 else 0.0))))
+    if len(d) <= 13:  # tied or with zeros: scipy's sign-flip test, every one of the 2ⁿ flips
+        r = _avg_ranks(a)[d != 0]
+        flips = _flips(len(r)) @ r  # T⁺ of every assignment of signs to the non-zero d
+        centre, obs = r.sum() / 2, float(np.sum(r[d[d != 0] > 0]))
+        # the null is symmetric about its centre: twice the smaller tail is the share at least as far out
+        return float(np.mean(np.abs(flips - centre) >= abs(obs - centre) - 1e-9))
     return float(sps.wilcoxon(d, zero_method="pratt", method="auto").pvalue)
+
+
+@lru_cache(maxsize=16)
+def _flips(m: int) -> np.ndarray:
+    """Every 0/1 sign assignment of m values: (2ᵐ, m)."""
+    return ((np.arange(2**m)[:, None] >> np.arange(m)) & 1).astype(float)
 
 
 _NORMAL = NormalDist()

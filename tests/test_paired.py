@@ -70,6 +70,7 @@ def test_signed_rank_p_is_the_exact_sign_flip_p_where_n_is_small(d):
                     if abs(sum(r for r, s in zip(ranks, signs) if s) - mean) >= abs(obs - mean) - 1e-9)
         assert p == pytest.approx(count / 2 ** len(nz), rel=1e-9)
     assert P.signed_rank_p(np.zeros(5)) == 1.0
+    assert p == pytest.approx(sps.wilcoxon(d, zero_method="pratt", method="auto").pvalue, rel=1e-9)
 
 
 @pytest.mark.parametrize("n", [2, 5, 9, 15, 30])
