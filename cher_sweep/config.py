@@ -471,10 +471,33 @@ def train_dict(base: Mapping, point: Mapping, overrides: Mapping, scale: str, se
     return d
 
 
-def canonical_config(cfg: TrainConfig) -> dict[str, Any]:
+def constant_lambda(cfg: TrainConfig) -> TrainConfig:
+    """The same run as a fixed-λ configuration where λ never moves, else ``cfg`` itself.
+
+    λ = λ0·(1 + η)^s (``CherSelector``): with λ0 = 0 it is 0 under any η and schedule, and with η = 0 it
+    is λ0 — bit for bit what ``lambda_schedule: fixed`` at that λ computes, since the schedule acts on
+    nothing but λ. Under ``fixed``, λ0, η and their pace act on nothing: they take the values a fixed-λ
+    spec leaves them at (λ0 = 1, the authors' growth per epoch, η resolved from it), so every way of
+    writing one fixed λ is one configuration (``tests/test_identities.py`` trains each pair)."""
+    c = cfg.cher
+    if cfg.method != "cher":
+        return cfg
+    if c.lambda_schedule != "fixed" and (c.lambda0 == 0 or c.eta == 0):
+        c = dataclasses.replace(c, lambda_schedule="fixed", fixed_lambda=float(c.lambda0))
+    if c.lambda_schedule != "fixed":
+        return cfg
+    defaults = CherConfig()
+    c = dataclasses.replace(c, lambda0=defaults.lambda0, eta_form=defaults.eta_form,
+                            lambda_growth_per_epoch=defaults.lambda_growth_per_epoch)
+    return _resolve_eta(dataclasses.replace(cfg, cher=c), {})
+
+
+def canonical_config(cfg: TrainConfig, written: bool = False) -> dict[str, Any]:
     """The training config as it acts, without its seed: another method's section is dropped, so
-    `method: [her, cher] × cher.lambda0: [...]` gives one HER configuration, not one per λ0."""
-    d = cfg.to_dict()
+    `method: [her, cher] × cher.lambda0: [...]` gives one HER configuration, not one per λ0, and a
+    constant λ is written one way (``constant_lambda``: λ0 = 0, η = 0 and ``fixed`` are one config;
+    ``written``: as given, the form runs trained before that rule recorded)."""
+    d = (cfg if written else constant_lambda(cfg)).to_dict()
     d.pop("seed")
     for section in METHOD_SECTIONS:
         if d.get("method") != section:
@@ -486,6 +509,16 @@ def group_id(cfg: TrainConfig) -> str:
     """Identifies a configuration: the same for every seed of it (a hash of its canonical config)."""
     blob = json.dumps(canonical_config(cfg), sort_keys=True, default=str)
     return hashlib.sha1(blob.encode()).hexdigest()[:12]
+
+
+def group_ids(cfg: TrainConfig) -> tuple[str, ...]:
+    """Every id runs of this configuration may carry: ``group_id``, and the id of the config as written
+    (``canonical_config(written=True)``) where it differs — what a run of a λ0 = 0 or η = 0 config
+    recorded before the constant-λ rule (the committed sweeps' and plans' runs)."""
+    blob = json.dumps(canonical_config(cfg, written=True), sort_keys=True, default=str)
+    written = hashlib.sha1(blob.encode()).hexdigest()[:12]
+    now = group_id(cfg)
+    return (now,) if written == now else (now, written)
 
 
 @dataclass(frozen=True)

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import pytest
 
+from cher_sweep.config import ENV_PRESETS
 from cher_sweep.sweep.spec import load_spec
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -34,7 +35,12 @@ def test_fixed_lambda_includes_the_curriculum_cher(name):
     spec = load_spec(ROOT / "search_spaces" / f"{name}.yaml")
     cfgs = [c for c in _configs(spec) if c.method == "cher"]
     curriculum = Counter((c.env, c.seed) for c in cfgs if c.cher.lambda_schedule == "per_call_epoch_reset")
-    assert set(curriculum.values()) == {1} and len(curriculum) == len({c.env for c in cfgs}) * len(spec.seeds)
+    # where the authors' λ0 is 0 (BlockRotateXYZ: config.ENV_PRESETS) the curriculum is fixed λ = 0, one
+    # configuration (config.constant_lambda), trained once as the grid's fixed-0 point
+    constant = {e for e, d in ENV_PRESETS.items() if d.get("cher", {}).get("lambda0") == 0.0}
+    envs = {c.env for c in cfgs}
+    assert set(curriculum.values()) == {1} and len(curriculum) == len(envs - constant) * len(spec.seeds)
+    assert spec.merged == len(envs & constant)
     fixed = {c.cher.fixed_lambda for c in cfgs if c.cher.lambda_schedule == "fixed"}
     assert fixed == {0.0, 0.1, 1.0, 10.0, float("inf")}
 

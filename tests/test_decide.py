@@ -198,8 +198,11 @@ def test_the_plans_figure_draws_exactly_the_runs_its_latest_look_counted(tmp_pat
     state = D.read_state(plan, data)
     assert state["looks"], "fig4_fetchreach has a look committed"
     df = D.counted_frame(plan, data, state)
-    got = {gid: sorted({int(x) for x in g["seed"]}) for gid, g in df.groupby("group_id")}
-    assert got == {plan.arm(a).group_id: sorted(s) for a, s in state["looks"][-1]["runs"].items()}
+    # each run is its arm's by one of the ids the arm's runs may carry (a λ0 = 0 run recorded before the
+    # constant-λ rule carries its config's id as written: config.group_ids)
+    arm_of = {gid: a.name for a in plan.arms for gid in a.ids}
+    got = {arm_of[gid]: sorted({int(x) for x in g["seed"]}) for gid, g in df.groupby("group_id")}
+    assert got == {a: sorted(s) for a, s in state["looks"][-1]["runs"].items()}
     assert set(df["sweep"]) == {plan.name}
     files = D.write_figure(plan, data, tmp_path, state)
     assert sorted(f.name for f in files) == ["curves.pdf", "curves.png"] and all(f.stat().st_size for f in files)

@@ -40,7 +40,7 @@ from analysis.looks import PlanArm, PlanError, PlanFile, plan_state, read_plan, 
 from analysis.looks import outcome as _outcome
 from analysis.paired_look import history, paired_look
 
-from ..config import ConfigError, group_id
+from ..config import ConfigError, group_id, group_ids
 from ..metrics import CPU_TIME_S
 from .spec import SpecError, load_spec
 
@@ -53,6 +53,9 @@ class Arm(PlanArm):
     group_id: str  # the configuration's id (``cher_sweep.config.group_id``): which runs are this arm's
     spec_name: str  # the sweep's folder name under <storage>/<plan>/look<k>/
     spec_sha256: str = ""  # the spec file's bytes, pinned in looks.json with group_id at the plan's first record
+    # every id this arm's runs may carry (``config.group_ids``): a run recorded before the constant-λ rule
+    # carries the id of its config as written
+    ids: tuple[str, ...] = ()
 
     def pin(self) -> dict[str, str]:
         return {"spec": self.spec, "spec_sha256": self.spec_sha256, "group_id": self.group_id}
@@ -84,8 +87,9 @@ def load_plan(path: str | Path) -> Plan:
             raise PlanError(key, a.spec, f"its sweep name {spec.name!r} is arm {spec_names[spec.name]}'s too; "
                             "allowed: one sweep name per arm", pf.path)
         spec_names[spec.name] = a.name
-        arms.append(Arm(a.name, a.spec, a.existing, group_id(spec.train_config(spec.points[0], 0)), spec.name,
-                        hashlib.sha256(Path(a.spec).read_bytes()).hexdigest()))
+        cfg = spec.train_config(spec.points[0], 0)
+        arms.append(Arm(a.name, a.spec, a.existing, group_id(cfg), spec.name,
+                        hashlib.sha256(Path(a.spec).read_bytes()).hexdigest(), group_ids(cfg)))
     return Plan(**{f.name: getattr(pf, f.name) for f in fields(pf)} | {"arms": tuple(arms)})
 
 
@@ -103,8 +107,8 @@ class RunValue:
     cpu_measured: bool = False  # time_s is its CPU time (runs begun before cpu_time_s have wall time only)
 
 
-def finished_runs(folder: str | Path, gid: str) -> dict[int, RunValue]:
-    """The runs of configuration ``gid`` in one sweep folder (exported or Tune's) that trained every
+def finished_runs(folder: str | Path, gid: str | tuple[str, ...]) -> dict[int, RunValue]:
+    """The runs of configuration ``gid`` (or of any of these ids) in one sweep folder (exported or Tune's) that trained every
     planned epoch, by seed. A missing folder holds none."""
     from analysis.load import core_s, load_sweeps  # noqa: PLC0415
 
@@ -117,7 +121,7 @@ def finished_runs(folder: str | Path, gid: str) -> dict[int, RunValue]:
         return {}  # nothing readable yet (a sweep that has not written its first epoch)
     if df.empty or "group_id" not in df:
         return {}
-    df = df[df["group_id"] == gid]
+    df = df[df["group_id"].isin([gid] if isinstance(gid, str) else list(gid))]
     out: dict[int, RunValue] = {}
     for (trial, seed), d in df.sort_values("epoch").groupby(["trial_dir", "seed"]):
         planned = int(d["epochs_planned"].iloc[0])
@@ -140,15 +144,15 @@ def arm_runs(plan: Plan, arm: Arm, data: Path, looks_done: int, storage: Path | 
     trials a session may have left unexported."""
     runs: dict[int, RunValue] = {}
     for s in arm.existing:
-        for seed, r in finished_runs(s.data, arm.group_id).items():
+        for seed, r in finished_runs(s.data, arm.ids).items():
             if seed in s.seeds:
                 runs.setdefault(seed, r)
     for k in range(1, looks_done + 2):  # the looks recorded, and the one under way
-        for seed, r in finished_runs(_look_dir(data, plan, k) / arm.spec_name, arm.group_id).items():
+        for seed, r in finished_runs(_look_dir(data, plan, k) / arm.spec_name, arm.ids).items():
             if seed in plan.seeds:
                 runs.setdefault(seed, r)
     if storage is not None:
-        for seed, r in finished_runs(_look_dir(storage, plan, looks_done + 1) / arm.spec_name, arm.group_id).items():
+        for seed, r in finished_runs(_look_dir(storage, plan, looks_done + 1) / arm.spec_name, arm.ids).items():
             if seed in plan.seeds:
                 runs.setdefault(seed, r)
     return runs
@@ -416,7 +420,7 @@ def _cost(plan: Plan, arm: Arm, seeds: list[int], runs: dict[int, RunValue], dat
         where = "in committed sweeps, not counted"
         for d in sorted(data.iterdir()) if data.is_dir() else []:
             if (d / "sweep.json").exists():
-                runs = {**runs, **{f"{d.name}/{k}": v for k, v in finished_runs(d, arm.group_id).items()}}
+                runs = {**runs, **{f"{d.name}/{k}": v for k, v in finished_runs(d, arm.ids).items()}}
     if runs:
         cpu = [r for r in runs.values() if r.cpu_measured]
         used, what = (cpu, "CPU time") if cpu else (list(runs.values()), "wall time")
