@@ -100,19 +100,22 @@ def _decide_family(plan: PlanFile, hs: list[int], z: list[list[float]], t: list[
     live = [h for h in hs if t[h]]
     rej = dict.fromkeys(hs, False)
     adj = dict.fromkeys(hs, 1.0)
+    levels = dict.fromkeys(hs, plan.alpha / len(hs))
     if live:
-        r = Q.holm_reject_one([np.array(z[h]) for h in live], [t[h] for h in live], plan.alpha)
-        a = Q.holm_adjusted_p([z[h] for h in live], [t[h] for h in live]) if adjusted else np.ones(len(live))
-        rej.update({h: bool(x) for h, x in zip(live, r)})
-        adj.update({h: float(x) for h, x in zip(live, a)})
-    n_rej = sum(rej.values())
+        # the hypotheses not tested yet hold their share of α: Holm over the whole family, untested ones at z = 0
+        zs, ts = [np.array(z[h]) if t[h] else np.zeros(1) for h in hs], [t[h] if t[h] else [1.0] for h in hs]
+        r, lv = Q.holm_levels(zs, ts, plan.alpha)
+        a = Q.holm_adjusted_p(zs, ts) if adjusted else np.ones(len(hs))
+        rej.update({h: bool(x) for h, x in zip(hs, r)})
+        levels.update({h: float(x) for h, x in zip(hs, lv)})
+        adj.update({h: float(x) for h, x in zip(hs, a)})
     for h in hs:
         rec = recs[h]
         if not t[h]:
             rec.update({"stop": "open", "rejected": False, "p_adjusted": 1.0})
             continue
         ch = plan.checks[plan.hypotheses()[h][0]]
-        level = plan.alpha / (len(hs) - n_rej + int(rej[h]))  # α over the family's hypotheses not rejected, h's own
+        level = levels[h]  # the level its decision was taken at: its Holm step's if rejected, else the one in force
         rec["p_adjusted"], rec["rejected"] = adj[h], rej[h]
         if rec["tested"]:
             c = float(Q.obf_boundaries(t[h], level)[-1])

@@ -222,6 +222,26 @@ def holm_reject_one(z: Sequence[np.ndarray], t: Sequence[Sequence[float]], alpha
     return rej
 
 
+def holm_levels(z: Sequence[np.ndarray], t: Sequence[Sequence[float]], alpha: float) -> tuple[np.ndarray, np.ndarray]:
+    """``holm_reject_one``'s rejections (H,) bool, and per hypothesis the level of its decision (H,): for a
+    rejected one, the level of the Holm step that rejected it (α/H at the first); for the others, the level
+    in force after every rejection, α over the hypotheses not rejected. A repeated CI printed at its
+    hypothesis's level is the interval its decision was taken at."""
+    H = len(z)
+    rej = np.zeros(H, bool)
+    level = np.full(H, np.nan)
+    while not rej.all():
+        step = alpha / (H - rej.sum())
+        new = np.array([not rej[i] and bool((np.abs(np.nan_to_num(z[i])) >= obf_boundaries(t[i], step)).any())
+                        for i in range(H)])
+        if not new.any():
+            break
+        level[new] = step
+        rej |= new
+    level[~rej] = alpha / max(1, H - int(rej.sum()))
+    return rej, level
+
+
 def holm_adjusted_p(z: Sequence[Sequence[float]], t: Sequence[Sequence[float]], rtol: float = 0.01,
                     floor: float = 1e-4) -> np.ndarray:
     """Per hypothesis, the smallest family level α at which ``holm_reject`` rejects it with the looks

@@ -244,3 +244,36 @@ def test_the_looks_z_is_the_exact_p_as_a_normal_quantile_with_the_tests_sign(d):
     assert p == P.signed_rank_p(d)
     assert abs(z) == pytest.approx(sps.norm.isf(p / 2), rel=1e-9) and np.sign(z) == np.sign(P.signed_rank_z(d))
     assert P.conf_of_bound(1.959963984540054) == pytest.approx(0.95, abs=1e-12)
+
+
+def test_holm_levels_are_the_steps_that_rejected():
+    """Four hypotheses, one look each at t = 1: z's that clear α/4, α/3 and α/2 in turn but not α. Each
+    rejected one's level is its own Holm step's; the last one's is the level in force, α."""
+    from analysis import sequential as Q
+
+    c = {lv: float(Q.obf_boundaries([1.0], lv)[0]) for lv in (0.05 / 4, 0.05 / 3, 0.05 / 2, 0.05)}
+    z = [np.array([c[0.05 / 4] + 0.01]), np.array([c[0.05 / 3] + 0.01]), np.array([c[0.05 / 2] + 0.01]),
+         np.array([c[0.05] - 0.01])]
+    t = [[1.0]] * 4
+    rej, level = Q.holm_levels(z, t, 0.05)
+    assert list(rej) == list(Q.holm_reject_one(z, t, 0.05)) == [True, True, True, False]
+    assert np.allclose(level, [0.05 / 4, 0.05 / 3, 0.05 / 2, 0.05])
+
+
+def test_a_paired_ci_is_printed_at_the_level_its_check_was_decided(tmp_path):
+    """Fig. 3's family (a > b on both measures, alike here) rejects both at its first step, α/2; Fig. 4's
+    family of four rejects a > b at its first step, α/4: each record's CI is the one at its own level."""
+    from analysis import sequential as Q
+
+    _, plan = _plan(tmp_path)
+    rng = np.random.default_rng(0)
+    base = rng.uniform(0.2, 0.6, 10)
+    a = base + 0.1 + rng.normal(0, 0.01, 10)
+    recs = _looks(plan, _runs(plan, a, base, a + rng.normal(0, 0.005, 10)), 2)["looks"][1]["hypotheses"]
+    levels = {(r["family"], r["check"], r["measure"]): r["level"] for r in recs}
+    assert levels[("Fig. 3", 0, "auc")] == levels[("Fig. 3", 0, "final")] == 0.025
+    assert levels[("Fig. 4", 0, "auc")] == 0.0125
+    for r in recs:
+        if r["check"] == 0:
+            c = float(Q.obf_boundaries([0.5, 1.0], r["level"])[-1])
+            assert r["bound"] == c and (r["lo"], r["hi"]) == P.hl_interval(a - base, P.conf_of_bound(c))
