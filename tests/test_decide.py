@@ -624,3 +624,23 @@ def test_decide_reads_looks_json_through_the_validating_reader(tmp_path, capsys,
         err = capsys.readouterr().err.strip()
         assert rc == 2 and "\n" not in err and says in err and "Traceback" not in err, err
     assert not (tmp_path / "r").exists()
+
+
+def test_impossible_data_in_a_source_is_refused_not_retrained(tmp_path, capsys):
+    """The reported case: one success rate of 7 in one HER run of an existing source made --dry-run plan to
+    retrain every seed of both arms, exit 0. Now the source is named, one line, exit 2."""
+    from analysis.synthetic import TrialSpec, make_sweep
+
+    plan_path = _plan(tmp_path, GOOD.replace(
+        "her: {spec: search_spaces/fetchreach_her.yaml}",
+        f"her: {{spec: search_spaces/fetchreach_her.yaml, existing: [{{data: {tmp_path}/src/x, seeds: [100]}}]}}"))
+    src = make_sweep(tmp_path / "src", "x", [TrialSpec(method="her", seeds=(100,))])
+    curves = next(src.glob("*/curves.csv"))
+    lines = curves.read_text().splitlines()
+    head = lines[0].split(",")
+    row = lines[1].split(",")
+    row[head.index("test/success_rate")] = "7"
+    curves.write_text("\n".join([lines[0], ",".join(row), *lines[2:]]) + "\n")
+    rc = D.main([str(plan_path), "--dry-run", "--data", str(tmp_path / "data")])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and "\n" not in err and str(src) in err and "cannot be counted" in err, err

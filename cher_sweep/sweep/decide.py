@@ -107,9 +107,10 @@ class RunValue:
     cpu_measured: bool = False  # time_s is its CPU time (runs begun before cpu_time_s have wall time only)
 
 
-def finished_runs(folder: str | Path, gid: str | tuple[str, ...]) -> dict[int, RunValue]:
+def finished_runs(folder: str | Path, gid: str | tuple[str, ...], tolerant: bool = False) -> dict[int, RunValue]:
     """The runs of configuration ``gid`` (or of any of these ids) in one sweep folder (exported or Tune's) that trained every
-    planned epoch, by seed. A missing folder holds none."""
+    planned epoch, by seed. A missing folder holds none; a folder analysis refuses (an impossible value)
+    is a PlanError naming it, unless ``tolerant`` (a Tune folder still being written)."""
     from analysis.load import core_s, load_sweeps  # noqa: PLC0415
 
     folder = Path(folder)
@@ -117,8 +118,12 @@ def finished_runs(folder: str | Path, gid: str | tuple[str, ...]) -> dict[int, R
         return {}
     try:
         df = load_sweeps([folder]).frame
-    except AnalysisError:
-        return {}  # nothing readable yet (a sweep that has not written its first epoch)
+    except AnalysisError as e:
+        if tolerant:
+            return {}  # a Tune folder under way: nothing readable yet (no trial has written its first epoch)
+        # committed data the plan counts (a source, a look's export): an impossible value there is refused,
+        # never read as "no runs", which would retrain every seed of the arm
+        raise PlanError("(data)", str(folder), f"cannot be counted: {e}", "") from None
     if df.empty or "group_id" not in df:
         return {}
     df = df[df["group_id"].isin([gid] if isinstance(gid, str) else list(gid))]
@@ -152,7 +157,8 @@ def arm_runs(plan: Plan, arm: Arm, data: Path, looks_done: int, storage: Path | 
             if seed in plan.seeds:
                 runs.setdefault(seed, r)
     if storage is not None:
-        for seed, r in finished_runs(_look_dir(storage, plan, looks_done + 1) / arm.spec_name, arm.ids).items():
+        for seed, r in finished_runs(_look_dir(storage, plan, looks_done + 1) / arm.spec_name, arm.ids,
+                                     tolerant=True).items():
             if seed in plan.seeds:
                 runs.setdefault(seed, r)
     return runs
@@ -420,7 +426,7 @@ def _cost(plan: Plan, arm: Arm, seeds: list[int], runs: dict[int, RunValue], dat
         where = "in committed sweeps, not counted"
         for d in sorted(data.iterdir()) if data.is_dir() else []:
             if (d / "sweep.json").exists():
-                runs = {**runs, **{f"{d.name}/{k}": v for k, v in finished_runs(d, arm.ids).items()}}
+                runs = {**runs, **{f"{d.name}/{k}": v for k, v in finished_runs(d, arm.ids, tolerant=True).items()}}
     if runs:
         cpu = [r for r in runs.values() if r.cpu_measured]
         used, what = (cpu, "CPU time") if cpu else (list(runs.values()), "wall time")
@@ -526,7 +532,11 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{plan.name}: stopped after {taken} look(s) (--max-looks-now); continue with: "
                   f"python -m cher_sweep.decide {plan.path}", file=sys.stderr)
             return 0
-        runs = {arm.name: arm_runs(plan, arm, data, len(state["looks"]), Path(a.storage)) for arm in plan.arms}
+        try:
+            runs = {arm.name: arm_runs(plan, arm, data, len(state["looks"]), Path(a.storage)) for arm in plan.arms}
+        except ConfigError as e:
+            print(f"error: {e}", file=sys.stderr)
+            return 2
         missing = _missing(plan, per_arm, runs)
         if a.dry_run:
             print(f"{plan.name}: look {k} of at most {plan.max_looks}; open checks: "
@@ -547,7 +557,11 @@ def main(argv: list[str] | None = None) -> int:
             return rc
         for arm_name in missing:
             export_look(plan, plan.arm(arm_name), Path(a.storage), data, k)
-        runs = {arm.name: arm_runs(plan, arm, data, len(state["looks"])) for arm in plan.arms}
+        try:
+            runs = {arm.name: arm_runs(plan, arm, data, len(state["looks"])) for arm in plan.arms}
+        except ConfigError as e:
+            print(f"error: {e}", file=sys.stderr)
+            return 2
         if short := {arm: s for arm, s in _missing(plan, per_arm, runs).items() if s}:
             print(f"error: look {k} is not complete: unfinished seeds "
                   + "; ".join(f"{arm} {','.join(map(str, s))}" for arm, s in short.items())
