@@ -644,3 +644,27 @@ def test_impossible_data_in_a_source_is_refused_not_retrained(tmp_path, capsys):
     rc = D.main([str(plan_path), "--dry-run", "--data", str(tmp_path / "data")])
     err = capsys.readouterr().err.strip()
     assert rc == 2 and "\n" not in err and str(src) in err and "cannot be counted" in err, err
+
+
+def test_a_look_stopped_before_tune_began_starts_anew_not_resumed(tmp_path):
+    """The reported case: a Ctrl-C while an arm's cher_sweep.run started Ray left its folder holding only the
+    lock (or the lock and sweep.json); each rerun passed --resume and got "nothing to resume", exit 2. A
+    folder without Tune's tuner.pkl is started anew with its seeds, and cher_sweep.run takes it."""
+    from cher_sweep.sweep import storage as S
+
+    plan = D.load_plan(_plan(tmp_path))
+    arm = plan.arm("cher")
+    a = D._parser().parse_args([plan.path, "--storage", str(tmp_path / "st")])
+    exp = tmp_path / "st" / plan.name / "look1" / arm.spec_name
+    exp.mkdir(parents=True)
+    (exp / ".driver.lock").write_text('{"host": "h", "pid": 1, "since": "x"}')
+    cmd = D._command(plan, arm, [100, 101], 1, a, None, None)
+    assert "--resume" not in cmd and "--overwrite" not in cmd and cmd[cmd.index("--seeds") + 1] == "100,101"
+    S.check_new(str(exp), overwrite=False)  # the lock alone: the run takes the folder
+    (exp / "sweep.json").write_text("{}")  # stopped after sweep.json, before Tune: a sweep that never trained
+    cmd = D._command(plan, arm, [100, 101], 1, a, None, None)
+    assert "--resume" not in cmd and "--overwrite" in cmd and "--seeds" in cmd
+    S.check_new(str(exp), overwrite=True)
+    (exp / "tuner.pkl").write_text("")  # Tune began: continued, never overwritten
+    cmd = D._command(plan, arm, [100, 101], 1, a, None, None)
+    assert "--resume" in cmd and "--overwrite" not in cmd

@@ -446,14 +446,25 @@ def _command(plan: Plan, arm: Arm, seeds: list[int], k: int, a: argparse.Namespa
              cpus: int | None, limit: int | None) -> list[str]:
     storage = Path(a.storage) / plan.name / f"look{k}"
     cmd = [sys.executable, "-m", "cher_sweep.run", arm.spec, "--storage", str(storage)]
-    if (storage / arm.spec_name).exists():
+    if (storage / arm.spec_name / "tuner.pkl").exists():
         cmd.append("--resume")  # the look began in an earlier session: Tune keeps its finished trials
     else:
         cmd += ["--seeds", _seeds_arg(seeds)] + (["--scale", plan.scale] if plan.scale else [])
-        cmd += [f"--max-concurrent={limit}"] if limit else []
+        exp = storage / arm.spec_name
+        if exp.is_dir() and _never_trained(exp) and (exp / "sweep.json").exists():
+            # a start stopped before Tune began (a Ctrl-C while Ray started): --resume cannot continue it
+            # ("nothing to resume"), and its sweep.json makes it a sweep a new run refuses; nothing trained
+            # there (only the lock and sweep.json), so it is started anew
+            cmd.append("--overwrite")
     cmd += [f"--num-cpus={cpus}"] if cpus else []
     print(f"look {k}: {arm.name}: seeds {','.join(map(str, seeds))}: {' '.join(cmd[1:])}", file=sys.stderr, flush=True)
     return cmd
+
+
+def _never_trained(exp: Path) -> bool:
+    """Whether a sweep folder holds nothing but what cher_sweep.run writes before Tune starts: its lock and
+    sweep.json (no Tune state, no trial folder)."""
+    return all(p.name in (".driver.lock", "sweep.json") and p.is_file() and not p.is_symlink() for p in exp.iterdir())
 
 
 def cpu_shares(n: int, cpus: int) -> list[list[int]]:

@@ -324,7 +324,14 @@ def _tuner(a: argparse.Namespace, spec: SweepSpec, folder: _Folder, callbacks: l
 def _fit(a: argparse.Namespace, spec: SweepSpec, folder: _Folder, callbacks: list):
     """Run the sweep on Ray (started here unless one is running). Returns (results, whether a Ctrl-C
     arrived), or None after a second Ctrl-C (its message printed)."""
-    started = _init_ray(a.address, a.num_cpus)
+    try:
+        started = _init_ray(a.address, a.num_cpus)
+    except KeyboardInterrupt:  # a Ctrl-C while Ray starts: nothing of the sweep ran yet
+        import ray  # noqa: PLC0415
+        ray.shutdown()
+        print(f"\ninterrupted while Ray started, before anything of {folder.shown} ran: run the same command "
+              "again", file=sys.stderr)
+        return None
     try:
         tuner = _tuner(a, spec, folder, callbacks)
         with SigintWatch() as sigint:
