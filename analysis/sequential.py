@@ -210,16 +210,7 @@ def family_bounds(t: Sequence[Sequence[float]], alpha: float) -> np.ndarray:
 def holm_reject_one(z: Sequence[np.ndarray], t: Sequence[Sequence[float]], alpha: float) -> np.ndarray:
     """``holm_reject`` for one plan, computing only the boundaries it needs. z, t: per hypothesis its
     statistics and fractions of the looks taken → (H,) bool."""
-    H = len(z)
-    rej = np.zeros(H, bool)
-    while not rej.all():
-        level = alpha / (H - rej.sum())
-        new = np.array([not rej[i] and bool((np.abs(np.nan_to_num(z[i])) >= obf_boundaries(t[i], level)).any())
-                        for i in range(H)])
-        if not new.any():
-            break
-        rej |= new
-    return rej
+    return holm_levels(z, t, alpha)[0]
 
 
 def holm_levels(z: Sequence[np.ndarray], t: Sequence[Sequence[float]], alpha: float) -> tuple[np.ndarray, np.ndarray]:
