@@ -175,6 +175,12 @@ def decision_markdown(plan: PlanFile, state: dict[str, Any]) -> str:
         v = verdicts[claim.figure]
         lines += ["", f"**{claim.figure} (this plan's part of it): "
                   f"{'open: checks still take seeds' if v == 'open' else v}.**", ""]
+    for lk in looks:
+        for arm, seeds in (lk.get("diverged") or {}).items():
+            lines.append(f"Diverged at look {lk['look']}: {arm} seeds {seed_ranges(seeds)}, counted as 0 on every "
+                         "measure (the lowest a success rate can be).")
+    if any(lk.get("diverged") for lk in looks):
+        lines.append("")
     if any(r["stop"] == "open" for r in last) or not looks:
         lines.append(f"Continue with: `python -m cher_sweep.decide {path}`")
     else:

@@ -668,3 +668,26 @@ def test_a_look_stopped_before_tune_began_starts_anew_not_resumed(tmp_path):
     (exp / "tuner.pkl").write_text("")  # Tune began: continued, never overwritten
     cmd = D._command(plan, arm, [100, 101], 1, a, None, None)
     assert "--resume" in cmd and "--overwrite" not in cmd
+
+
+def test_a_diverged_run_counts_as_the_lowest_value_and_ends_its_look(tmp_path):
+    """The reported case: a diverging arm's look was never complete ("run again, errored trials are
+    retried"), though a diverged trial is never retried. A run provenance.json lists as diverged counts,
+    at 0 on every measure, so the look completes and the run ranks last."""
+    from analysis.synthetic import TrialSpec, make_sweep
+
+    plan = D.load_plan(_plan(tmp_path))
+    cher = plan.arm("cher")
+    sw = make_sweep(tmp_path / "st" / "t20" / "look1", cher.spec_name,
+                    [TrialSpec(method="cher", seeds=(100,)), TrialSpec(method="cher", seeds=(101,), epochs_done=2),
+                     TrialSpec(method="cher", seeds=(102,), epochs_done=2)])
+    gid = json.loads(next(sw.glob("*/provenance.json")).read_text())["group_id"]
+    t101 = next(p for p in sw.iterdir() if (p / "provenance.json").is_file()
+                and json.loads((p / "provenance.json").read_text()).get("seeds") == [101])
+    prov = json.loads((t101 / "provenance.json").read_text())
+    prov["diverged"] = [{"seed": 101, "epoch": 2, "reason": "non-finite actor loss"}]
+    (t101 / "provenance.json").write_text(json.dumps(prov))
+    runs = D.finished_runs(sw, gid)
+    assert sorted(runs) == [100, 101]  # 102 stopped short without diverging: trained again, not counted
+    assert runs[101].diverged and runs[101].auc == runs[101].final == D.DIVERGED_VALUE == 0.0
+    assert not runs[100].diverged and runs[100].auc > 0

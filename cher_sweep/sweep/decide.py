@@ -105,19 +105,27 @@ class RunValue:
     time_s: float  # core seconds (analysis.load.core_s): its CPU time, else wall time
     where: str
     cpu_measured: bool = False  # time_s is its CPU time (runs begun before cpu_time_s have wall time only)
+    diverged: bool = False  # it diverged (provenance.json lists it): counted at DIVERGED_VALUE on every measure
+
+
+# What a diverged run counts as, on AUC and final success alike: the lowest a success rate can be, so it
+# ranks last. A diverged trial stops and is never retried; left out, its look would never be complete, and
+# counting only the runs that did not diverge would favour the method that diverges (docs/deciding.md).
+DIVERGED_VALUE = 0.0
 
 
 def finished_runs(folder: str | Path, gid: str | tuple[str, ...], tolerant: bool = False) -> dict[int, RunValue]:
     """The runs of configuration ``gid`` (or of any of these ids) in one sweep folder (exported or Tune's) that trained every
     planned epoch, by seed. A missing folder holds none; a folder analysis refuses (an impossible value)
     is a PlanError naming it, unless ``tolerant`` (a Tune folder still being written)."""
-    from analysis.load import core_s, load_sweeps  # noqa: PLC0415
+    from analysis.load import core_s, diverged_runs, load_sweeps  # noqa: PLC0415
 
     folder = Path(folder)
     if not folder.is_dir():
         return {}
     try:
-        df = load_sweeps([folder]).frame
+        res = load_sweeps([folder])
+        df = res.frame
     except AnalysisError as e:
         if tolerant:
             return {}  # a Tune folder under way: nothing readable yet (no trial has written its first epoch)
@@ -127,13 +135,19 @@ def finished_runs(folder: str | Path, gid: str | tuple[str, ...], tolerant: bool
     if df.empty or "group_id" not in df:
         return {}
     df = df[df["group_id"].isin([gid] if isinstance(gid, str) else list(gid))]
+    diverged = {(str(r["trial_dir"]), int(r["seed"])) for s in res.sweeps for r in diverged_runs(s)
+                if isinstance(r.get("seed"), int)}
     out: dict[int, RunValue] = {}
     for (trial, seed), d in df.sort_values("epoch").groupby(["trial_dir", "seed"]):
         planned = int(d["epochs_planned"].iloc[0])
+        cpu = CPU_TIME_S in d and bool(d[CPU_TIME_S].notna().all())
+        if (str(trial), int(seed)) in diverged:
+            out[int(seed)] = RunValue(int(seed), DIVERGED_VALUE, DIVERGED_VALUE, float(core_s(d).max()), str(trial),
+                                      cpu, diverged=True)
+            continue
         if int(d["epoch"].max()) < planned or len(d) < planned:
             continue  # stopped short: not finished, so it is trained again
         curve = d["test/success_rate"].to_numpy(float)
-        cpu = CPU_TIME_S in d and bool(d[CPU_TIME_S].notna().all())
         out[int(seed)] = RunValue(int(seed), float(curve.mean()), float(curve[-1]), float(core_s(d).max()),
                                   str(trial), cpu)
     return out
@@ -583,6 +597,9 @@ def main(argv: list[str] | None = None) -> int:
             look = ({"look": k, "runs": {a: sorted(r) for a, r in runs.items()},
                      "hypotheses": paired_look(plan, state["looks"], k, per_check, runs)}
                     if plan.paired else test_look(plan, state, k, per_check, runs))
+            gone = {a: sorted(s for s, r in rs.items() if r.diverged) for a, rs in runs.items()}
+            if gone := {a: s for a, s in gone.items() if s}:
+                look["diverged"] = gone  # counted at DIVERGED_VALUE; decision.md names them
         except ConfigError as e:
             print(f"error: {e}", file=sys.stderr)
             return 1
