@@ -691,3 +691,31 @@ def test_a_diverged_run_counts_as_the_lowest_value_and_ends_its_look(tmp_path):
     assert sorted(runs) == [100, 101]  # 102 stopped short without diverging: trained again, not counted
     assert runs[101].diverged and runs[101].auc == runs[101].final == D.DIVERGED_VALUE == 0.0
     assert not runs[100].diverged and runs[100].auc > 0
+
+
+def test_a_plan_counts_no_other_plans_runs(tmp_path, capsys):
+    """The reported case: twenty of fig2a_fetchreach's 60 seeds listed as a one-look plan's existing runs
+    read "separated at look 1, supported". A source inside a plan's data (its looks.json beside or above it)
+    is refused, and so is a seed list that another plan beside it also lists."""
+    look = ROOT / "reports/data/fig2a_fetchreach/look1/fetchreach_cher"
+    assert look.is_dir() and (look.parent.parent / "looks.json").is_file()
+    pick = GOOD.replace("seeds: {start: 100, count: 40}", "seeds: {start: 1000, count: 20}").replace(
+        "cher: {spec: search_spaces/fetchreach_cher.yaml}",
+        f"cher: {{spec: search_spaces/fetchreach_cher.yaml, existing: [{{data: {look}, seeds: [1000, 1001]}}]}}"
+    ).replace("seeds_per_look: 20, max_looks: 2", "seeds_per_look: 20, max_looks: 1")
+    p = _plan(tmp_path, pick)
+    rc = D.main([str(p), "--dry-run"])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and "\n" not in err and "arms.cher.existing[0].data" in err and "not a plan's runs" in err, err
+    # two plans side by side that share seeds
+    plans = tmp_path / "plans"
+    plans.mkdir()
+    (plans / "a.yaml").write_text(GOOD.replace("name: t20", "name: a"))
+    (plans / "b.yaml").write_text(GOOD.replace("name: t20", "name: b").replace("start: 100, count: 40",
+                                                                               "start: 130, count: 40"))
+    with pytest.raises(D.PlanError) as e:
+        D.load_plan(plans / "b.yaml")
+    assert "seeds: got '130–139'" in str(e.value) and "plan a" in str(e.value)
+    (plans / "b.yaml").write_text(GOOD.replace("name: t20", "name: b").replace("start: 100, count: 40",
+                                                                               "start: 140, count: 40"))
+    assert D.load_plan(plans / "b.yaml").seeds[0] == 140

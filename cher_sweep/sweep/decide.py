@@ -73,6 +73,7 @@ def load_plan(path: str | Path) -> Plan:
     """``analysis.looks.read_plan``, and each arm's spec loaded: a spec of one configuration, one sweep
     name per arm. Every mistake is one ``PlanError`` naming the file and the dotted key."""
     pf = read_plan(path)
+    _own_runs(pf)
     arms, spec_names = [], {}
     for a in pf.arms:
         key = f"arms.{a.name}.spec"
@@ -91,6 +92,32 @@ def load_plan(path: str | Path) -> Plan:
         arms.append(Arm(a.name, a.spec, a.existing, group_id(cfg), spec.name,
                         hashlib.sha256(Path(a.spec).read_bytes()).hexdigest(), group_ids(cfg)))
     return Plan(**{f.name: getattr(pf, f.name) for f in fields(pf)} | {"arms": tuple(arms)})
+
+
+def _own_runs(pf: PlanFile) -> None:
+    """Refuse runs a plan may not count: an ``existing`` source inside another plan's data (a folder holding
+    a looks.json, or below one: that plan's looks, whose seeds it tested), and seeds of its list that a
+    plan beside it (the other ``*.yaml`` of its folder) also lists: each plan's fresh seeds are its own,
+    so no plan re-tests another's runs, whole or hand-picked."""
+    for a in pf.arms:
+        for j, src in enumerate(a.existing):
+            folder = Path(src.data).resolve()
+            if owner := next((p for p in (folder, *folder.parents) if (p / L.LOOKS_FILE).is_file()), None):
+                raise PlanError(f"arms.{a.name}.existing[{j}].data", src.data, f"allowed: a sweep's export, not a "
+                                f"plan's runs ({owner / L.LOOKS_FILE} records them): a plan counts its own looks "
+                                "and sweeps' runs only", pf.path)
+    here = Path(pf.path).resolve()
+    mine = set(pf.seeds)
+    for other in sorted(here.parent.glob("*.yaml")):
+        if other.resolve() == here:
+            continue
+        try:
+            theirs = read_plan(other)
+        except PlanError:
+            continue  # not a plan, or a broken one: its own run says so
+        if theirs.name != pf.name and (shared := sorted(mine & set(theirs.seeds))):
+            raise PlanError("seeds", seed_ranges(shared), f"allowed: seeds no other plan lists (plan {theirs.name}, "
+                            f"{other}, lists these too): a plan's seeds are fresh", pf.path)
 
 
 # --------------------------------------------------------------------------------------
