@@ -131,3 +131,28 @@ def test_a_lock_that_is_a_link_is_refused_and_its_target_kept(tmp_path, capsys, 
         assert precious.read_text() == "years of notes"
     with pytest.raises(DL.LockRefused):
         DL.acquire(str(lock.parent))
+
+
+@pytest.mark.slow
+def test_overwrite_empties_a_sweep_only_once_ray_answers(tmp_path):
+    """The reported case: --overwrite with --address 127.0.0.1:1 emptied the old sweep, then ray.init kept
+    retrying. The old sweep stays whole while Ray does not answer; if the run gives up, it says so in one
+    line, exit 2."""
+    exp = tmp_path / "store" / "t"
+    for name, text in SWEEP_FILES.items():
+        (exp / name).parent.mkdir(parents=True, exist_ok=True)
+        (exp / name).write_text(text)
+    spec = tmp_path / "t.yaml"
+    spec.write_text(SPEC)
+    p = subprocess.Popen([sys.executable, "-m", "cher_sweep.run", str(spec), "--storage", str(tmp_path / "store"),
+                          "--overwrite", "--address", "127.0.0.1:1"], cwd=ROOT, stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, text=True)
+    try:
+        _, err = p.communicate(timeout=20)
+    except subprocess.TimeoutExpired:
+        p.kill()
+        _, err = p.communicate()
+    else:
+        lines = [ln for ln in err.strip().splitlines() if ln.startswith("error:")]
+        assert p.returncode == 2 and len(lines) == 1 and "Ray did not answer" in lines[0], err
+    assert all((exp / name).read_text() == text for name, text in SWEEP_FILES.items()), err

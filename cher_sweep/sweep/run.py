@@ -195,7 +195,11 @@ def main(argv: list[str] | None = None) -> int:
         except _Refused as e:
             print(f"error: {e}", file=sys.stderr)
             return 2
-        fitted = _fit(a, spec, folder, callbacks)
+        try:
+            fitted = _fit(a, spec, folder, callbacks)
+        except _Refused as e:
+            print(f"error: {e}", file=sys.stderr)
+            return 2
         return EXIT_INTERRUPTED if fitted is None else _close(a, spec, folder, *fitted)
 
 
@@ -302,7 +306,9 @@ def _take_folder(a: argparse.Namespace, folder: _Folder, held: contextlib.ExitSt
             S.refuse_foreign(folder.exp, overwrite=a.overwrite)  # before the lock writes into a folder that is no sweep's
         held.enter_context(DL.acquire(folder.exp))
         if not a.resume:
-            S.prepare_new(folder.exp, overwrite=a.overwrite)  # checked again, now that no other driver changes it
+            # checked again, now that no other driver changes it; --overwrite empties it only once Ray has
+            # answered (_fit): a cluster that never answers leaves the old sweep whole
+            S.check_new(folder.exp, overwrite=a.overwrite)
     except (S.FolderRefused, DL.LockHeld) as e:
         raise _Refused(redact(str(e))) from None
     except OSError as e:
@@ -324,6 +330,7 @@ def _tuner(a: argparse.Namespace, spec: SweepSpec, folder: _Folder, callbacks: l
 def _fit(a: argparse.Namespace, spec: SweepSpec, folder: _Folder, callbacks: list):
     """Run the sweep on Ray (started here unless one is running). Returns (results, whether a Ctrl-C
     arrived), or None after a second Ctrl-C (its message printed)."""
+    from . import storage as S  # noqa: PLC0415
     try:
         started = _init_ray(a.address, a.num_cpus)
     except KeyboardInterrupt:  # a Ctrl-C while Ray starts: nothing of the sweep ran yet
@@ -332,6 +339,18 @@ def _fit(a: argparse.Namespace, spec: SweepSpec, folder: _Folder, callbacks: lis
         print(f"\ninterrupted while Ray started, before anything of {folder.shown} ran: run the same command "
               "again", file=sys.stderr)
         return None
+    except (ConnectionError, TimeoutError) as e:  # a cluster address that does not answer
+        raise _Refused(f"--address {a.address or os.environ.get('RAY_ADDRESS')}: Ray did not answer "
+                       f"({redact(str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__)}); "
+                       f"{folder.shown} is as it was") from None
+    if not a.resume:
+        try:
+            S.prepare_new(folder.exp, overwrite=a.overwrite)  # Ray answered: now --overwrite may empty the sweep
+        except (S.FolderRefused, OSError) as e:
+            if started:
+                import ray  # noqa: PLC0415
+                ray.shutdown()
+            raise _Refused(redact(str(e).splitlines()[0] if str(e) else repr(e))) from None
     try:
         tuner = _tuner(a, spec, folder, callbacks)
         with SigintWatch() as sigint:
