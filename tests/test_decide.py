@@ -719,3 +719,25 @@ def test_a_plan_counts_no_other_plans_runs(tmp_path, capsys):
     (plans / "b.yaml").write_text(GOOD.replace("name: t20", "name: b").replace("start: 100, count: 40",
                                                                                "start: 140, count: 40"))
     assert D.load_plan(plans / "b.yaml").seeds[0] == 140
+
+
+def test_a_forged_but_consistent_record_is_refused(tmp_path, capsys):
+    """The reported case: a forged, self-consistent "separated" record in fig2a_fetchreach's looks.json gave
+    "Verdict: supported". decide tests each recorded look again from the runs it lists, and refuses a record
+    those runs do not give; the committed record replays exactly."""
+    data = tmp_path / "data"
+    shutil.copytree(ROOT / "reports/data/fig2a_fetchreach", data / "fig2a_fetchreach")
+    plan_path = ROOT / "reports/plans/fig2a_fetchreach.yaml"
+    plan = D.load_plan(plan_path)
+    assert D.read_state(plan, data)["looks"]  # as committed: accepted
+    looks = data / "fig2a_fetchreach" / "looks.json"
+    st = json.loads(looks.read_text())
+    rec = st["looks"][-1]["hypotheses"][0]
+    assert rec["stop"] == "large effect ruled out" and not rec["rejected"]
+    rec.update(stop="separated", rejected=True, p_adjusted=0.01)
+    looks.write_text(json.dumps(st))
+    L.read_looks(looks, plan)  # consistent in itself: the reader alone cannot tell
+    rc = D.main([str(plan_path), "--data", str(data), "--reports", str(tmp_path / "r"), "--report-only"])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and "\n" not in err and "but its runs give" in err and "not a record decide wrote" in err, err
+    assert not (tmp_path / "r").exists()

@@ -24,6 +24,7 @@ from __future__ import annotations
 import argparse
 import hashlib
 import json
+import math
 import subprocess
 import sys
 from dataclasses import dataclass, fields
@@ -259,7 +260,44 @@ def read_state(plan: Plan, data: Path) -> dict[str, Any] | None:
         L.read_looks(p, plan)
     except AnalysisError as e:
         raise PlanError("(state)", str(p), f"{e}; move it away", plan.path) from None
+    _replay(plan, state, data, p)
     return state
+
+
+def _same(a: Any, b: Any) -> bool:
+    if isinstance(a, float) and isinstance(b, float):
+        return math.isclose(a, b, rel_tol=1e-9, abs_tol=1e-12)
+    return a == b
+
+
+def _replay(plan: Plan, state: dict[str, Any], data: Path, path: Path) -> None:
+    """Each recorded look, tested again from the runs it lists (found where the plan keeps them: its
+    sources and its looks' exports): a record that the runs do not give, however consistent in itself (a
+    forged "separated"), is refused. The test is deterministic, so decide's own records replay exactly."""
+    replayed: dict[str, Any] = {"looks": []}
+    for j, look in enumerate(state["looks"]):
+        k = j + 1
+        _, per_check, _ = targets(plan, replayed)
+        runs = {}
+        for arm in plan.arms:
+            have = arm_runs(plan, arm, data, k)
+            if lacking := [s for s in look["runs"].get(arm.name, []) if s not in have]:
+                raise PlanError("(state)", str(path), f"looks[{j}] counted {arm.name} seeds {seed_ranges(lacking)}, "
+                                "which no source of the plan holds finished; restore the data, or move it away",
+                                plan.path)
+            runs[arm.name] = {s: have[s] for s in look["runs"].get(arm.name, [])}
+        try:
+            again = (paired_look(plan, replayed["looks"], k, per_check, runs) if plan.paired
+                     else test_look(plan, replayed, k, per_check, runs)["hypotheses"])
+        except ConfigError as e:
+            raise PlanError("(state)", str(path), f"looks[{j}] cannot be tested again from its runs ({e}); move it "
+                            "away", plan.path) from None
+        for h, (rec, want) in enumerate(zip(look["hypotheses"], again)):
+            if diff := next((key for key in sorted(set(rec) | set(want)) if not _same(rec.get(key), want.get(key))),
+                            None):
+                raise PlanError("(state)", str(path), f"looks[{j}].hypotheses[{h}].{diff} = {rec.get(diff)!r}, but its "
+                                f"runs give {want.get(diff)!r}: not a record decide wrote; move it away", plan.path)
+        replayed["looks"].append(look)
 
 
 def write_state(plan: Plan, data: Path, state: dict[str, Any]) -> None:
