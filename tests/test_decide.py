@@ -658,8 +658,9 @@ def test_a_look_stopped_before_tune_began_starts_anew_not_resumed(tmp_path):
     exp = tmp_path / "st" / plan.name / "look1" / arm.spec_name
     exp.mkdir(parents=True)
     (exp / ".driver.lock").write_text('{"host": "h", "pid": 1, "since": "x"}')
-    cmd = D._command(plan, arm, [100, 101], 1, a, None, None)
+    cmd = D._command(plan, arm, [100, 101], 1, a, 1, 1)
     assert "--resume" not in cmd and "--overwrite" not in cmd and cmd[cmd.index("--seeds") + 1] == "100,101"
+    assert "--max-concurrent=1" in cmd and "--num-cpus=1" in cmd
     S.check_new(str(exp), overwrite=False)  # the lock alone: the run takes the folder
     (exp / "sweep.json").write_text("{}")  # stopped after sweep.json, before Tune: a sweep that never trained
     cmd = D._command(plan, arm, [100, 101], 1, a, None, None)

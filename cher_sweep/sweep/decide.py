@@ -529,6 +529,7 @@ def _command(plan: Plan, arm: Arm, seeds: list[int], k: int, a: argparse.Namespa
         cmd.append("--resume")  # the look began in an earlier session: Tune keeps its finished trials
     else:
         cmd += ["--seeds", _seeds_arg(seeds)] + (["--scale", plan.scale] if plan.scale else [])
+        cmd += [f"--max-concurrent={limit}"] if limit else []
         exp = storage / arm.spec_name
         if exp.is_dir() and _never_trained(exp) and (exp / "sweep.json").exists():
             # a start stopped before Tune began (a Ctrl-C while Ray started): --resume cannot continue it
