@@ -1,7 +1,8 @@
 """The family-wise error of paired plans, simulated under the null with the plans' own test
 (``analysis.paired_look.simulate``): 5,000 plans per null on the committed design of
 reports/plans/handreach_ablations.yaml, every hypothesis of each claim's family counted (both measures,
-every check; there is no futility stop to count). Slow: about a minute per null."""
+every check; there is no futility stop to count). Slow: about a minute per null. The rates are printed:
+``pytest tests/test_paired_fwer.py -s``."""
 
 from __future__ import annotations
 
@@ -59,6 +60,7 @@ def test_the_family_wise_error_under_a_continuous_correlated_null():
         return out
 
     fwer = _fwer(PL.simulate(PLAN, draw, N_PLANS, seed=1))
+    print(f"continuous correlated null, FWER per family: {fwer} (bound {BOUND:.4f})")  # shown with pytest -s
     assert all(f <= BOUND for f in fwer), (fwer, BOUND)
     assert max(fwer) > 0  # the simulation can fail: some plans do reject
 
@@ -84,6 +86,7 @@ def test_the_family_wise_error_with_arm_labels_flipped_within_the_committed_pair
         return out
 
     fwer = _fwer(PL.simulate(PLAN, draw, N_PLANS, seed=2))
+    print(f"committed pairs, labels flipped, FWER per family: {fwer} (bound {BOUND:.4f})")
     assert all(f <= BOUND for f in fwer), (fwer, BOUND)
 
 
@@ -107,4 +110,5 @@ def test_a_no_better_check_at_its_margin_is_supported_no_more_often_than_alpha()
 
     res = PL.simulate(PLAN, draw, N_PLANS, seed=3)
     supported = np.array([[res["outcome"][j, h] == "supported" for h in h_le] for j in range(N_PLANS)])
+    print(f'"≤" at its margin: supported in {supported.any(axis=1).mean()} of the plans (bound {BOUND:.4f})')
     assert supported.any(axis=1).mean() <= BOUND, supported.mean(axis=0)
