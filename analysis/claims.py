@@ -66,7 +66,7 @@ from scipy import stats as sps
 from . import looks, plan_tables, stats, tables
 from .curves import ConfigCurve, fmt_value
 from .load import AnalysisError, core_s, load_sweeps
-from .verdicts import FAILED, FAILS, HOLDS, OPEN, All, Any_, Rule, combine, evaluate, truth  # noqa: F401 (FAILED: part of claims' API)
+from .verdicts import FAILED, FAILS, HOLDS, OPEN, All, Any_, Rule, combine, evaluate, said, truth  # noqa: F401 (FAILED: part of claims' API)
 
 LARGE = 0.71
 ALPHA = 0.05
@@ -182,6 +182,13 @@ class Decided:
     why: str
     ran: str = ""
     outcomes: list[Outcome] = field(default_factory=list)
+    # the outcomes the verdict was combined from, where a plan replaced some of ``outcomes`` (with_plans)
+    combined: tuple[str, ...] | None = None
+
+    def said(self) -> str:
+        """The verdict in a reader's words (``verdicts.said``)."""
+        results = self.combined if self.combined is not None else tuple(o.result for o in self.outcomes)
+        return said(self.verdict, results)
 
 
 def _outcome(expect: str, p: float, lo: float, hi: float, p_holm: float, alpha: float = ALPHA) -> str:
@@ -376,7 +383,8 @@ def with_plans(decided: Sequence[Decided], plans: Sequence[looks.PlanState]) -> 
         if not d.outcomes and why.startswith("not run"):  # no sweep of the claim: its plan's runs alone
             names = sorted({name for cs in taken.values() for name, _ in cs})
             why, ran = f"{rule_text(d.claim)}; no sweep of it here", f"the runs of its plan ({', '.join(names)})"
-        out.append(Decided(d.claim, verdict(d.claim, kept + planned), f"{why}; with {words}", ran, d.outcomes))
+        out.append(Decided(d.claim, verdict(d.claim, kept + planned), f"{why}; with {words}", ran, d.outcomes,
+                           tuple(o.result for o in kept + planned)))
     return out
 
 
@@ -427,7 +435,7 @@ def verdict_cell(d: Decided, plans: Sequence[looks.PlanState]) -> str:
     # "cannot tell at this budget" says the seeds run could not decide it: not so while a plan adds seeds
     if d.verdict == OPEN and (names := pending(d, plans)):
         return f"**cannot tell yet**: its plan {', '.join(f'`{n}`' for n in names)} takes seeds"
-    return f"**{d.verdict}**"
+    return f"**{d.said()}**"
 
 
 def markdown(decided: Sequence[Decided], results=None, plans: Sequence[looks.PlanState] = ()) -> str:
@@ -472,7 +480,7 @@ def write_forest_plots(decided: Sequence[Decided], out_dir: Path) -> list[Path]:
         if rows:
             written.append(plots.plot_forest(
                 [(f"{o.x} vs {o.y} ({o.expect})", o.measure, o.p_improve, o.lo, o.hi, o.result) for o in rows],
-                out_dir / f"{slug(d.claim)}.png", f"{d.claim.figure}: {d.claim.text} — {d.verdict}", LARGE))
+                out_dir / f"{slug(d.claim)}.png", f"{d.claim.figure}: {d.claim.text} — {d.said()}", LARGE))
     return written
 
 

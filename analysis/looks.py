@@ -23,7 +23,7 @@ from typing import Any, Sequence
 from cher_sweep.config import MAX_SEED, ConfigError, YAMLTooBig, _suggest, load_yaml
 
 from .load import AnalysisError
-from .verdicts import Rule, combine, evaluate, rule_checks, truth
+from .verdicts import Rule, combine, evaluate, rule_checks, said, truth
 
 STOPS = ("open", "separated", "large effect ruled out", "last look")
 MEASURES = ("auc", "final")
@@ -672,7 +672,7 @@ class PlanState:
         plan's, per claim ("Fig. 3: supported; Fig. 4: open")."""
         verdicts = self.claim_verdicts()
         if not self.plan.paired:
-            return verdicts[0][1]
+            return said(verdicts[0][1], [c.outcome for c in self.checks])
         if all(v == "open" for _, v in verdicts):
             return "open"
         return "; ".join(f"{f}: {v}" for f, v in verdicts)

@@ -20,6 +20,19 @@ def truth(result: str) -> str:
     return FAILS if result in FAILED else OPEN
 
 
+NO_LARGE_GAIN = "no large gain"
+
+
+def said(verdict: str, outcomes: Sequence[str]) -> str:
+    """A verdict as a reader should get it: a "not supported" that only "no large gain" outcomes make says
+    so (the seeds rule out a large gain, not a small one; no check was contradicted). ``outcomes``: the
+    outcomes (``analysis.claims.outcome``'s words) the verdict was combined from."""
+    failing = [o for o in outcomes if truth(o) == FAILS]
+    if verdict == FAILS and failing and all(o == NO_LARGE_GAIN for o in failing):
+        return f"{FAILS}: a large gain is ruled out, a small one is not"
+    return verdict
+
+
 def combine(op: str, values: Sequence[str]) -> str:
     """Three-valued AND / OR over HOLDS / FAILS / OPEN (Kleene): "all" holds when every value holds and fails
     when one fails; "any" holds when one holds and fails when every one fails; otherwise open."""

@@ -300,7 +300,9 @@ def test_alike_arms_stop_when_a_large_effect_is_ruled_out(tmp_path):
     rec = state["looks"][-1]["hypotheses"][0]
     assert rec["n_x"] == 40 and rec["t"] == 1.0 and rec["hi"] < 0.71 and not rec["rejected"]
     md = D.decision_markdown(plan, state)
-    assert "rules out a large effect: stopped, no large gain" in md and "**Verdict: not supported.**" in md
+    # "not supported", saying why: a large gain is ruled out, not a small one (no check was contradicted)
+    assert "rules out a large effect: stopped, no large gain" in md
+    assert "**Verdict: not supported: a large gain is ruled out, a small one is not.**" in md
 
 
 # ---- the plans' state in reports/README.md (analysis.looks, analysis.plan_tables) ------------------
@@ -348,11 +350,12 @@ def test_the_readme_tables_show_each_stop_reason(tmp_path, xs, ys, n_looks, stop
     assert plan_row.startswith("| [`t20`](plans/t20.yaml) | Fig. 2a | cher > her (looks of 20, up to 40 per arm) | "
                                "100–139 | ")
     assert f"look {n_looks} of at most 2 taken: cher > her {stop} ({n} vs {n} seeds, {seeds}); " in plan_row
-    assert plan_row.endswith("verdict so far: open |" if outcome == "open" else f"verdict: {C.truth(outcome)} |")
+    assert plan_row.endswith("verdict so far: open |" if outcome == "open" else
+                             f"verdict: {C.said(C.truth(outcome), [outcome, outcome])} |")
     # the claims table's cell for the plan: its verdict at the latest look, each check's outcome, the look it
     # stopped at and its seeds
     said = outcome if outcome == "open" else f"{outcome} at look {n_looks}"
-    head = "open" if outcome == "open" else f"**{C.truth(outcome)}**"
+    head = "open" if outcome == "open" else f"**{C.said(C.truth(outcome), [outcome, outcome])}**"
     assert T.claim_cell(state) == f"`t20`, look {n_looks} of at most 2: {head}; cher > her {said} ({n} vs {n} seeds)"
 
 

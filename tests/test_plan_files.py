@@ -66,6 +66,14 @@ def test_a_rule_is_three_valued_as_the_claims_table_combines():
     assert evaluate(r, {0: FAILS, 1: OPEN, 2: OPEN}) == FAILS
 
 
+def test_a_verdict_says_when_only_a_large_gain_is_ruled_out():
+    from analysis.verdicts import FAILS, said
+
+    assert said(FAILS, ["no large gain", "no large gain"]) == f"{FAILS}: a large gain is ruled out, a small one is not"
+    assert said(FAILS, ["no large gain", "contradicted"]) == FAILS  # something failed outright too
+    assert said(HOLDS, ["supported"]) == HOLDS and said(OPEN, ["cannot tell"]) == OPEN
+
+
 def test_a_plan_with_no_look_is_open_on_every_claim(tmp_path):
     state = L.plan_state(L.read_plan(_write(tmp_path, PAIRED)), [])
     assert state.claim_verdicts() == [("Fig. 3", "open"), ("Fig. 4", "open")] and state.verdict() == "open"
