@@ -446,17 +446,23 @@ def _read_paired(raw: dict, src: str, sha: str) -> PlanFile:
                     "all", scale, seeds, tuple(arms), tuple(checks), "seed", tuple(claims))
 
 
-def _stops(looks: Sequence[dict[str, Any]], H: int) -> list[str]:
+def history(looks: Sequence[dict[str, Any]], H: int) -> tuple[list[list[float]], list[list[float]], list[str]]:
+    """Per hypothesis: its z's and fractions at the looks it was tested, and its latest stop reason."""
+    z: list[list[float]] = [[] for _ in range(H)]
+    t: list[list[float]] = [[] for _ in range(H)]
     stop = ["open"] * H
     for look in looks:
         for h, rec in enumerate(look["hypotheses"]):
+            if rec.get("tested"):
+                z[h].append(rec["z"])
+                t[h].append(rec["t"])
             stop[h] = rec["stop"]
-    return stop
+    return z, t, stop
 
 
 def open_checks(plan: PlanFile, looks: Sequence[dict[str, Any]]) -> list[int]:
     """The checks one of whose hypotheses (a measure, in some claim's family) is still open."""
-    stop = _stops(looks, len(plan.hypotheses()))
+    stop = history(looks, len(plan.hypotheses()))[2]
     return sorted({i for (i, _), s in zip(plan.hypotheses(), stop) if s == "open"})
 
 

@@ -20,21 +20,7 @@ import numpy as np
 
 from . import paired as P
 from . import sequential as Q
-from .looks import PlanError, PlanFile, seed_ranges
-
-
-def history(looks: Sequence[dict[str, Any]], H: int) -> tuple[list[list[float]], list[list[float]], list[str]]:
-    """Per hypothesis: its z's and fractions at the looks it was tested, and its latest stop reason."""
-    z: list[list[float]] = [[] for _ in range(H)]
-    t: list[list[float]] = [[] for _ in range(H)]
-    stop = ["open"] * H
-    for look in looks:
-        for h, rec in enumerate(look["hypotheses"]):
-            if rec.get("tested"):
-                z[h].append(rec["z"])
-                t[h].append(rec["t"])
-            stop[h] = rec["stop"]
-    return z, t, stop
+from .looks import PlanError, PlanFile, history, seed_ranges
 
 
 def _pairs(plan: PlanFile, i: int, n: int, measure: str, runs: Mapping[str, Mapping[int, Any]],

@@ -39,7 +39,8 @@ from analysis import looks as L
 from analysis.load import AnalysisError
 from analysis.looks import PlanArm, PlanError, PlanFile, plan_state, read_plan, seed_ranges
 from analysis.looks import outcome as _outcome
-from analysis.paired_look import history, paired_look
+from analysis.looks import history
+from analysis.paired_look import paired_look
 
 from ..config import ConfigError, group_id, group_ids
 from ..metrics import CPU_TIME_S
