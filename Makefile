@@ -46,14 +46,34 @@ smoke: $(STAMP)
 sweep: $(STAMP)
 	$(PY) -m cher_sweep.run $(SPEC) --scale $(SCALE) $(ARGS)
 
-# The paper's ablations (Fig. 4, 5 and the learning pace η), then their tables: on FetchReach, whose
-# laptop budget learns (reports/budgets.md), and on the hand envs, which need SCALE=paper on
-# a cluster to learn. ABLATIONS=... picks a subset, e.g. ABLATIONS='lambda0 fixed_lambda eta'.
-ABLATIONS ?= fetchreach_lambda0 fetchreach_fixed_lambda fetchreach_eta lambda0 fixed_lambda eta
+# The paper's ablations (Fig. 4, 5 and the learning pace η), then their tables, where they learn:
+#   ENVS=fetch (the default): on FetchReach, whose laptop budget learns (reports/budgets.md), in about
+#     30–40 min on 2 cores;
+#   ENVS=hand: on HandReach at laptop scale (the paper's shape for 10 epochs), tens of core-hours: its
+#     price (--dry-run) is printed first;
+#   ENVS=cluster: the four hand tasks at paper scale (SCALE=paper, required), for a Ray cluster: Block,
+#     Egg and Pen learn at no budget a laptop runs, so no default starts them.
+# ARGS=--dry-run prices every spec, with a total, and trains nothing. ABLATIONS=... names the specs instead.
+ENVS ?= fetch
+ABLATIONS_fetch := fetchreach_lambda0 fetchreach_fixed_lambda fetchreach_eta
+ABLATIONS_hand := handreach_lambda0 handreach_fixed_lambda handreach_eta
+ABLATIONS_cluster := lambda0 fixed_lambda eta
+ABLATIONS ?= $(ABLATIONS_$(ENVS))
+ABLATION_SCALE := $(if $(filter cluster,$(ENVS)),$(if $(filter paper,$(SCALE)),paper,),$(SCALE))
+DRY := $(filter --dry-run,$(ARGS))
 ablation: $(STAMP)
-	for s in $(ABLATIONS); do \
-	  $(PY) -m cher_sweep.run search_spaces/$$s.yaml --scale $(SCALE) --storage $(STORAGE) $(ARGS) || exit $$?; \
-	  $(PY) -m analysis $(STORAGE)/$$s --out $(OUT)/$$s --format md,csv,tex || exit $$?; \
+	@test -n "$(ABLATIONS)" || { echo "error: make ablation: ENVS=$(ENVS); allowed: fetch, hand, cluster (or ABLATIONS=specs)"; exit 2; }
+	@test -n "$(ABLATION_SCALE)" || { echo "error: make ablation ENVS=cluster: SCALE=$(SCALE); allowed: SCALE=paper (the hand tasks learn at paper scale only)"; exit 2; }
+	@if [ -n "$(DRY)" ] || [ "$(ENVS)" != fetch ]; then \
+	  total=0; for s in $(ABLATIONS); do \
+	    out=$$($(PY) -m cher_sweep.run search_spaces/$$s.yaml --scale $(ABLATION_SCALE) --storage $(STORAGE) --dry-run) || exit $$?; \
+	    printf '%s\n' "$$out" | grep -E '^(sweep |total:)'; \
+	    total=$$(printf '%s\n' "$$out" | sed -n 's/^total:.*≈ \([0-9.]*\) core-hours.*/\1/p' | awk -v t=$$total '{print t + $$1}'); \
+	  done; echo "all $(words $(ABLATIONS)) ablations: ≈ $$total core-hours by their --dry-runs"; fi
+	@[ -n "$(DRY)" ] || for s in $(ABLATIONS); do \
+	  $(PY) -m cher_sweep.run search_spaces/$$s.yaml --scale $(ABLATION_SCALE) --storage $(STORAGE) $(ARGS) || exit $$?; \
+	  $(PY) -m analysis $(STORAGE)/$$s --out $(OUT)/$$s --format md,csv,tex --quiet || exit $$?; \
+	  echo "tables: $(OUT)/$$s"; \
 	done
 
 SWEEPS ?= $(filter-out $(OUT),$(wildcard $(RESULTS)/*))

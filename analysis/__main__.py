@@ -11,17 +11,17 @@ Errors about the input folders are one line and exit status 2.
 
 from __future__ import annotations
 
-import argparse
 import sys
 from pathlib import Path
 
 from cher_sweep import metrics as M
+from cher_sweep.cli import ArgumentParser
 
 FORMATS = ("md", "csv", "tex")
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(allow_abbrev=False, prog="python -m analysis", description=__doc__.splitlines()[0].split("  ")[0])
+    p = ArgumentParser(prog="python -m analysis", description=__doc__.splitlines()[0].split("  ")[0])
     p.add_argument("sweeps", nargs="*", help="Tune experiment folders (results/<sweep>), or a storage folder of them")
     p.add_argument("--out", default="results/analysis",
                    help="output folder (default: results/analysis; reports/ holds the committed results)")

@@ -13,7 +13,6 @@ faster can show) is named in one line, or the line says that none does.
 
 from __future__ import annotations
 
-import argparse
 import math
 import sys
 from typing import Sequence
@@ -25,6 +24,7 @@ from cher_sweep import metrics as M
 
 from .load import AnalysisError, core_s, load_sweeps
 from .curves import ConfigCurve, config_curves
+from cher_sweep.cli import ArgumentParser
 
 CORE_S = "core_s"  # load.core_s, per row: the core seconds to reach that epoch
 
@@ -98,7 +98,7 @@ def verdicts(t: pd.DataFrame, lo: float = LO, hi: float = HI) -> list[str]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(allow_abbrev=False, prog="python -m analysis.calibration", description=__doc__.splitlines()[0])
+    p = ArgumentParser(prog="python -m analysis.calibration", description=__doc__.splitlines()[0])
     p.add_argument("sweeps", nargs="+", help="sweep folders (or a folder of them)")
     p.add_argument("--epochs", help="comma list of epochs to tabulate (default: every epoch)")
     p.add_argument("--final-epochs", type=int, default=1, help="'final' = the mean over this many epochs up to E")

@@ -35,7 +35,7 @@ seeds per arm that would decide it (80 % power at the observed effect and its Ho
 ``stats.noether_seeds``; for "≈" ``stats.equivalence_seeds``) and their core-hours at the runs' own
 core time (``load.core_s``: ``cpu_time_s``, else ``time_s``).
 
-A claim with a plan (``python -m cher_sweep.decide``: fresh seeds in looks, its own α) is decided with it
+A claim with a plan (``python -m analysis.decide``: fresh seeds in looks, its own α) is decided with it
 (``with_plans``): each check the plan has stopped (``Claim.plan_checks`` maps the plan's checks to the
 claim's) takes the plan's outcomes in place of the sweep's, and the rule combines them with the sweep's
 other checks; a check the plan still takes seeds for keeps the sweep's outcome. The claims table's last
@@ -44,14 +44,13 @@ column says where each plan stands.
 The Markdown goes between the ``<!-- claims:begin -->`` / ``<!-- claims:end -->`` markers of
 ``--readme`` (or to stdout), with one forest plot per claim beside it (``claims/<claim>.png``), so
 every number in it is regenerated from the committed data. The same step writes the plans of
-``python -m cher_sweep.decide`` (``--plans``, their ``looks.json`` under the data folders) between the
+``python -m analysis.decide`` (``--plans``, their ``looks.json`` under the data folders) between the
 ``looks`` and ``plans`` markers: each plan's checks at their latest look, and where each plan stands
 (``plan_tables``, read and checked by ``looks``); a bad ``looks.json`` is refused before the claims run.
 """
 
 from __future__ import annotations
 
-import argparse
 import math
 import re
 import sys
@@ -63,13 +62,15 @@ import numpy as np
 import pandas as pd
 from scipy import stats as sps
 
-from . import looks, plan_tables, stats, tables
+from cher_sweep import metrics as M
+from cher_sweep.cli import ArgumentParser
+
+from . import looks, plan_tables, render, stats, tables
 from .curves import ConfigCurve, fmt_value
 from .load import AnalysisError, core_s, load_sweeps
-from .verdicts import FAILED, FAILS, HOLDS, OPEN, All, Any_, Rule, combine, evaluate, said, truth  # noqa: F401 (FAILED: part of claims' API)
+from .verdicts import (ALPHA, FAILED, FAILS, HOLDS, LARGE, OPEN, All, Any_, Rule, check_outcome,  # noqa: F401 (FAILED: claims' API)
+                       combine, evaluate, large_effect_ruled_out, said, truth)
 
-LARGE = 0.71
-ALPHA = 0.05
 BEGIN, END = "<!-- claims:begin -->", "<!-- claims:end -->"
 Expect = Literal[">", "≈", "≤", "spread"]
 Measure = Literal["auc", "final"]
@@ -112,7 +113,7 @@ class Claim:
     measures: tuple[Measure, ...] = ("auc", "final")
     rule: Rule | None = None  # None: every check (All)
     not_run: str = ""  # why, when the sweep is not in the data
-    # The checks a plan of this claim (``cher_sweep.decide``, its ``claim`` = ``figure``) decides: the plan
+    # The checks a plan of this claim (``analysis.decide``, its ``claim`` = ``figure``) decides: the plan
     # check's label → the index of the check here whose outcomes it replaces once it has stopped.
     plan_checks: tuple[tuple[str, int], ...] = ()
 
@@ -193,20 +194,7 @@ class Decided:
 
 def _outcome(expect: str, p: float, lo: float, hi: float, p_holm: float, alpha: float = ALPHA) -> str:
     separated = (lo > 0.5 or hi < 0.5) and p_holm < alpha
-    better = p > 0.5
-    if expect == ">":
-        if separated:
-            return "supported" if better else "contradicted"
-        return "no large gain" if hi < LARGE else "cannot tell"
-    if expect == "≈":
-        if separated:
-            return "not supported"
-        return "supported" if (lo > 1 - LARGE and hi < LARGE) else "cannot tell"
-    if expect == "≤":
-        if separated and better:
-            return "contradicted"
-        return "supported" if hi < LARGE else "cannot tell"
-    raise ValueError(expect)
+    return check_outcome(expect, separated, p > 0.5, bool(large_effect_ruled_out(expect, lo, hi)))
 
 
 def outcome(expect: str, t: stats.PairTest, alpha: float = ALPHA) -> str:
@@ -282,7 +270,7 @@ def _row(pw: pd.DataFrame, env: str, measure: str, x: str, y: str) -> tuple[stat
                 p, lo, hi, lo_se, hi_se = 1 - p, 1 - hi, 1 - lo, hi_se, lo_se
             return stats.PairTest(x, y, int(r["n_y" if flip else "n_x"]), int(r["n_x" if flip else "n_y"]), p, lo,
                                   hi, float(r["mann_whitney_p"]), str(r["p_method"]), float(r["p_holm"]),
-                                  bool(r["separated"]), str(r["statement"]), lo_se, hi_se, float(r["p_holm_mcse"]),
+                                  bool(r["separated"]), lo_se, hi_se, float(r["p_holm_mcse"]),
                                   float(r["holm_level"]), int(r["family_size"])), flip
     raise AnalysisError(f"{x} vs {y} ({env}, {measure}) is not among the sweep's tests, which are each configuration "
                         f"against its references (tables.references)")
@@ -294,7 +282,7 @@ def _needs(expect: str, t: stats.PairTest, result: str, x: ConfigCurve, y: Confi
         if result == "not supported":  # separated: decided, whatever more seeds would add
             return ""
         n = stats.equivalence_seeds(t.p_improve, 0.5 - (1 - LARGE))
-        alike = (f"alike needs ≈ {int(n)} seeds per arm (≈ {tables.hours_words(tables.core_hours_for(x, y, n))} "
+        alike = (f"alike needs ≈ {int(n)} seeds per arm (≈ {render.hours_words(tables.core_hours_for(x, y, n))} "
                  f"more core-hours)" if math.isfinite(n) else
                  "the observed P is outside (0.29, 0.71): more seeds would not show them alike")
         if not stats.equivalence_possible(t.n_x, t.n_y, 0.5 - (1 - LARGE)):
@@ -303,7 +291,7 @@ def _needs(expect: str, t: stats.PairTest, result: str, x: ConfigCurve, y: Confi
         return alike if result == "cannot tell" or result.startswith("borderline") else ""
     if result == "cannot tell" or result.startswith("borderline"):
         n = stats.noether_seeds(t.p_improve, t.holm_level)
-        return tables.seeds_words(n, tables.core_hours_for(x, y, n))
+        return render.seeds_words(n, tables.core_hours_for(x, y, n))
     return ""
 
 
@@ -397,7 +385,7 @@ def core_hours(results) -> list[tuple[str, int, int, float]]:
     for s in results.sweeps:
         d = df[df["sweep"] == s.name]
         last = core_s(d).groupby([d["trial_dir"], d["seed"]]).max()
-        out.append((s.name, int(d["trial_dir"].nunique()), len(last), float(last.sum()) / 3600))
+        out.append((s.name, int(d["trial_dir"].nunique()), len(last), M.core_hours(last.sum())))
     return out
 
 
@@ -509,13 +497,13 @@ def plan_blocks(states: Sequence[looks.PlanState], base: Path) -> list[tuple[tup
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(allow_abbrev=False, prog="python -m analysis.claims", description=__doc__.splitlines()[0])
+    p = ArgumentParser(prog="python -m analysis.claims", description=__doc__.splitlines()[0])
     p.add_argument("data", nargs="+", help="exported sweep folders, or a folder of them (reports/data)")
     p.add_argument("--readme", default=None, help="write between the claims markers of this file (else stdout)")
     p.add_argument("--bootstrap", type=int, default=stats.BOOT_RESAMPLES,
                    help=f"bootstrap resamples per pair (default {stats.BOOT_RESAMPLES}, as python -m analysis)")
     p.add_argument("--seed", type=int, default=0, help="the seed every pair's draws derive from (default 0)")
-    p.add_argument("--plans", default=None, help="the plans of python -m cher_sweep.decide, their looks.json under "
+    p.add_argument("--plans", default=None, help="the plans of python -m analysis.decide, their looks.json under "
                    "DATA/<plan>/ (default: plans/ beside --readme, else reports/plans)")
     a = p.parse_args(argv)
     if a.bootstrap < 100:

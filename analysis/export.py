@@ -24,16 +24,17 @@ compared on its good runs alone.
 
 from __future__ import annotations
 
-import argparse
 import json
 import shutil
 import sys
 import tempfile
 from pathlib import Path
 
-from .load import AnalysisError, read_curve_files, resolve_sweep_dirs, run_progress
+from cher_sweep.layout import CURVES_FILE, ERROR_FILE, PROVENANCE_FILE, SWEEP_FILE, TRIAL_FILES
 
-TRIAL_FILES = ("curves.csv", "provenance.json", "error.txt")
+from .load import AnalysisError, read_curve_files, resolve_sweep_dirs, run_progress
+from cher_sweep.cli import ArgumentParser
+
 
 
 class ExportError(ValueError):
@@ -72,7 +73,7 @@ def check_destinations(sources: list[Path], dest_root: Path) -> None:
 def _trials(src: Path) -> list[Path]:
     """The trial folders of ``src`` (those with a curves.csv), links left out."""
     return sorted(p for p in src.iterdir() if not p.is_symlink() and p.is_dir()
-                  and (p / "curves.csv").is_file() and not (p / "curves.csv").is_symlink())
+                  and (p / CURVES_FILE).is_file() and not (p / CURVES_FILE).is_symlink())
 
 
 def finished_trials(src: Path) -> set[str]:
@@ -80,14 +81,14 @@ def finished_trials(src: Path) -> set[str]:
     its curves.csv) has finished, as ``load.run_progress`` reads them (a half-written last line is no
     epoch), or diverged (provenance.json's "diverged"); or the trial errored (its error.txt)."""
     trials = _trials(src)
-    prog = run_progress(read_curve_files([(str(t), str(t / "curves.csv")) for t in trials]))
+    prog = run_progress(read_curve_files([(str(t), str(t / CURVES_FILE)) for t in trials]))
     out = set()
     for t in trials:
-        if (t / "error.txt").is_file():
+        if (t / ERROR_FILE).is_file():
             out.add(t.name)
             continue
         try:
-            prov = json.loads((t / "provenance.json").read_text())
+            prov = json.loads((t / PROVENANCE_FILE).read_text())
             listed = {int(x) for x in prov.get("seeds") or []}
             diverged = {int(d["seed"]) for d in prov.get("diverged") or []}
         except (OSError, ValueError, TypeError, AttributeError, KeyError):
@@ -127,9 +128,9 @@ def check_replaceable(dest: Path, src: Path) -> None:
         why = "is a symbolic link" if dest.is_symlink() else "is not a folder"
     else:
         for e in sorted(dest.iterdir()):
-            if e.name == "sweep.json" and e.is_file() and not e.is_symlink():
-                if _sweep_name(e) not in (None, _sweep_name(src / "sweep.json")) and (src / "sweep.json").is_file():
-                    why = f"its sweep.json is sweep {_sweep_name(e)!r}'s, not {_sweep_name(src / 'sweep.json')!r}'s"
+            if e.name == SWEEP_FILE and e.is_file() and not e.is_symlink():
+                if _sweep_name(e) not in (None, _sweep_name(src / SWEEP_FILE)) and (src / SWEEP_FILE).is_file():
+                    why = f"its sweep.json is sweep {_sweep_name(e)!r}'s, not {_sweep_name(src / SWEEP_FILE)!r}'s"
                     break
                 continue
             if e.is_dir() and not e.is_symlink() and _export_files(e):
@@ -199,7 +200,7 @@ def _copy_file(path: Path, target: Path) -> None:
 
 
 def _copy(src: Path, out_root: Path, snapshots: bool, finished_only: bool = False) -> int:
-    _copy_file(src / "sweep.json", out_root / "sweep.json")
+    _copy_file(src / SWEEP_FILE, out_root / SWEEP_FILE)
     n = 0
     done = finished_trials(src) if finished_only else None
     for link in sorted(p for p in src.iterdir() if p.is_symlink()):
@@ -224,8 +225,7 @@ def _copy(src: Path, out_root: Path, snapshots: bool, finished_only: bool = Fals
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m analysis.export", description=__doc__.splitlines()[0],
-                                allow_abbrev=False)
+    p = ArgumentParser(prog="python -m analysis.export", description=__doc__.splitlines()[0])
     p.add_argument("sweeps", nargs="+", help="Tune experiment folders (results/<sweep>), or a storage folder of them")
     p.add_argument("--to", required=True, help="folder to copy into (each sweep lands in <to>/<sweep>)")
     p.add_argument("--snapshots", action="store_true", help="also copy CHER's selection snapshots (.npz)")

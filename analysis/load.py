@@ -21,7 +21,6 @@ keep the last row, and unfinished runs are reported as warnings, not errors.
 from __future__ import annotations
 
 import atexit
-import glob
 import io
 import json
 import math
@@ -30,14 +29,17 @@ import shutil
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
-from types import MappingProxyType
-from typing import Any, Iterable, Mapping, Sequence
+from typing import Any, Iterable, Sequence
 
 import numpy as np
 import pandas as pd
 
 from cher_sweep import metrics as M
-from cher_sweep.config import METHOD_SECTIONS, flatten
+from cher_sweep.config import METHOD_SECTIONS
+from cher_sweep.yamlutil import flatten
+from cher_sweep.layout import (CURVES_FILE, ERROR_FILE, PROVENANCE_FILE, READ_FILES, SWEEP_FILE, is_sweep_folder,
+                               is_trial_folder)
+from cher_sweep.metrics import BOUNDS, Bound
 from cher_sweep.uri import redact
 
 PROVENANCE_COLUMNS = M.PROVENANCE_COLUMNS
@@ -58,46 +60,6 @@ _CONFIG_KEYS_COVERED = {
 }
 
 
-
-
-@dataclass(frozen=True)
-class Bound:
-    """What a curves.csv column may hold. An empty cell is "not measured" unless ``required``."""
-
-    low: float = -math.inf
-    high: float = math.inf
-    integer: bool = False
-    inf_ok: bool = False  # +inf is a value (λ = ∞: proximity-only ranking), not an overflow
-    required: bool = False  # every row of a run has it: the learner reports it every epoch
-
-    def allowed(self) -> str:
-        kind = "an integer" if self.integer else "a number"
-        if self.low == 0.0 and self.high == 1.0:
-            return "a rate in [0, 1]"
-        rng = f" ≥ {self.low:g}" if self.high == math.inf else f" in [{self.low:g}, {self.high:g}]"
-        return kind + ("" if self.low == -math.inf and self.high == math.inf else rng) + (
-            ", or inf" if self.inf_ok else "")
-
-
-_RATE = Bound(0.0, 1.0)
-_COUNT = Bound(0.0)
-# The columns with bounds (cher_sweep.metrics): rates lie in [0, 1], counts and times are ≥ 0, and the
-# learner raises on a non-finite value (the run diverges: no row), so ±inf and NaN where required
-# are impossible. Every other numeric column must be finite when present.
-BOUNDS: Mapping[str, Bound] = MappingProxyType({
-    M.EPOCH: Bound(1.0, integer=True, required=True),
-    M.SEED: Bound(0.0, integer=True, required=True),
-    "workers": Bound(1.0, integer=True, required=True),
-    "epochs_planned": Bound(1.0, integer=True, required=True),
-    "lambda0": Bound(0.0), "eta": Bound(0.0), "fixed_lambda": Bound(0.0, inf_ok=True),
-    M.TEST_SUCCESS: Bound(0.0, 1.0, required=True), M.TEST_SUCCESS_AUC: _RATE, M.TEST_MET_AT_RESET: _RATE,
-    M.TRAIN_SUCCESS: _RATE,
-    M.ENV_STEPS: _COUNT, M.TEST_ENV_STEPS: _COUNT, M.GRAD_STEPS: _COUNT, M.EPISODES: _COUNT, M.TIME_S: _COUNT,
-    M.CPU_TIME_S: _COUNT,
-    M.EPOCH_TIME_S: _COUNT, M.STEPS_PER_S: _COUNT, M.SELECT_TIME_S: _COUNT, M.REGENERATED: _COUNT,
-    M.LOSS_Q: _COUNT, M.STATS_O_STD: _COUNT, M.STATS_G_STD: _COUNT,
-    M.LAMBDA: Bound(0.0, inf_ok=True),
-})
 
 
 class AnalysisError(Exception):
@@ -155,14 +117,13 @@ class Results:
 
 
 def _is_trial_dir(d: os.DirEntry | Path) -> bool:
-    p = Path(d)
-    return (p / "progress.csv").exists() or (p / "params.json").exists() or (p / "curves.csv").exists()
+    return is_trial_folder(os.listdir(d))
 
 
 def _is_tune_folder(path: Path) -> bool:
-    if glob.glob(glob.escape(str(path)) + "/experiment_state-*.json"):
-        return True
-    return any(e.is_dir() and _is_trial_dir(e) for e in os.scandir(path))
+    # runs, not a record of a start: a folder with only sweep.json (a start stopped before Tune began) is not one
+    return is_sweep_folder(os.listdir(path), lambda: any(e.is_dir() and _is_trial_dir(e) for e in os.scandir(path)),
+                           record_counts=False)
 
 
 def resolve_sweep_dirs(paths: Sequence[str | os.PathLike]) -> list[Path]:
@@ -203,8 +164,6 @@ def resolve_sweep_dirs(paths: Sequence[str | os.PathLike]) -> list[Path]:
 # --------------------------------------------------------------------------------------
 # storage URIs
 
-# What analysis reads, by file name; checkpoint folders and replay chunks (the bulk) stay behind.
-_FETCHED = ("curves.csv", "provenance.json", "params.json", "progress.csv", "result.json", "sweep.json")
 
 
 def _wanted(rel: str) -> bool:
@@ -212,7 +171,7 @@ def _wanted(rel: str) -> bool:
     if any(p.startswith("checkpoint_") or p == "replay" for p in parts[:-1]):
         return False
     name = parts[-1]
-    return (name in _FETCHED or name.startswith("experiment_state-")
+    return (name in READ_FILES or name.startswith("experiment_state-")
             or (name.endswith(".npz") and len(parts) > 1 and parts[-2] == "selection_snapshots"))
 
 
@@ -315,13 +274,13 @@ def _read_provenance(path: Path) -> dict[str, Any]:
 
 
 def _load_one(path: Path) -> tuple[Sweep, pd.DataFrame]:
-    meta = _read_json(path / "sweep.json")
+    meta = _read_json(path / SWEEP_FILE)
     files, no_curves, errored, prov = [], [], [], {}
     n_trials = 0
     for e in os.scandir(path):
         if not e.is_dir() or e.name.startswith("."):
             continue
-        curves = os.path.join(e.path, "curves.csv")
+        curves = os.path.join(e.path, CURVES_FILE)
         has_curves = os.path.exists(curves)
         if not has_curves and not _is_trial_dir(Path(e.path)):
             continue
@@ -330,9 +289,9 @@ def _load_one(path: Path) -> tuple[Sweep, pd.DataFrame]:
             files.append((e.path, curves))
         else:
             no_curves.append(e.name)
-        if os.path.exists(os.path.join(e.path, "error.txt")):
+        if os.path.exists(os.path.join(e.path, ERROR_FILE)):
             errored.append(e.name)
-        pj = os.path.join(e.path, "provenance.json")
+        pj = os.path.join(e.path, PROVENANCE_FILE)
         if os.path.exists(pj):
             prov[e.path] = _read_provenance(Path(pj))
     files.sort()
@@ -358,7 +317,7 @@ def _row_place(df: pd.DataFrame, i: Any) -> tuple[str, str]:
     at = "" if ep is None or pd.isna(ep) else f" at epoch {_fmt_cell(ep)}"
     if seed is not None and not pd.isna(seed):
         at += f" (seed {_fmt_cell(seed)})"
-    return os.path.join(str(df.at[i, "trial_dir"]), "curves.csv"), at
+    return os.path.join(str(df.at[i, "trial_dir"]), CURVES_FILE), at
 
 
 def _fmt_cell(v: Any) -> str:
@@ -473,8 +432,8 @@ def check_provenance(s: Sweep, df: pd.DataFrame) -> None:
         r = dict(zip(firsts.columns, vals))
         tdir = r["trial_dir"]
         p = s.provenance[tdir]
-        pj = os.path.join(tdir, "provenance.json")
-        curves = os.path.join(tdir, "curves.csv")
+        pj = os.path.join(tdir, PROVENANCE_FILE)
+        curves = os.path.join(tdir, CURVES_FILE)
         cfg = p["train_configs"].get(str(r[M.SEED]))
         if not isinstance(cfg, dict):
             raise AnalysisError(f"{curves}: seed {r[M.SEED]} at epoch {r[M.EPOCH]} is not "

@@ -1,449 +1,29 @@
-"""The plans of ``python -m cher_sweep.decide``, read back: each plan file and its ``looks.json``, checked.
+"""The looks of a plan, recorded in ``<data>/<plan>/looks.json`` by ``python -m analysis.decide``, read back.
 
-A plan (``reports/plans/<plan>.yaml``) decides a claim with seeds added in looks; the runner records
-each look in ``<data>/<plan>/looks.json`` (the plan's SHA-256, per look the runs and one record per
-check × measure: its statistics and stop reason). This module reads both without the runner (analysis
-reads only ``cher_sweep``'s contract), refuses a ``looks.json`` the runner could not have written for
-that plan, and summarises each check at its latest look: looks taken, seeds per arm, the stop reason,
-P(X > Y) with its repeated CI and the adjusted p. ``analysis.claims`` renders the summaries into
-``reports/README.md``; ``cher_sweep.decide`` words each check's outcome with ``outcome`` here, so the
-two never disagree.
+Each look records the runs it counted and one record per check × measure: its statistics and stop
+reason. ``read_looks`` is the one reader (decide's and the README's): it refuses a ``looks.json`` the
+runner could not have written for that plan, or for a plan or arm changed since its first record.
+``plan_state`` summarises each check at its latest look: looks taken, seeds per arm, the stop reason,
+the effect with its repeated CI and the adjusted p, in ``analysis.verdicts``' words, which
+``analysis.claims`` renders into ``reports/README.md`` and ``analysis.plan_tables`` into decision.md.
 """
 
 from __future__ import annotations
 
-import hashlib
 import json
 import math
-import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Sequence
 
-from cher_sweep.config import MAX_SEED, ConfigError, YAMLTooBig, _suggest, load_yaml
+from cher_sweep.layout import LOOKS_FILE
 
 from .load import AnalysisError
-from .verdicts import Rule, combine, evaluate, rule_checks, said, truth
+from .plan_file import Plan, PlanCheck, PlanError, PlanFile, is_int, is_number, read_plan
+from .verdicts import combine, evaluate, outcome, said, truth
 
 STOPS = ("open", "separated", "large effect ruled out", "last look")
-MEASURES = ("auc", "final")
-LOOKS_FILE = "looks.json"
-
-
-def seed_ranges(seeds: Sequence[int]) -> str:
-    """[0, 1, 2, 5, 7, 8] → "0–2, 5, 7–8"."""
-    out, run = [], []
-    for s in sorted(seeds):
-        if run and s != run[-1] + 1:
-            out.append(f"{run[0]}–{run[-1]}" if len(run) > 1 else str(run[0]))
-            run = []
-        run.append(s)
-    if run:
-        out.append(f"{run[0]}–{run[-1]}" if len(run) > 1 else str(run[0]))
-    return ", ".join(out)
-
-
-def outcome(expect: str, rec: dict[str, Any]) -> str:
-    """A hypothesis record's outcome in ``analysis.claims.outcome``'s words, from the sequential test
-    (its stop reason and the side P(X > Y) is on); "open" while it still takes seeds. A paired record
-    (``diff``: the median X − Y) reads by ``paired_outcome``."""
-    if "diff" in rec:
-        return paired_outcome(expect, rec)
-    better = rec.get("p_improve", 0.5) > 0.5
-    if rec["stop"] == "separated":
-        if expect == "≈":
-            return "not supported"
-        return ("supported" if better else "contradicted") if expect == ">" else (
-            "contradicted" if better else "supported")
-    if rec["stop"] == "large effect ruled out":
-        # claims' words for the same CI: a ">" that cannot be a large gain is "no large gain"
-        return "no large gain" if expect == ">" else "supported"
-    return "cannot tell" if rec["stop"] == "last look" else "open"
-
-
-def paired_outcome(expect: str, rec: dict[str, Any]) -> str:
-    """A paired record's outcome (the plan's words: ``reports/plans/handreach_ablations.yaml``).
-    ">": supported / contradicted when separated with X / Y better; "≠": supported when separated;
-    "≤": supported when its margin test rejected on the low side (X − Y under the margin), contradicted
-    when the repeated CI of X − Y lies above 0 ("x better") or its margin test rejected on the high side;
-    otherwise "cannot tell" at the last look, "open" before it."""
-    if rec["stop"] == "separated":
-        if expect == "≠":
-            return "supported"
-        # the side is the test's own (z > 0: X beats Y; a "≤" check's z is of X − Y − margin)
-        if expect == ">":
-            return "supported" if rec["z"] > 0 else "contradicted"
-        return "supported" if rec["z"] < 0 else "contradicted"
-    if rec["stop"] == "x better":
-        return "contradicted"
-    return "cannot tell" if rec["stop"] == "last look" else "open"
-
-
-# --------------------------------------------------------------------------------------
-# the plan file
-
-
-@dataclass(frozen=True)
-class Source:
-    """Runs of an arm that existed before the plan (``existing:``): an exported folder and the seeds it counts."""
-
-    data: str
-    seeds: tuple[int, ...]
-
-
-@dataclass(frozen=True)
-class PlanArm:
-    name: str
-    spec: str
-    existing: tuple[Source, ...]
-
-
-@dataclass(frozen=True)
-class PlanCheck:
-    """One check of a plan: X against Y in the direction expected, in looks of seeds_per_look seeds per arm."""
-
-    x: str
-    y: str
-    expect: str  # ">", "≈" or "≤"; a paired plan's: ">", "≤" or "≠"
-    seeds_per_look: int  # a paired plan's pairs_per_look
-    max_looks: int
-    name: str = ""  # a paired plan's name of the check (its key under checks:)
-    margin: tuple[tuple[str, float], ...] = ()  # a paired "≤" check's margin per measure, in success-rate units
-
-    def margin_of(self, measure: str) -> float:
-        return dict(self.margin)[measure]
-
-    @property
-    def max_seeds(self) -> int:
-        return self.seeds_per_look * self.max_looks
-
-    def label(self) -> str:
-        return f"{self.x} {self.expect} {self.y}"
-
-    def design(self) -> str:
-        """"looks of 20, up to 100 per arm"; "one look of 5" (a fixed design); paired: "looks of 5 pairs,
-        up to 15", with a "≤" check's margin."""
-        unit = " pairs" if self.name else ""
-        if self.max_looks == 1:
-            out = f"one look of {self.seeds_per_look}{unit}"
-        else:
-            out = f"looks of {self.seeds_per_look}{unit}, up to {self.max_seeds}{' per arm' if not unit else ''}"
-        if self.margin:
-            out += ", margin " + ", ".join(f"{m} {v:g}" for m, v in self.margin)
-        return out
-
-
-@dataclass(frozen=True)
-class PlanClaim:
-    """One claim a plan decides: the paper's figure, its statement, and how its checks combine (a rule
-    over indices of ``PlanFile.checks``). An unpaired plan decides one claim, by ``combine``."""
-
-    figure: str
-    text: str
-    rule: Rule
-
-
-@dataclass(frozen=True)
-class PlanFile:
-    """A plan file, validated (``read_plan``); ``cher_sweep.decide.Plan`` adds what its specs say.
-
-    Two formats. Unpaired (``claim:``, a list of checks): one claim, one Holm family of every check ×
-    measure, Mann–Whitney per look. Paired (``pairing: seed``, ``claims:``, checks by name): each claim is
-    a Holm family of its checks × measures, tested on complete seed pairs (Wilcoxon signed-rank per look);
-    a check two claims name is one test, recorded once per family."""
-
-    path: str  # as given: it is recorded in looks.json and decision.md
-    sha256: str
-    name: str
-    claim: str
-    text: str
-    alpha: float
-    measures: tuple[str, ...]
-    combine: str  # analysis.verdicts.combine's op: "all" | "any"
-    scale: str | None  # None: each spec's own
-    seeds: tuple[int, ...]
-    arms: tuple[PlanArm, ...]
-    checks: tuple[PlanCheck, ...]
-    pairing: str = "none"  # "seed": a paired plan
-    claims: tuple[PlanClaim, ...] = ()  # a paired plan's; an unpaired plan's one claim is ``claim``
-
-    @property
-    def paired(self) -> bool:
-        return self.pairing == "seed"
-
-    @property
-    def max_looks(self) -> int:
-        return max(c.max_looks for c in self.checks)
-
-    def the_claims(self) -> tuple[PlanClaim, ...]:
-        """The claims the plan decides: a paired plan's ``claims:``; an unpaired plan's one claim."""
-        if self.claims:
-            return self.claims
-        return (PlanClaim(self.claim, self.text, Rule(self.combine, tuple(range(len(self.checks))))),)
-
-    def hypotheses(self) -> list[tuple[int, str]]:
-        """(check index, measure) of every test, in the runner's order: family by family (``families``),
-        each family's checks in the order its rule names them, each on every measure."""
-        return [(i, m) for f in self.the_claims() for i in rule_checks(f.rule) for m in self.measures]
-
-    def families(self) -> list[int]:
-        """Per hypothesis (``hypotheses``' order), the index of its claim: its Holm family."""
-        return [j for j, f in enumerate(self.the_claims()) for _ in rule_checks(f.rule) for _ in self.measures]
-
-    def first_look(self) -> dict[str, tuple[int, ...]]:
-        """Per arm, the seeds look 1 needs (the first seeds_per_look of the seed list, the most any of
-        its checks takes), in the plan's arm order."""
-        n: dict[str, int] = {}
-        for c in self.checks:
-            for a in (c.x, c.y):
-                n[a] = max(n.get(a, 0), c.seeds_per_look)
-        return {a.name: self.seeds[:n[a.name]] for a in self.arms if a.name in n}
-
-
-EXPECTS = (">", "≈", "≤")
-PAIRED_EXPECTS = (">", "≤", "≠")
 PAIRED_STOPS = ("open", "separated", "x better", "last look")
-PAIRINGS = ("seed", "none")
-# A plan is a page of YAML with at most a few hundred seeds: these bound what reading one may cost.
-MAX_PLAN_BYTES = 256 * 1024
-MAX_PLAN_SEEDS = 10_000
-SCALES = ("paper", "laptop", "smoke")
-_NAME = re.compile(r"^[a-z0-9][a-z0-9_]*$")
-
-
-class PlanError(AnalysisError, ConfigError):
-    """A mistake in a plan file: one line naming the file and the dotted key (``ConfigError``'s form), so
-    ``cher_sweep.decide`` reports it as a configuration error and ``analysis``' CLIs as an input error."""
-
-
-def _is_int(v: Any, lo: int) -> bool:
-    return isinstance(v, int) and not isinstance(v, bool) and v >= lo
-
-
-def _keys(d: Any, key: str, allowed: Sequence[str], required: Sequence[str], src: str) -> dict:
-    if not isinstance(d, dict):
-        raise PlanError(key or "(top level)", d, "allowed: a mapping", src)
-    for k in d:
-        if k not in allowed:
-            raise PlanError(f"{key}.{k}" if key else str(k), d[k],
-                            f"allowed keys: {', '.join(allowed)}{_suggest(str(k), allowed)}", src)
-    for k in required:
-        if k not in d:
-            raise PlanError(f"{key}.{k}" if key else k, None, "required", src)
-    return d
-
-
-def _int(v: Any, key: str, lo: int, src: str) -> int:
-    if not _is_int(v, lo):
-        raise PlanError(key, v, f"allowed: an integer ≥ {lo}", src)
-    return v
-
-
-def _seed_list(v: Any, key: str, src: str) -> tuple[int, ...]:
-    """A seed list, bounded as cher_sweep.run's (at most MAX_PLAN_SEEDS seeds, each ≤ 2**32 − 1): a plan
-    whose seeds no run would take is refused before its hash is recorded."""
-    if isinstance(v, dict):
-        _keys(v, key, ("start", "count"), ("start", "count"), src)
-        start, count = _int(v["start"], f"{key}.start", 0, src), _int(v["count"], f"{key}.count", 1, src)
-        if count > MAX_PLAN_SEEDS:
-            raise PlanError(f"{key}.count", count, f"allowed: at most {MAX_PLAN_SEEDS:,} seeds", src)
-        if start + count - 1 > MAX_SEED:
-            raise PlanError(f"{key}.start", start, f"allowed: seeds ≤ 2**32 − 1 (start + count − 1 ≤ {MAX_SEED})", src)
-        return tuple(range(start, start + count))
-    if not isinstance(v, list) or not v or len(v) > MAX_PLAN_SEEDS or not all(_is_int(s, 0) and s <= MAX_SEED
-                                                                            for s in v) or len(set(v)) != len(v):
-        raise PlanError(key, v, f"allowed: a list of at most {MAX_PLAN_SEEDS:,} distinct integers in [0, 2**32 − 1], "
-                        "or {start: S, count: N}", src)
-    return tuple(v)
-
-
-def read_plan(path: str | Path) -> PlanFile:
-    """Read and validate a plan file: everything but its specs, which ``cher_sweep.decide.load_plan``
-    loads on top (one configuration per arm, one sweep name per arm). Bounded like a spec (bytes, YAML
-    values and depth, seed count and range). Every mistake is one ``PlanError`` naming the file and the
-    dotted key."""
-    import yaml  # noqa: PLC0415
-
-    src = str(path)
-    try:
-        with open(path, "rb") as f:
-            blob = f.read(MAX_PLAN_BYTES + 1)
-    except OSError as e:
-        raise PlanError("(file)", src, f"cannot read it: {e.strerror}", src) from None
-    if len(blob) > MAX_PLAN_BYTES:
-        raise PlanError("(file)", src, f"allowed: a plan file of at most {MAX_PLAN_BYTES:,} bytes", src)
-    try:
-        raw = load_yaml(blob.decode("utf-8"))
-    except UnicodeDecodeError:
-        raise PlanError("(file)", src, "not UTF-8 text", src) from None
-    except YAMLTooBig as e:
-        raise PlanError("(file)", src, str(e), src) from None
-    except yaml.YAMLError as e:
-        line = getattr(getattr(e, "problem_mark", None), "line", None)
-        raise PlanError("(file)", src, f"not valid YAML{f' (line {line + 1})' if line is not None else ''}",
-                        src) from None
-    sha = hashlib.sha256(blob).hexdigest()
-    if isinstance(raw, dict) and "claims" in raw:
-        return _read_paired(raw, src, sha)
-    top = ("name", "claim", "text", "alpha", "measures", "combine", "scale", "seeds", "arms", "checks")
-    _keys(raw, "", top, ("name", "claim", "alpha", "seeds", "arms", "checks"), src)
-    name, alpha, measures, scale, seeds, arms = _common(raw, src)
-    combine_op = raw.get("combine", "all")
-    if combine_op not in ("all", "any"):
-        raise PlanError("combine", combine_op, "allowed: all (every check must hold), any (one, none contradicted)",
-                        src)
-    checks_raw = raw["checks"]
-    if not isinstance(checks_raw, list) or not checks_raw:
-        raise PlanError("checks", checks_raw, "allowed: a non-empty list of {x, y, expect, seeds_per_look, "
-                        "max_looks}", src)
-    names = [a.name for a in arms]
-    checks = []
-    for i, c in enumerate(checks_raw):
-        key = f"checks[{i}]"
-        _keys(c, key, ("x", "y", "expect", "seeds_per_look", "max_looks"),
-              ("x", "y", "expect", "seeds_per_look", "max_looks"), src)
-        _sides(c, key, names, src)
-        if c["expect"] not in EXPECTS:
-            raise PlanError(f"{key}.expect", c["expect"], f"allowed: {', '.join(EXPECTS)}", src)
-        checks.append(_sized(PlanCheck(c["x"], c["y"], c["expect"],
-                                       _int(c["seeds_per_look"], f"{key}.seeds_per_look", 2, src),
-                                       _int(c["max_looks"], f"{key}.max_looks", 1, src)), key, seeds, src))
-    _every_arm_used(checks, names, src)
-    return PlanFile(src, sha, name, str(raw["claim"]), str(raw.get("text", "")), float(alpha), tuple(measures),
-                    combine_op, scale, seeds, tuple(arms), tuple(checks))
-
-
-def _common(raw: dict, src: str) -> tuple[str, float, tuple[str, ...], str | None, tuple[int, ...], list[PlanArm]]:
-    """What both formats share: name, alpha, measures, scale, seeds and arms."""
-    name = raw["name"]
-    if not isinstance(name, str) or not _NAME.match(name):
-        raise PlanError("name", name, "allowed: lower-case letters, digits and _ (it names folders)", src)
-    alpha = raw["alpha"]
-    if isinstance(alpha, bool) or not isinstance(alpha, (int, float)) or not 0 < alpha <= 0.2:
-        raise PlanError("alpha", alpha, "allowed: a number in (0, 0.2]", src)
-    measures = raw.get("measures", list(MEASURES))
-    if not isinstance(measures, list) or not measures or any(m not in MEASURES for m in measures) \
-            or len(set(measures)) != len(measures):
-        raise PlanError("measures", measures, f"allowed: a list of distinct {', '.join(MEASURES)}", src)
-    scale = raw.get("scale")
-    if scale is not None and scale not in SCALES:
-        raise PlanError("scale", scale, f"allowed: {', '.join(SCALES)} (or leave it out: each spec's own)", src)
-    seeds = _seed_list(raw["seeds"], "seeds", src)
-    arms_raw = raw["arms"]
-    if not isinstance(arms_raw, dict) or not arms_raw:
-        raise PlanError("arms", arms_raw, "allowed: a mapping of arm names to {spec, existing}", src)
-    arms = []
-    for an, a in arms_raw.items():
-        key = f"arms.{an}"
-        if not isinstance(an, str) or not _NAME.match(an):
-            raise PlanError(key, an, "allowed: an arm name of lower-case letters, digits and _", src)
-        _keys(a, key, ("spec", "existing"), ("spec",), src)
-        if not isinstance(a["spec"], str) or not a["spec"]:
-            raise PlanError(f"{key}.spec", a["spec"], "allowed: a spec file", src)
-        ex = a.get("existing") or []
-        if not isinstance(ex, list):
-            raise PlanError(f"{key}.existing", ex, "allowed: a list of {data: FOLDER, seeds: [...]}", src)
-        existing = []
-        for j, s in enumerate(ex):
-            k2 = f"{key}.existing[{j}]"
-            _keys(s, k2, ("data", "seeds"), ("data", "seeds"), src)
-            if not isinstance(s["data"], str) or not s["data"]:
-                raise PlanError(f"{k2}.data", s["data"], "allowed: an exported sweep folder", src)
-            ss = _seed_list(s["seeds"], f"{k2}.seeds", src)
-            if not set(ss) <= set(seeds):
-                raise PlanError(f"{k2}.seeds", list(ss), f"allowed: seeds of the plan's seed list "
-                                f"({seeds[0]}…{seeds[-1]})", src)
-            existing.append(Source(s["data"], ss))
-        arms.append(PlanArm(an, a["spec"], tuple(existing)))
-    return name, float(alpha), tuple(measures), scale, seeds, arms
-
-
-def _sides(c: dict, key: str, names: list[str], src: str) -> None:
-    for side in ("x", "y"):
-        if c[side] not in names:
-            raise PlanError(f"{key}.{side}", c[side], f"allowed: an arm ({', '.join(names)})"
-                            f"{_suggest(str(c[side]), names)}", src)
-    if c["x"] == c["y"]:
-        raise PlanError(f"{key}.y", c["y"], "allowed: an arm other than x", src)
-
-
-def _sized(ch: PlanCheck, key: str, seeds: tuple[int, ...], src: str) -> PlanCheck:
-    if ch.max_seeds > len(seeds):
-        raise PlanError(f"{key}.max_looks", ch.max_looks, f"allowed: seeds_per_look × max_looks ≤ the "
-                        f"{len(seeds)} seeds of the seed list", src)
-    return ch
-
-
-def _every_arm_used(checks: Sequence[PlanCheck], names: list[str], src: str) -> None:
-    if len({(c.x, c.y) for c in checks}) != len(checks):
-        raise PlanError("checks", [c.label() for c in checks], "allowed: each pair of arms once", src)
-    used = {a for c in checks for a in (c.x, c.y)}
-    if unused := [a for a in names if a not in used]:
-        raise PlanError(f"arms.{unused[0]}", unused[0], "allowed: arms that a check compares", src)
-
-
-def _read_paired(raw: dict, src: str, sha: str) -> PlanFile:
-    """The paired format: ``pairing: seed``, checks by name (``pairs_per_look``; a "≤" check's ``margin``
-    per measure), and ``claims:`` whose ``rule`` combines check names with ``{all: [...]}`` / ``{any: [...]}``."""
-    top = ("name", "text", "pairing", "alpha", "measures", "scale", "seeds", "arms", "checks", "claims")
-    _keys(raw, "", top, ("name", "alpha", "seeds", "arms", "checks", "claims"), src)
-    if raw.get("pairing", "seed") != "seed":
-        raise PlanError("pairing", raw["pairing"], "allowed: seed (a plan with claims: is paired; an unpaired plan "
-                        "states one claim: and a list of checks)", src)
-    name, alpha, measures, scale, seeds, arms = _common(raw, src)
-    names = [a.name for a in arms]
-    checks_raw = raw["checks"]
-    if not isinstance(checks_raw, dict) or not checks_raw:
-        raise PlanError("checks", checks_raw, "allowed: a mapping of check names to {x, y, expect, pairs_per_look, "
-                        "max_looks}", src)
-    checks = []
-    for cn, c in checks_raw.items():
-        key = f"checks.{cn}"
-        if not isinstance(cn, str) or not _NAME.match(cn):
-            raise PlanError(key, cn, "allowed: a check name of lower-case letters, digits and _", src)
-        _keys(c, key, ("x", "y", "expect", "margin", "pairs_per_look", "max_looks"),
-              ("x", "y", "expect", "pairs_per_look", "max_looks"), src)
-        _sides(c, key, names, src)
-        if c["expect"] not in PAIRED_EXPECTS:
-            raise PlanError(f"{key}.expect", c["expect"], f"allowed: {', '.join(PAIRED_EXPECTS)}", src)
-        margin: tuple[tuple[str, float], ...] = ()
-        if c["expect"] == "≤":
-            m = c.get("margin")
-            if not isinstance(m, dict) or set(m) != set(measures) or not all(
-                    _number(v) and 0 < v < 1 for v in m.values()):
-                raise PlanError(f"{key}.margin", m, f"allowed: per measure ({', '.join(measures)}) a margin in "
-                                "(0, 1), in success-rate units (\"≤\" is supported only within it)", src)
-            margin = tuple((mm, float(m[mm])) for mm in measures)
-        elif "margin" in c:
-            raise PlanError(f"{key}.margin", c["margin"], "allowed: only on a \"≤\" check", src)
-        checks.append(_sized(PlanCheck(c["x"], c["y"], c["expect"],
-                                       _int(c["pairs_per_look"], f"{key}.pairs_per_look", 2, src),
-                                       _int(c["max_looks"], f"{key}.max_looks", 1, src), cn, margin), key, seeds, src))
-    _every_arm_used(checks, names, src)
-    index = {c.name: i for i, c in enumerate(checks)}
-
-    def rule(v: Any, key: str, depth: int = 0) -> Rule | int:
-        if isinstance(v, str) and v in index:
-            return index[v]
-        if isinstance(v, dict) and len(v) == 1 and next(iter(v)) in ("all", "any") and depth < 10:
-            op, parts = next(iter(v.items()))
-            if isinstance(parts, list) and parts:
-                return Rule(op, tuple(rule(p, f"{key}.{op}[{j}]", depth + 1) for j, p in enumerate(parts)))
-        raise PlanError(key, v, f"allowed: a check's name ({', '.join(index)}), or {{all: [...]}} / {{any: [...]}} "
-                        f"of them{_suggest(v, list(index)) if isinstance(v, str) else ''}", src)
-
-    claims_raw = raw["claims"]
-    if not isinstance(claims_raw, dict) or not claims_raw:
-        raise PlanError("claims", claims_raw, "allowed: a mapping of the paper's figures to {text, rule}", src)
-    claims = []
-    for fig, c in claims_raw.items():
-        key = f"claims.{fig}"
-        _keys(c, key, ("text", "rule"), ("text", "rule"), src)
-        claims.append(PlanClaim(str(fig), str(c["text"]), rule(c["rule"], f"{key}.rule")))
-    if unused := [c.name for i, c in enumerate(checks) if not any(i in rule_checks(f.rule) for f in claims)]:
-        raise PlanError(f"checks.{unused[0]}", unused[0], "allowed: checks that a claim's rule names", src)
-    return PlanFile(src, sha, name, ", ".join(f.figure for f in claims), str(raw.get("text", "")), alpha, measures,
-                    "all", scale, seeds, tuple(arms), tuple(checks), "seed", tuple(claims))
 
 
 def history(looks: Sequence[dict[str, Any]], H: int) -> tuple[list[list[float]], list[list[float]], list[str]]:
@@ -487,10 +67,6 @@ def _unit(v: Any) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and 0 <= v <= 1
 
 
-def _number(v: Any) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
-
-
 def _check_record(plan: PlanFile, k: int, h: int, rec: Any) -> str | None:
     """Why hypothesis h's record at look k is not one the runner writes for this plan (None: it is)."""
     if not isinstance(rec, dict):
@@ -521,16 +97,16 @@ def _check_record(plan: PlanFile, k: int, h: int, rec: Any) -> str | None:
     if not rec["lo"] <= rec["p_improve"] <= rec["hi"]:
         return f"the CI [{rec['lo']}, {rec['hi']}] does not hold P(X > Y) = {rec['p_improve']}"
     for key in ("z", "t", "bound", "se", "median_x", "median_y"):
-        if not _number(rec.get(key)):
+        if not is_number(rec.get(key)):
             return f"{key} = {rec.get(key)!r}; allowed: a finite number"
     if not 0 < rec["t"] <= 1 or rec["bound"] <= 0 or rec["se"] <= 0:
         return f"t = {rec['t']}, bound = {rec['bound']}, se = {rec['se']}; allowed: t in (0, 1], bound > 0, se > 0"
     for key in ("n_x", "n_y"):
-        if not _is_int(rec.get(key), 1) or rec[key] > ch.max_seeds:
+        if not is_int(rec.get(key), 1) or rec[key] > ch.max_seeds:
             return f"{key} = {rec.get(key)!r}; allowed: 1 to the check's {ch.max_seeds} seeds"
-    if not _is_int(rec.get("look"), 1) or rec["look"] > k or (rec["tested"] and rec["look"] != k):
+    if not is_int(rec.get("look"), 1) or rec["look"] > k or (rec["tested"] and rec["look"] != k):
         return f"look = {rec.get('look')!r} in look {k}"
-    if "stop_look" in rec and (not _is_int(rec["stop_look"], 1) or rec["stop_look"] > k):
+    if "stop_look" in rec and (not is_int(rec["stop_look"], 1) or rec["stop_look"] > k):
         return f"stop_look = {rec['stop_look']!r} in look {k}"
     seeds = rec.get("seeds")
     if not isinstance(seeds, list) or not all(s in plan.seeds for s in seeds) or len(set(seeds)) != len(seeds):
@@ -543,7 +119,7 @@ def _check_paired(plan: PlanFile, k: int, ch: PlanCheck, rec: dict[str, Any]) ->
     its repeated CI in [−1, 1] (success rates differ by at most 1), the share of seeds X beats Y in [0, 1],
     its pairs and seeds."""
     for key in ("diff", "lo", "hi"):
-        if not _number(rec.get(key)) or not -1 <= rec[key] <= 1:
+        if not is_number(rec.get(key)) or not -1 <= rec[key] <= 1:
             return f"{key} = {rec.get(key)!r}; allowed: a number in [-1, 1] (a difference of success rates)"
     if not rec["lo"] <= rec["diff"] <= rec["hi"]:
         return f"the CI [{rec['lo']}, {rec['hi']}] does not hold the median difference {rec['diff']}"
@@ -551,16 +127,16 @@ def _check_paired(plan: PlanFile, k: int, ch: PlanCheck, rec: dict[str, Any]) ->
         if not _unit(rec.get(key)):
             return f"{key} = {rec.get(key)!r}; allowed: a number in [0, 1]"
     for key in ("z", "t", "bound", "median_x", "median_y"):
-        if not _number(rec.get(key)):
+        if not is_number(rec.get(key)):
             return f"{key} = {rec.get(key)!r}; allowed: a finite number"
     if not 0 < rec["t"] <= 1 or rec["bound"] <= 0:
         return f"t = {rec['t']}, bound = {rec['bound']}; allowed: t in (0, 1], bound > 0"
     n = rec.get("n_pairs")
-    if not _is_int(n, 1) or n > ch.max_seeds or rec.get("n_x") != n or rec.get("n_y") != n:
+    if not is_int(n, 1) or n > ch.max_seeds or rec.get("n_x") != n or rec.get("n_y") != n:
         return f"n_pairs = {n!r}; allowed: 1 to the check's {ch.max_seeds} pairs, as n_x and n_y"
-    if not _is_int(rec.get("look"), 1) or rec["look"] > k or (rec["tested"] and rec["look"] != k):
+    if not is_int(rec.get("look"), 1) or rec["look"] > k or (rec["tested"] and rec["look"] != k):
         return f"look = {rec.get('look')!r} in look {k}"
-    if "stop_look" in rec and (not _is_int(rec["stop_look"], 1) or rec["stop_look"] > k):
+    if "stop_look" in rec and (not is_int(rec["stop_look"], 1) or rec["stop_look"] > k):
         return f"stop_look = {rec['stop_look']!r} in look {k}"
     seeds = rec.get("seeds")
     if not isinstance(seeds, list) or len(seeds) != n or not all(s in plan.seeds for s in seeds) \
@@ -570,13 +146,14 @@ def _check_paired(plan: PlanFile, k: int, ch: PlanCheck, rec: dict[str, Any]) ->
 
 
 def _not_decides(path: Path, why: str, for_plan: str = "") -> AnalysisError:
-    """The one line for a looks.json that cher_sweep.decide did not write (``for_plan``: " for PLAN")."""
-    return AnalysisError(f"{path}: not a looks.json cher_sweep.decide wrote{for_plan}: {why}")
+    """The one line for a looks.json that analysis.decide did not write (``for_plan``: " for PLAN")."""
+    return AnalysisError(f"{path}: not a looks.json analysis.decide wrote{for_plan}: {why}")
 
 
 def read_state(path: str | Path, for_plan: str = "") -> dict[str, Any]:
-    """A looks.json, checked for its shape: plan, plan_sha256 and looks numbered 1, 2, …; one
-    ``AnalysisError`` naming the file (and ``for_plan``, the plan it should be for) otherwise."""
+    """A looks.json, checked for its shape alone: plan, plan_sha256 and looks numbered 1, 2, …; one
+    ``AnalysisError`` naming the file (and ``for_plan``, the plan it should be for) otherwise. What the
+    pool needs to know of a plan's folder: how many looks it recorded."""
     path = Path(path)
     try:
         state = json.loads(path.read_text())
@@ -594,14 +171,34 @@ def read_state(path: str | Path, for_plan: str = "") -> dict[str, Any]:
     return state
 
 
-def read_looks(path: str | Path, plan: PlanFile) -> list[dict[str, Any]]:
-    """The looks of ``plan`` recorded in ``path``; one ``AnalysisError`` naming the file for a file the
-    runner did not write for this plan, or for impossible values (a p or a CI end outside [0, 1])."""
+class PlanChanged(AnalysisError):
+    """A looks.json recorded for another version of its plan: the plan (or the record) changed after the
+    first look. Read for the README it names the looks.json; ``analysis.decide`` words it as the plan's
+    mistake (``as_plan_error``)."""
+
+    def __init__(self, path: Path, plan: PlanFile, recorded: str):
+        self.path, self.plan, self.recorded = path, plan, recorded
+        super().__init__(f"{path}: recorded for plan SHA-256 {recorded[:12]}…, but {plan.path} is now "
+                         f"{plan.sha256[:12]}…: the plan changed after its first look")
+
+    def as_plan_error(self) -> PlanError:
+        return PlanError("(file)", self.plan.path, f"changed since its first look (recorded SHA-256 "
+                         f"{self.recorded[:12]}…, now {self.plan.sha256[:12]}…, in {self.path}); a plan is fixed "
+                         "once looked at: restore it, or write a new plan", self.plan.path)
+
+
+def read_looks(path: str | Path, plan: PlanFile) -> dict[str, Any]:
+    """The looks.json of ``plan``, checked whole: its shape, the plan's hash, the arms pinned at its
+    first record (a ``Plan``, whose specs are loaded: a spec edited, or resolving to another configuration,
+    since then), and every record (one the runner could not have written, or an impossible value: a p or
+    a CI end outside [0, 1]). A plan changed since is ``PlanChanged``, an arm changed a ``PlanError`` naming
+    its key; anything else one ``AnalysisError`` naming the file."""
     path, for_plan = Path(path), f" for {plan.path}"
     state = read_state(path, for_plan)
     if state["plan_sha256"] != plan.sha256:
-        raise AnalysisError(f"{path}: recorded for plan SHA-256 {state['plan_sha256'][:12]}…, but {plan.path} is now "
-                            f"{plan.sha256[:12]}…: the plan changed after its first look")
+        raise PlanChanged(path, plan, state["plan_sha256"])
+    if isinstance(plan, Plan):
+        _check_pins(plan, state.get("arms"), path)
     arms = {a.name for a in plan.arms}
     H = len(plan.hypotheses())
     for j, look in enumerate(state["looks"]):
@@ -616,7 +213,39 @@ def read_looks(path: str | Path, plan: PlanFile) -> list[dict[str, Any]]:
         for h, rec in enumerate(hyps):
             if why := _check_record(plan, k, h, rec):
                 raise _not_decides(path, f"looks[{j}].hypotheses[{h}]: {why}", for_plan)
-    return state["looks"]
+    return state
+
+
+def _check_pins(plan: Plan, pinned: Any, path: Path) -> None:
+    """The arms pinned at the plan's first record are its arms now (plans first recorded before arms were
+    pinned have none)."""
+    if pinned is None:
+        return
+    now = {a.name: a.pin() for a in plan.arms}
+    if not isinstance(pinned, dict) or set(pinned) != set(now):
+        raise _not_decides(path, "its arms are not the plan's", f" for {plan.path}")
+    for name, was in pinned.items():
+        for key, what in (("group_id", "resolves to another configuration"), ("spec_sha256", "changed")):
+            if not isinstance(was, dict) or was.get(key) != now[name][key]:
+                raise PlanError(f"arms.{name}.spec", now[name]["spec"], f"{what} since the plan's first record "
+                                f"(pinned {key} {str((was or {}).get(key))[:12]}…, now {now[name][key][:12]}…, "
+                                f"in {path}); an arm is fixed once its plan is recorded: restore it, or write a new "
+                                "plan", plan.path)
+
+
+def looks_path(plan: PlanFile, data: Path) -> Path:
+    """Where a plan's looks are recorded: ``<data>/<plan>/looks.json``."""
+    return Path(data) / plan.name / LOOKS_FILE
+
+
+def write_looks(plan: PlanFile, data: Path, state: dict[str, Any]) -> Path:
+    """Write the plan's looks.json whole or not at all: a session killed here leaves the previous one."""
+    p = looks_path(plan, data)
+    p.parent.mkdir(parents=True, exist_ok=True)
+    tmp = p.with_suffix(".json.tmp")
+    tmp.write_text(json.dumps(state, indent=1, allow_nan=False) + "\n")
+    tmp.replace(p)
+    return p
 
 
 # --------------------------------------------------------------------------------------
@@ -714,5 +343,5 @@ def load_plans(plans_dir: str | Path, data: Sequence[str | Path]) -> list[PlanSt
     out = []
     for plan in plans:
         found = [Path(d) / plan.name / LOOKS_FILE for d in data if (Path(d) / plan.name / LOOKS_FILE).is_file()]
-        out.append(plan_state(plan, read_looks(found[0], plan) if found else []))
+        out.append(plan_state(plan, read_looks(found[0], plan)["looks"] if found else []))
     return out

@@ -32,6 +32,7 @@ from cher_sweep import metrics as M  # noqa: E402
 
 from .curves import ConfigCurve, _sort_value  # noqa: E402
 from .tables import FLOOR_SHOWN, env_floor  # noqa: E402
+from .verdicts import LARGE  # noqa: E402
 
 METHOD_COLORS = {"ddpg": "#7f7f7f", "her": "#1f77b4", "herebp": "#ff7f0e", "cher": "#d62728"}
 METRIC_LABELS = {M.TEST_SUCCESS: "median test success rate", M.TRAIN_SUCCESS: "median train success rate"}
@@ -233,7 +234,7 @@ OUTCOME_COLORS = {"supported": "#2ca02c", "contradicted": "#d62728", "not suppor
 
 
 def plot_forest(rows: Sequence[tuple[str, str, float, float, float, str]], path: Path, title: str = "",
-                large: float = 0.71) -> Path:
+                large: float = LARGE) -> Path:
     """A forest plot of one claim's checks: rows (check, measure, P(X > Y), lo, hi, outcome), each a point
     and its CI, coloured by outcome (borderline hollow); the 0.5 line and the bands beyond 1 − large and
     large shaded, so a decided check is one whose CI clears a line. Written as PNG at ``path``."""

@@ -23,6 +23,7 @@ import re
 from pathlib import Path
 
 from cher_sweep import metrics as M
+from cher_sweep.layout import LOOKS_FILE
 
 from .load import AnalysisError, Results, Sweep, sweep_warnings
 from .looks import read_state
@@ -88,7 +89,7 @@ def _look(s: Sweep) -> tuple[Path, int] | None:
     """(the plan's data folder, K) for a look's export ``<data>/<plan>/lookK/<sweep>`` beside its looks.json."""
     m = re.fullmatch(r"look(\d+)", Path(s.path).parent.name)
     plan_dir = Path(s.path).parent.parent
-    return (plan_dir, int(m.group(1))) if m and (plan_dir / "looks.json").is_file() else None
+    return (plan_dir, int(m.group(1))) if m and (plan_dir / LOOKS_FILE).is_file() else None
 
 
 def _plans(sweeps: list[Sweep]) -> tuple[str, ...]:
@@ -103,7 +104,7 @@ def _recorded_looks_only(results: Results, name: str) -> tuple[Results, list[str
     for s in results.sweeps:
         look = _look(s)
         if look is not None and look[0] not in recorded:  # one read per plan, not per look folder
-            recorded[look[0]] = len(read_state(look[0] / "looks.json")["looks"])
+            recorded[look[0]] = len(read_state(look[0] / LOOKS_FILE)["looks"])
         if look is not None and look[1] > recorded[look[0]]:
             warnings.append(f"{name}: left out {s.path}: look {look[1]} of plan {look[0].name} is not recorded "
                             f"yet (its looks.json holds {recorded[look[0]]}); its runs join once it is")

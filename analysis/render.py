@@ -14,7 +14,7 @@ import numpy as np
 import pandas as pd
 
 from .curves import DASH, FACTOR_NAMES, METHOD_NAMES, fmt_value
-from .tables import seeds_words
+from .stats import PairTest
 
 FACTOR_TEX = {"lambda0": r"$\lambda_0$", "eta": r"$\eta$", "fixed_lambda": r"fixed $\lambda$"}
 
@@ -169,3 +169,51 @@ def stats_markdown(iqm: pd.DataFrame, comps: pd.DataFrame) -> str:
         lines += [f"- {s}" for s in comps["statement"]]
         lines.append("")
     return "\n".join(lines)
+
+# --------------------------------------------------------------------------------------
+# sentences: a test of X against Y, and what more seeds would cost
+
+
+def hours_words(h: float) -> str:
+    """Core-hours to two significant figures, no exponent: 0.58, 7.9, 170."""
+    if not math.isfinite(h):
+        return "?"
+    return f"{h:.2f}" if h < 1 else f"{h:.1f}" if h < 10 else f"{h:.0f}"
+
+
+def seeds_words(n: float, hours: float) -> str:
+    """"needs ≈ 71 seeds per arm (≈ 0.90 more core-hours)"."""
+    if not math.isfinite(n):
+        return "no effect to detect (P = 0.5): no number of seeds would separate them"
+    h = "" if not math.isfinite(hours) else f" (≈ {hours_words(hours)} more core-hours)"
+    return f"needs ≈ {int(n)} seeds per arm{h}"
+
+
+def comparison_sentence(t: PairTest, where: str = "") -> str:
+    """``stats.compare``'s test in words: who beats whom, or that these seeds cannot separate the two, and why
+    ("FetchReach-v4: CHER beats HER (5 vs 5 seeds): P(CHER > HER) = 0.92 [0.72, 1.00], Mann–Whitney p = 0.008.")."""
+    seeds = f"{t.n_x} vs {t.n_y} seeds" if t.tasks == 1 else f"{t.n_x} vs {t.n_y} runs over {t.tasks} envs"
+    pv = f", Mann–Whitney p = {t.p_value:.3f}" if t.p_value is not None else ""
+    pre = f"{where}: " if where else ""
+    nums = f"P({t.x_name} > {t.y_name}) = {t.p_improve:.2f} [{t.lo:.2f}, {t.hi:.2f}]{pv}"
+    if t.separated:
+        better, worse = (t.x_name, t.y_name) if t.p_improve > 0.5 else (t.y_name, t.x_name)
+        return f"{pre}{better} beats {worse} ({seeds}): {nums}."
+    why = []
+    if not (t.lo > 0.5 or t.hi < 0.5):
+        why.append(f"the {100 * (1 - t.alpha):.0f} % CI includes 0.5")
+    if t.p_value is not None and t.p_value >= t.alpha:
+        why.append(f"p ≥ {t.alpha:g}")
+    return f"{pre}{seeds} cannot separate {t.x_name} from {t.y_name}: {nums} ({' and '.join(why)})."
+
+
+def family_sentence(t: PairTest, where: str = "") -> str:
+    """``stats.decide``'s test of one pair of a Holm family in words, with its exact p and Holm's."""
+    pre = f"{where}: " if where else ""
+    nums = (f"P({t.x_name} > {t.y_name}) = {t.p_improve:.2f} [{t.lo:.2f}, {t.hi:.2f}], Mann–Whitney p = "
+            f"{t.p_value:.3f} ({t.p_method}), Holm-adjusted over {t.family_size} = {t.p_holm:.3f}")
+    seeds = f"{t.n_x} vs {t.n_y} seeds"
+    if t.separated:
+        better, worse = (t.x_name, t.y_name) if t.p_improve > 0.5 else (t.y_name, t.x_name)
+        return f"{pre}{better} beats {worse} ({seeds}): {nums}."
+    return f"{pre}{seeds} cannot separate {t.x_name} from {t.y_name}: {nums}."

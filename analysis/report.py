@@ -93,7 +93,7 @@ def analyse(results: Results, metric: str = M.TEST_SUCCESS, rng: np.random.Gener
             agg = comps["epoch"].isna().to_numpy() if len(comps) else np.zeros(0, bool)
             comps, cl = comps[agg].reset_index(drop=True), [c for c, keep in zip(cl, agg) if keep]
             pw, decisions = tables.pairwise(curves, seed, reps=pair_reps)
-        out.append(SweepAnalysis(s, d, curves, summary, factors, iqm, comps, [c.statement for c in cl],
+        out.append(SweepAnalysis(s, d, curves, summary, factors, iqm, comps, list(comps["statement"]),
                                  list(s.warnings) + tables.seed_warnings(curves), pairwise=pw, decisions=decisions,
                                  final_epochs=final_epochs))
     return out

@@ -1,6 +1,7 @@
 """Group-sequential tests of a claim's checks: seeds added in looks, each check stopped once decided.
 
-Pure, vectorised functions (numpy / scipy only); ``cher_sweep.decide`` runs the looks.
+Pure, vectorised functions (numpy / scipy only), and ``unpaired_look``, which applies them to one look of a
+plan; ``analysis.decide`` runs the looks.
 
 **Statistic.** Per check (X vs Y on one measure: per-run AUC or final success) at look k: the
 standardised Mann–Whitney statistic of all runs so far, Z_k = (U − nm/2) / σ_U with the normal
@@ -31,7 +32,7 @@ inverts it: the smallest α at which the procedure rejects a hypothesis with the
 
 **Stopping.** A check stops when decided: separated (|Z_k| ≥ c_k in either direction), or a large
 effect ruled out (the repeated confidence interval P ± c_k·se at the level in force excludes
-``LARGE`` = 0.71, Vargha–Delaney's "large", on the side the check expects, as ``analysis.claims``
+``verdicts.LARGE`` = 0.71, Vargha–Delaney's "large", on the side the check expects, as ``analysis.claims``
 rules: ">" and "≤" when its upper end is below 0.71, "≈" when it lies within (0.29, 0.71)), or at
 its last look. Ruling out is non-binding futility: it never changes an efficacy boundary, so the α
 bound holds whether or not the plan stops there (``simulate_family`` checks it under the null).
@@ -42,13 +43,17 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from functools import lru_cache
-from typing import Literal, Sequence
+from typing import Any, Literal, Mapping, Sequence
 
 import numpy as np
 from scipy import optimize, special
 from scipy import stats as sps
 
-LARGE = 0.71
+from . import stats
+from .looks import history
+from .plan_file import PlanError, PlanFile
+from .verdicts import large_effect_ruled_out
+
 Expect = Literal[">", "≈", "≤"]
 _GRID = 401  # Simpson nodes over the continuation region per look (odd): boundaries to ~1e-4
 
@@ -160,16 +165,6 @@ def prob_improvement_se(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.nd
     p = v10.mean(axis=-1)
     var = (v10.var(axis=-1, ddof=1) / n if n > 1 else 0.0) + (v01.var(axis=-1, ddof=1) / m if m > 1 else 0.0)
     return p, np.maximum(np.sqrt(var), math.sqrt((n + m + 1) / (12 * n * m)))
-
-
-def large_effect_ruled_out(expect: str, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    """Whether the interval [lo, hi] of P(X > Y) rules out a large effect on the side the check expects
-    (``analysis.claims.outcome``'s rule): ">"/"≤": hi < LARGE; "≈": within (1 − LARGE, LARGE)."""
-    if expect in (">", "≤"):
-        return np.asarray(hi) < LARGE
-    if expect == "≈":
-        return (np.asarray(lo) > 1 - LARGE) & (np.asarray(hi) < LARGE)
-    raise ValueError(f"expect must be one of >, ≈, ≤: {expect!r}")
 
 
 # --------------------------------------------------------------------------------------
@@ -329,3 +324,69 @@ def simulate_family(pool: np.ndarray, looks: Sequence[Sequence[int]], expects: S
     runs = np.stack([np.asarray(lk)[stop_look[:, i] - 1] for i, lk in enumerate(looks)], axis=-1)
     z_stop = np.take_along_axis(z, (stop_look - 1)[..., None], axis=-1)[..., 0]
     return {"rejected": rej, "runs": runs, "look": stop_look, "z": z_stop}
+
+
+# --------------------------------------------------------------------------------------
+# one look of a plan
+
+
+def unpaired_look(plan: PlanFile, looks: Sequence[dict[str, Any]], k: int, per_check: Mapping[int, int],
+              runs: Mapping[str, Mapping[int, Any]]) -> list[dict[str, Any]]:
+    """Look ``k`` of an unpaired plan, after ``looks``: per hypothesis (``plan.hypotheses()``' order) its
+    record, the open ones re-tested on the first ``per_check[i]`` seeds of each arm (``runs``: arm → seed →
+    a run with ``auc`` and ``final``), α recycled to all through Holm, with its stop reason."""
+    hyps = plan.hypotheses()
+    z, t, stop = history(looks, len(hyps))
+    prev = looks[-1]["hypotheses"] if looks else [None] * len(hyps)
+    recs: list[dict[str, Any]] = []
+    for h, (i, measure) in enumerate(hyps):
+        ch = plan.checks[i]
+        if i not in per_check or stop[h] != "open":
+            recs.append({**(prev[h] or {}), "tested": False})
+            continue
+        n = per_check[i]
+        seeds = plan.seeds[:n]
+        xs = np.array([getattr(runs[ch.x][s], measure) for s in seeds if s in runs[ch.x]])
+        ys = np.array([getattr(runs[ch.y][s], measure) for s in seeds if s in runs[ch.y]])
+        tk = 1.0 if k == ch.max_looks else float(information_fractions(len(xs), len(ys), ch.max_seeds,
+                                                                          ch.max_seeds))
+        if t[h] and tk <= t[h][-1]:
+            raise PlanError("(data)", f"{len(xs)} vs {len(ys)} runs", f"look {k} of {ch.label()} has no more "
+                            "finished runs than the look before; see the trials' error.txt", plan.path)
+        zk = float(mann_whitney_z(xs, ys))
+        p, se = stats.prob_improvement(xs, ys), float(prob_improvement_se(xs, ys)[1])
+        z[h].append(zk)
+        t[h].append(tk)
+        recs.append({"check": i, "x": ch.x, "y": ch.y, "expect": ch.expect, "measure": measure, "tested": True,
+                     "look": k, "n_x": len(xs), "n_y": len(ys), "seeds": [s for s in seeds if s in runs[ch.x]
+                                                                          and s in runs[ch.y]],
+                     "t": tk, "z": zk, "p_improve": p, "se": se,
+                     "median_x": float(np.median(xs)), "median_y": float(np.median(ys))})
+    H = len(hyps)
+    rej = holm_reject_one([np.array(zi) for zi in z], t, plan.alpha)
+    adj = holm_adjusted_p(z, t)
+    for h, rec in enumerate(recs):
+        if not t[h]:
+            rec.update({"stop": "open", "rejected": False, "p_adjusted": 1.0})
+            continue
+        ch = plan.checks[hyps[h][0]]
+        # the level in force for h: α over the hypotheses not rejected, counting h itself
+        level = plan.alpha / (H - int(rej.sum()) + int(rej[h]))
+        rec["p_adjusted"], rec["rejected"] = float(adj[h]), bool(rej[h])
+        if rec["tested"]:
+            c = float(obf_boundaries(t[h], level)[-1])
+            rec["bound"], rec["level"] = c, level
+            rec["lo"] = max(0.0, rec["p_improve"] - c * rec["se"])  # the repeated CI at the level in force
+            rec["hi"] = min(1.0, rec["p_improve"] + c * rec["se"])
+        if rej[h]:
+            if stop[h] != "separated":
+                rec["stop"], rec["stop_look"] = "separated", k
+        elif not rec["tested"]:
+            pass  # stopped at an earlier look: its reason stands
+        elif bool(large_effect_ruled_out(ch.expect, rec["lo"], rec["hi"])):
+            rec["stop"], rec["stop_look"] = "large effect ruled out", k
+        elif k >= ch.max_looks:
+            rec["stop"], rec["stop_look"] = "last look", k
+        else:
+            rec["stop"] = "open"
+    return recs

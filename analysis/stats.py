@@ -71,7 +71,9 @@ def epochs_to_reach(curve: np.ndarray, threshold: float, epochs: np.ndarray | No
 
 
 # --------------------------------------------------------------------------------------
-# bootstrap
+# bootstrap: percentile intervals from one resampler (``_resample``), stratified by task where there are
+# several; the pairs' P(X > Y) takes scipy.stats.bootstrap's BCa instead (``pair_statistics``), where
+# scipy does the job (its percentiles interpolate, which an interval reaching inf cannot take)
 
 
 def _resample(x: np.ndarray, rng: np.random.Generator, reps: int) -> np.ndarray:
@@ -80,9 +82,10 @@ def _resample(x: np.ndarray, rng: np.random.Generator, reps: int) -> np.ndarray:
     return x[rng.integers(0, x.size, size=(reps, x.size))]
 
 
-def percentile_ci(samples: np.ndarray, alpha: float = 0.05) -> tuple[float, float]:
-    """samples: (reps,) bootstrap replicates → the (α/2, 1 − α/2) percentile interval."""
-    lo, hi = np.percentile(np.asarray(samples, float), [100 * alpha / 2, 100 * (1 - alpha / 2)])
+def percentile_ci(samples: np.ndarray, alpha: float = 0.05, method: str = "linear") -> tuple[float, float]:
+    """samples: (reps,) bootstrap replicates → the (α/2, 1 − α/2) percentile interval (``method``: numpy's;
+    "lower" never interpolates, so replicates that are inf give an end that is inf, not NaN)."""
+    lo, hi = np.percentile(np.asarray(samples, float), [100 * alpha / 2, 100 * (1 - alpha / 2)], method=method)
     return float(lo), float(hi)
 
 
@@ -98,17 +101,27 @@ def iqm_ci(scores: Sequence[np.ndarray], rng: np.random.Generator, reps: int = 2
     return (point, *percentile_ci(iqm(boot, axis=1), alpha))
 
 
+def _pair_counts(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The one kernel of P(X > Y) and U: x (..., n), y (..., m) → (pairs with x > y, pairs with x = y),
+    each (...)."""
+    gt = (x[..., :, None] > y[..., None, :]).sum(axis=(-2, -1))
+    eq = (x[..., :, None] == y[..., None, :]).sum(axis=(-2, -1))
+    return gt, eq
+
+
+def _p_improve_axis(x: np.ndarray, y: np.ndarray, axis: int = -1) -> np.ndarray:
+    """P(X > Y) + ½P(X = Y) along ``axis``: x (..., n), y (..., m) → (...) (also scipy.stats.bootstrap's
+    vectorised statistic)."""
+    x, y = np.moveaxis(np.asarray(x, float), axis, -1), np.moveaxis(np.asarray(y, float), axis, -1)
+    gt, eq = _pair_counts(x, y)
+    nm = x.shape[-1] * y.shape[-1]
+    return gt / nm + 0.5 * (eq / nm)
+
+
 def prob_improvement(x: np.ndarray, y: np.ndarray) -> float:
     """P(X > Y) + ½ P(X = Y) over all pairs of a run of X and a run of Y (the Mann–Whitney U
     statistic of X divided by n·m). x: (n,), y: (m,)."""
-    return float(_prob_improvement_batched(np.asarray(x, float)[None], np.asarray(y, float)[None])[0])
-
-
-def _prob_improvement_batched(x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """x: (reps, n), y: (reps, m) → (reps,)."""
-    gt = (x[:, :, None] > y[:, None, :]).mean(axis=(1, 2))
-    eq = (x[:, :, None] == y[:, None, :]).mean(axis=(1, 2))
-    return gt + 0.5 * eq
+    return float(_p_improve_axis(x, y))
 
 
 def prob_improvement_ci(xs: Sequence[np.ndarray], ys: Sequence[np.ndarray], rng: np.random.Generator,
@@ -122,7 +135,7 @@ def prob_improvement_ci(xs: Sequence[np.ndarray], ys: Sequence[np.ndarray], rng:
     if len(xs) != len(ys) or not xs:
         raise ValueError("xs and ys need the same, non-zero number of tasks")
     point = float(np.mean([prob_improvement(x, y) for x, y in zip(xs, ys)]))
-    boot = np.mean([_prob_improvement_batched(_resample(x, rng, reps), _resample(y, rng, reps))
+    boot = np.mean([_p_improve_axis(_resample(x, rng, reps), _resample(y, rng, reps))
                     for x, y in zip(xs, ys)], axis=0)
     return (point, *percentile_ci(boot, alpha))
 
@@ -152,12 +165,13 @@ class PairTest:
     p_method: str  # how p_value was computed ("exact", …; ``COMPARE_P_METHOD``; "" without one)
     p_holm: float | None
     separated: bool
-    statement: str
     lo_mcse: float = 0.0  # Monte-Carlo errors (``PairStats``); Holm's p carries p_mcse times its factor
     hi_mcse: float = 0.0
     p_holm_mcse: float = 0.0
     holm_level: float = math.nan  # the level Holm tests this p at in its family (``holm_levels``)
     family_size: int = 1
+    tasks: int = 1  # the envs its runs span (``compare`` over several: no p)
+    alpha: float = 0.05  # the level it was tested at (its CI is the 1 − α one)
 
 
 # ``compare``'s p: scipy's mannwhitneyu as it chooses (exact without ties in small arms, else normal).
@@ -165,33 +179,19 @@ COMPARE_P_METHOD = "scipy auto"
 
 
 def compare(x_name: str, y_name: str, xs: Sequence[np.ndarray], ys: Sequence[np.ndarray], rng: np.random.Generator,
-            where: str = "", reps: int = 2000, alpha: float = 0.05) -> PairTest:
+            reps: int = 2000, alpha: float = 0.05) -> PairTest:
     """Can these seeds tell X from Y? xs, ys: one (runs,) array of final scores per task.
 
     Separated means both: the (1 − α) CI of P(X > Y) excludes 0.5, and (one task) the Mann–Whitney
-    p < α. Otherwise the statement says plainly that these seeds cannot separate the two.
+    p < α (``render.comparison_sentence`` says it in words).
     """
     p, lo, hi = prob_improvement_ci(xs, ys, rng, reps, alpha)
     pval = mann_whitney_p(xs[0], ys[0]) if len(xs) == 1 else None
     n_x, n_y = sum(len(x) for x in xs), sum(len(y) for y in ys)
     ci_sep = lo > 0.5 or hi < 0.5
     separated = ci_sep and (pval is None or pval < alpha)
-    seeds = f"{len(xs[0])} vs {len(ys[0])} seeds" if len(xs) == 1 else f"{n_x} vs {n_y} runs over {len(xs)} envs"
-    pv = f", Mann–Whitney p = {pval:.3f}" if pval is not None else ""
-    where = f"{where}: " if where else ""
-    nums = f"P({x_name} > {y_name}) = {p:.2f} [{lo:.2f}, {hi:.2f}]{pv}"
-    if separated:
-        better, worse = (x_name, y_name) if p > 0.5 else (y_name, x_name)
-        st = f"{where}{better} beats {worse} ({seeds}): {nums}."
-    else:
-        why = []
-        if not ci_sep:
-            why.append(f"the {100 * (1 - alpha):.0f} % CI includes 0.5")
-        if pval is not None and pval >= alpha:
-            why.append(f"p ≥ {alpha:g}")
-        st = f"{where}{seeds} cannot separate {x_name} from {y_name}: {nums} ({' and '.join(why)})."
     return PairTest(x_name, y_name, n_x, n_y, p, lo, hi, pval, COMPARE_P_METHOD if pval is not None else "", pval,
-                    separated, st, holm_level=alpha if pval is not None else math.nan)
+                    separated, holm_level=alpha if pval is not None else math.nan, tasks=len(xs), alpha=alpha)
 
 
 # --------------------------------------------------------------------------------------
@@ -231,15 +231,13 @@ def bootstrap_ci(x: np.ndarray, statistic, rng: np.random.Generator, reps: int =
     point = float(statistic(x[None])[0])
     if x.size < 2:
         return point, math.nan, math.nan
-    boot = statistic(_resample(x, rng, reps))
-    lo, hi = np.percentile(boot, [100 * alpha / 2, 100 * (1 - alpha / 2)], method="lower")
-    return point, float(lo), float(hi)
+    # scipy.stats.bootstrap interpolates its percentiles, which turns an interval reaching inf into NaN
+    return (point, *percentile_ci(statistic(_resample(x, rng, reps)), alpha, method="lower"))
 
 
 def _u_statistic(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     """U of X (pairs with x > y, ties ½) for x (..., n), y (..., m) → (...)."""
-    gt = (x[..., :, None] > y[..., None, :]).sum(axis=(-2, -1))
-    eq = (x[..., :, None] == y[..., None, :]).sum(axis=(-2, -1))
+    gt, eq = _pair_counts(x, y)
     return gt + 0.5 * eq
 
 
@@ -263,6 +261,8 @@ def mann_whitney_exact_p(x: np.ndarray, y: np.ndarray, rng: np.random.Generator 
     if np.unique(pooled).size == pooled.size:
         return float(sps.mannwhitneyu(x, y, alternative="two-sided", method="exact").pvalue), "exact"
     obs = abs(float(_u_statistic(x, y)) - n * m / 2)
+    # scipy.stats.permutation_test gives the same p (tests/analysis/test_analysis_decisions.py) at ~7× the
+    # time on 10 vs 10 tied seeds (3.0 s against 0.45 s): the splits are enumerated here, in one batch
     if math.comb(n + m, n) <= max_exact:
         idx = np.array(list(itertools.combinations(range(n + m), n)))
         mask = np.zeros((len(idx), n + m), bool)
@@ -299,14 +299,13 @@ def holm(p: Sequence[float]) -> np.ndarray:
 
 
 def decide(pairs: Sequence[tuple[str, str, np.ndarray, np.ndarray]], rngs: Sequence[np.random.Generator],
-           where: str = "", reps: int = BOOT_RESAMPLES, alpha: float = 0.05) -> list[PairTest]:
+           reps: int = BOOT_RESAMPLES, alpha: float = 0.05) -> list[PairTest]:
     """One family of pairwise comparisons, Holm-adjusted across it.
 
     pairs: (x_name, y_name, x (n,), y (m,)) per comparison, rngs: one generator per pair (the caller
     derives each from the pair's identity, so a pair gets the same numbers in every family listing it).
     Each pair gets ``pair_statistics``; the p-values are Holm-adjusted over the family. Separated means
-    both: the CI excludes 0.5 and the Holm-adjusted p < α; otherwise the statement says plainly that
-    these seeds cannot separate the two.
+    both: the CI excludes 0.5 and the Holm-adjusted p < α (``render.family_sentence`` says it in words).
     """
     if len(rngs) != len(pairs):
         raise ValueError(f"decide: {len(pairs)} pairs but {len(rngs)} generators")
@@ -314,21 +313,12 @@ def decide(pairs: Sequence[tuple[str, str, np.ndarray, np.ndarray]], rngs: Seque
     pv = [s.p_value for _, _, s in raw]
     adj, levels = holm(pv), holm_levels(pv, alpha)
     out = []
-    pre = f"{where}: " if where else ""
     for (xn, yn, s), pa, lev in zip(raw, adj, levels):
         ci_sep = s.lo > 0.5 or s.hi < 0.5
         sep = bool(ci_sep and pa < alpha)
-        nums = (f"P({xn} > {yn}) = {s.p_improve:.2f} [{s.lo:.2f}, {s.hi:.2f}], Mann–Whitney p = {s.p_value:.3f} "
-                f"({s.p_method}), Holm-adjusted over {len(raw)} = {pa:.3f}")
-        seeds = f"{s.n_x} vs {s.n_y} seeds"
-        if sep:
-            better, worse = (xn, yn) if s.p_improve > 0.5 else (yn, xn)
-            st = f"{pre}{better} beats {worse} ({seeds}): {nums}."
-        else:
-            st = f"{pre}{seeds} cannot separate {xn} from {yn}: {nums}."
         factor = alpha / lev if lev > 0 else 1.0  # Holm's multiplier k − r + 1 for this p
-        out.append(PairTest(xn, yn, s.n_x, s.n_y, s.p_improve, s.lo, s.hi, s.p_value, s.p_method, float(pa), sep, st,
-                            s.lo_mcse, s.hi_mcse, min(1.0, factor * s.p_mcse), float(lev), len(raw)))
+        out.append(PairTest(xn, yn, s.n_x, s.n_y, s.p_improve, s.lo, s.hi, s.p_value, s.p_method, float(pa), sep,
+                            s.lo_mcse, s.hi_mcse, min(1.0, factor * s.p_mcse), float(lev), len(raw), alpha=alpha))
     return out
 
 
@@ -336,14 +326,6 @@ def decide(pairs: Sequence[tuple[str, str, np.ndarray, np.ndarray]], rngs: Seque
 # one pair: P(X > Y) with a BCa CI and its Monte-Carlo error, an exact / permutation p
 
 
-
-
-def _p_improve_axis(x: np.ndarray, y: np.ndarray, axis: int = -1) -> np.ndarray:
-    """P(X > Y) + ½P(X = Y) along ``axis``: x (..., n), y (..., m) → (...) (scipy.stats.bootstrap's
-    vectorised statistic)."""
-    x, y = np.moveaxis(np.asarray(x, float), axis, -1), np.moveaxis(np.asarray(y, float), axis, -1)
-    d = x[..., :, None] - y[..., None, :]
-    return ((d > 0).mean(axis=(-2, -1)) + 0.5 * (d == 0).mean(axis=(-2, -1)))
 
 
 def _quantile_mcse(dist: np.ndarray, end: float) -> float:

@@ -31,6 +31,7 @@ from cher_sweep.config import CherConfig
 
 from . import stats
 from .curves import DASH, ConfigCurve, fmt_value, varying_factors
+from .render import comparison_sentence, family_sentence, seeds_words
 
 MIN_SEEDS = 5
 THRESHOLDS = (0.5, 0.9)
@@ -253,14 +254,13 @@ def comparisons(curves: Sequence[ConfigCurve], rng: np.random.Generator, x_metho
             fx, fy = x.final_at(ep), y.final_at(ep)
             finals.append((fx, fy))
             where = x.env if ep == max(x.epochs_planned, y.epochs_planned) else f"{x.env} at epoch {ep}"
-            cmp = stats.compare(xl, yl, [fx], [fy], rng, where=where, reps=reps)
+            cmp = stats.compare(xl, yl, [fx], [fy], rng, reps=reps)
             comps.append(cmp)
-            rows.append(_cmp_row(sw, x.env, cmp, ep))
+            rows.append(_cmp_row(sw, x.env, cmp, ep, comparison_sentence(cmp, where)))
         if len(ps) > 1:
-            cmp = stats.compare(xl, yl, [f for f, _ in finals], [f for _, f in finals], rng,
-                                where=f"all {len(ps)} envs", reps=reps)
+            cmp = stats.compare(xl, yl, [f for f, _ in finals], [f for _, f in finals], rng, reps=reps)
             comps.append(cmp)
-            rows.append(_cmp_row(sw, f"all ({len(ps)} envs)", cmp, None))
+            rows.append(_cmp_row(sw, f"all ({len(ps)} envs)", cmp, None, comparison_sentence(cmp, f"all {len(ps)} envs")))
     return pd.DataFrame(rows, columns=COMPARISON_COLUMNS), comps
 
 
@@ -324,22 +324,7 @@ def core_hours_for(x: ConfigCurve, y: ConfigCurve, n: float) -> float:
     if not math.isfinite(n):
         return math.inf
     tx, ty = (float(np.nanmean(c.run_time_s)) if np.isfinite(c.run_time_s).any() else math.nan for c in (x, y))
-    return (max(0.0, n - len(x.runs)) * tx + max(0.0, n - len(y.runs)) * ty) / 3600
-
-
-def hours_words(h: float) -> str:
-    """Core-hours to two significant figures, no exponent: 0.58, 7.9, 170."""
-    if not math.isfinite(h):
-        return "?"
-    return f"{h:.2f}" if h < 1 else f"{h:.1f}" if h < 10 else f"{h:.0f}"
-
-
-def seeds_words(n: float, hours: float) -> str:
-    """"needs ≈ 71 seeds per arm (≈ 0.90 more core-hours)"."""
-    if not math.isfinite(n):
-        return "no effect to detect (P = 0.5): no number of seeds would separate them"
-    h = "" if not math.isfinite(hours) else f" (≈ {hours_words(hours)} more core-hours)"
-    return f"needs ≈ {int(n)} seeds per arm{h}"
+    return M.core_hours(max(0.0, n - len(x.runs)) * tx + max(0.0, n - len(y.runs)) * ty)
 
 
 def pairwise(curves: Sequence[ConfigCurve], seed: int = 0, reps: int = stats.BOOT_RESAMPLES,
@@ -375,11 +360,12 @@ def pairwise(curves: Sequence[ConfigCurve], seed: int = 0, reps: int = stats.BOO
                 what = ("final" if k == 1 else f"final (mean of the last {k} epochs)") if measure == "final" else "AUC"
                 tests = stats.decide([(x.label, y.label, fx, fy) for x, y, _, fx, fy in data],
                                      [pair_rng(seed, sw, env, measure, x.label, y.label) for x, y, *_ in data],
-                                     where=f"{env}, {what}", reps=reps, alpha=alpha)
+                                     reps=reps, alpha=alpha)
                 for (x, y, ep, _, _), t in zip(data, tests):
                     n = math.nan if t.separated else stats.noether_seeds(t.p_improve, t.holm_level, power)
                     hours = math.nan if t.separated else core_hours_for(x, y, n)
-                    st = t.statement if t.separated else f"{t.statement[:-1]}; {seeds_words(n, hours)}."
+                    said = family_sentence(t, f"{env}, {what}")
+                    st = said if t.separated else f"{said[:-1]}; {seeds_words(n, hours)}."
                     rows.append({"sweep": sw, "env": env, "measure": measure, "epoch": ep, "x": t.x_name,
                                  "y": t.y_name, "reference": y in refs and x in vals, "n_x": t.n_x, "n_y": t.n_y,
                                  "p_improve": t.p_improve, "lo": t.lo, "hi": t.hi, "lo_mcse": t.lo_mcse,
@@ -394,7 +380,7 @@ def pairwise(curves: Sequence[ConfigCurve], seed: int = 0, reps: int = stats.BOO
     return pd.DataFrame(rows, columns=cols), lines
 
 
-def _cmp_row(sw: str, env: str, c: stats.PairTest, epoch: int | None) -> dict[str, Any]:
+def _cmp_row(sw: str, env: str, c: stats.PairTest, epoch: int | None, statement: str) -> dict[str, Any]:
     return {"sweep": sw, "env": env, "epoch": epoch, "x": c.x_name, "y": c.y_name, "n_x": c.n_x, "n_y": c.n_y,
             "p_improve": c.p_improve, "lo": c.lo, "hi": c.hi, "mann_whitney_p": c.p_value,
-            "separated": c.separated, "statement": c.statement}
+            "separated": c.separated, "statement": statement}

@@ -14,7 +14,8 @@ import statistics
 import yaml
 
 from cher_sweep import metrics as M
-from cher_sweep.config import TrainConfig, unflatten
+from cher_sweep.config import TrainConfig
+from cher_sweep.yamlutil import unflatten
 from cher_sweep.learner.train import run_training
 
 

@@ -28,9 +28,10 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from analysis import plan_runs as R
 from analysis import paired as P  # noqa: E402
 from analysis import sequential as S  # noqa: E402
-from cher_sweep.sweep import decide as D  # noqa: E402
+from analysis import decide as D  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 CHECKS = (("fig4_fetchreach", "lambda0_1", "lambda0_0"), ("fig5_fetchreach", "curriculum", "fixed_0"),
@@ -44,7 +45,7 @@ def committed_pairs(plan_name: str, x: str, y: str) -> np.ndarray:
     """(n, 2) AUCs of X and Y at the seeds both ran, from the plan's sources and looks' exports."""
     plan = D.load_plan(ROOT / f"reports/plans/{plan_name}.yaml")
     state = D.read_state(plan, ROOT / "reports/data")
-    runs = {a: D.arm_runs(plan, plan.arm(a), ROOT / "reports/data", len(state["looks"])) for a in (x, y)}
+    runs = {a: R.arm_runs(plan, plan.arm(a), ROOT / "reports/data", len(state["looks"])) for a in (x, y)}
     seeds = sorted(set(runs[x]) & set(runs[y]))
     return np.array([[runs[x][s].auc, runs[y][s].auc] for s in seeds])
 

@@ -21,7 +21,8 @@ import time
 import numpy as np
 
 from cher_sweep import metrics as M
-from cher_sweep.config import TrainConfig, unflatten
+from cher_sweep.config import TrainConfig
+from cher_sweep.yamlutil import unflatten
 from cher_sweep.learner.selection.cher import cher_select, greedy_uniforms
 from cher_sweep.learner.train import run_training
 

@@ -9,24 +9,22 @@ A run's configuration is built in layers, lowest first:
 4. the user's nested dict / YAML.
 
 ``TrainConfig.from_dict`` does the layering and raises one ``ConfigError``
-naming the dotted key, the value and what is allowed. Its validator, ``from_mapping``
-(the types of a frozen dataclass's fields, ``Annotated[T, Allowed(...)]`` for the rest),
-also reads the sweep spec's sections (cher_sweep.sweep.spec).
+naming the dotted key, the value and what is allowed (``cher_sweep.schema``'s validator, which also
+reads the sweep spec's sections and the plan files). Below the schema: the presets, the resolution of
+η, and a trial's identity (``group_id``).
 """
 
 from __future__ import annotations
 
-import collections.abc
 import dataclasses
-import difflib
 import hashlib
 import json
 import math
-import re
-import reprlib
-import typing
 from dataclasses import dataclass, field
-from typing import Any, Callable, Literal, Mapping
+from typing import Any, Literal, Mapping
+
+from .schema import ConfigError, check_literal, from_mapping, in_range, positive, suggest
+from .yamlutil import deep_merge, unflatten
 
 Method = Literal["ddpg", "her", "cher", "herebp"]
 Scale = Literal["paper", "laptop", "smoke"]
@@ -46,6 +44,9 @@ EnvBackend = Literal["mujoco", "gymnasium"]
 # A train-config section that only its method reads: another method's copy changes nothing about a run.
 METHOD_SECTIONS = ("cher", "herebp")
 
+# Seeds are a uint32: what numpy's legacy generators, Optuna's sampler and Tune's loggers all take.
+MAX_SEED = 2**32 - 1
+
 PAPER_ENVS = (
     "FetchReach-v4",
     "HandReach-v3",
@@ -53,63 +54,6 @@ PAPER_ENVS = (
     "HandManipulateEggFull-v1",
     "HandManipulatePenRotate-v1",
 )
-
-
-# The most characters of a value (and of a key) that an error message shows.
-ERROR_VALUE_CHARS = 200
-# Seeds are a uint32: what numpy's legacy generators, Optuna's sampler and Tune's loggers all take.
-MAX_SEED = 2**32 - 1
-# A YAML document (a spec, a --set value) may hold this many values once its aliases are expanded,
-# nested this deep: a spec holds a few hundred, ten levels; a "billion laughs" alias bomb, billions.
-MAX_YAML_VALUES = 1_000_000
-MAX_YAML_DEPTH = 100
-
-
-def _cut(text: str, limit: int = ERROR_VALUE_CHARS) -> str:
-    return text if len(text) <= limit else text[: limit - 1] + "…"
-
-
-def _small(value: Any, budget: int) -> bool:
-    """Whether ``value`` holds at most ``budget`` values (containers and scalars), counted with aliases
-    expanded; stops counting at the budget, so a huge or self-referencing value costs no more."""
-    stack, n = [value], 0
-    while stack:
-        v = stack.pop()
-        n += 1
-        if n > budget:
-            return False
-        if isinstance(v, Mapping):
-            stack.extend(v.keys())
-            stack.extend(v.values())
-        elif isinstance(v, (list, tuple, set, frozenset)):
-            stack.extend(v)
-    return True
-
-
-def short_repr(value: Any, limit: int = ERROR_VALUE_CHARS) -> str:
-    """repr(value) for an error message, at most ``limit`` characters, and never built in full for a
-    big value: the repr of a YAML alias bomb (a small graph of shared lists) is exponentially long."""
-    if isinstance(value, str):
-        return _cut(repr(value[: limit + 1]), limit)
-    if _small(value, 500):
-        return _cut(repr(value), limit)
-    r = reprlib.Repr()
-    r.maxlevel, r.maxlist, r.maxtuple, r.maxdict, r.maxset = 3, 6, 6, 6, 6
-    r.maxstring = r.maxother = limit
-    return _cut(r.repr(value), limit)
-
-
-class ConfigError(ValueError):
-    """A user mistake in a configuration: one line, names the dotted key; the value shown is cut to
-    ERROR_VALUE_CHARS characters (the whole value stays in ``.value``)."""
-
-    def __init__(self, key: str, value: Any, allowed: str, source: str | None = None):
-        self.key, self.value, self.allowed, self.source = key, value, allowed, source
-        where = f"{source}: " if source else ""
-        super().__init__(f"{where}{_cut(str(key))}: got {short_repr(value)}; {allowed}")
-
-    def with_source(self, source: str) -> "ConfigError":
-        return ConfigError(self.key, self.value, self.allowed, source)
 
 
 # --------------------------------------------------------------------------------------
@@ -138,11 +82,11 @@ class DDPGConfig:
     test_with_polyak: bool = False
 
     def _check(self, p: str) -> None:
-        _positive(p, self, "hidden", "layers", "q_lr", "pi_lr", "max_u", "clip_obs", "norm_eps", "norm_clip")
-        _in_range(p, self, "polyak", 0.0, 1.0)
-        _in_range(p, self, "action_l2", 0.0, math.inf)
+        positive(p, self, "hidden", "layers", "q_lr", "pi_lr", "max_u", "clip_obs", "norm_eps", "norm_clip")
+        in_range(p, self, "polyak", 0.0, 1.0)
+        in_range(p, self, "action_l2", 0.0, math.inf)
         if self.gamma != "auto":
-            _in_range(p, self, "gamma", 0.0, 1.0, high_open=True)
+            in_range(p, self, "gamma", 0.0, 1.0, high_open=True)
 
 
 # The authors' η (B1) and the budget it was tuned at: 50 cycles × (1 normaliser + 40 batch) sampler
@@ -191,15 +135,15 @@ class CherConfig:
     select_normalizer: bool = True
 
     def _check(self, p: str) -> None:
-        _positive(p, self, "candidates", "selected", "m")
+        positive(p, self, "candidates", "selected", "m")
         if self.selected > self.candidates:
             raise ConfigError(f"{p}selected", self.selected, f"must be ≤ {p}candidates = {self.candidates}")
         if self.m > self.candidates:
             raise ConfigError(f"{p}m", self.m, f"must be ≤ {p}candidates = {self.candidates}")
-        _in_range(p, self, "lambda0", 0.0, math.inf)
-        _in_range(p, self, "eta", 0.0, math.inf)
+        in_range(p, self, "lambda0", 0.0, math.inf)
+        in_range(p, self, "eta", 0.0, math.inf)
         if self.eta_form == "per_epoch":
-            _in_range(p, self, "lambda_growth_per_epoch", 1.0, math.inf, high_open=True)
+            in_range(p, self, "lambda_growth_per_epoch", 1.0, math.inf, high_open=True)
         if not (self.fixed_lambda >= 0.0):
             raise ConfigError(f"{p}fixed_lambda", self.fixed_lambda, "allowed: a float ≥ 0, or inf (proximity only)")
         if self.graph_k < 1 or self.graph_k >= self.candidates:
@@ -235,10 +179,10 @@ class HerebpConfig:
     legacy_hand_energy: bool = True
 
     def _check(self, p: str) -> None:
-        _in_range(p, self, "temperature", 0.0, math.inf)
-        _positive(p, self, "clip_energy")
+        in_range(p, self, "temperature", 0.0, math.inf)
+        positive(p, self, "clip_energy")
         for k in ("w_potential", "w_linear", "w_rotational"):
-            _in_range(p, self, k, 0.0, math.inf)
+            in_range(p, self, k, 0.0, math.inf)
 
 
 @dataclass(frozen=True)
@@ -290,17 +234,17 @@ class TrainConfig:
         return d
 
     def _check(self, p: str = "") -> None:
-        _positive(p, self, "epochs", "cycles", "batches", "batch_size", "workers", "rollouts_per_worker",
+        positive(p, self, "epochs", "cycles", "batches", "batch_size", "workers", "rollouts_per_worker",
                   "test_rollouts", "buffer_size", "replay_k")
-        _in_range(p, self, "random_eps", 0.0, 1.0)
-        _in_range(p, self, "noise_eps", 0.0, math.inf)
+        in_range(p, self, "random_eps", 0.0, 1.0)
+        in_range(p, self, "noise_eps", 0.0, math.inf)
         if not 0 <= self.seed <= MAX_SEED:
             raise ConfigError("seed", self.seed, f"allowed: an integer in [0, 2**32 - 1 = {MAX_SEED}]")
         if not self.env.startswith(("Fetch", "Hand")):
             raise ConfigError(
                 "env", self.env,
                 f"allowed: a gymnasium-robotics goal env id such as {', '.join(PAPER_ENVS)}"
-                + _suggest(self.env, PAPER_ENVS),
+                + suggest(self.env, PAPER_ENVS),
             )
         for e in self.snapshot_epochs:
             if e < 1:
@@ -369,39 +313,29 @@ def rotation_slice_default(env: str) -> bool:
     return env_family(env) == "hand_manipulate" and ("Rotate" in env)
 
 
-def _deep_merge(base: dict, over: Mapping) -> dict:
-    out = dict(base)
-    for k, v in over.items():
-        if isinstance(v, Mapping) and isinstance(out.get(k), Mapping):
-            out[k] = _deep_merge(dict(out[k]), v)
-        else:
-            out[k] = v
-    return out
-
-
 def _resolve(user: dict[str, Any]) -> TrainConfig:
     top = {f.name for f in dataclasses.fields(TrainConfig)}
     for k in user:
         if k not in top:
-            raise ConfigError(k, user[k], "unknown key" + _suggest(k, top, always_list=True))
+            raise ConfigError(k, user[k], "unknown key" + suggest(k, top, always_list=True))
     env = user.get("env", TrainConfig.env)
     if not isinstance(env, str):
         raise ConfigError("env", env, "allowed: a string env id")
     scale = user.get("scale", TrainConfig.scale)
-    _check_literal("scale", scale, Scale)
+    check_literal("scale", scale, Scale)
     layered: dict[str, Any] = {}
-    layered = _deep_merge(layered, ENV_PRESETS.get(env, {}))
-    layered = _deep_merge(layered, SCALE_PRESETS[scale][env_family(env)])
+    layered = deep_merge(layered, ENV_PRESETS.get(env, {}))
+    layered = deep_merge(layered, SCALE_PRESETS[scale][env_family(env)])
     cher_user = user.get("cher", {})
     if isinstance(cher_user, Mapping):
         variant = cher_user.get("variant", "authors")
-        _check_literal("cher.variant", variant, CherVariant)
-        layered = _deep_merge(layered, {"cher": CHER_VARIANT_DEFAULTS[variant]})
+        check_literal("cher.variant", variant, CherVariant)
+        layered = deep_merge(layered, {"cher": CHER_VARIANT_DEFAULTS[variant]})
         if variant == "paper" and "graph_k" not in cher_user:
             cand = cher_user.get("candidates", CherConfig.candidates)
             if isinstance(cand, int) and cand > 1:
-                layered = _deep_merge(layered, {"cher": {"graph_k": max(1, math.ceil(math.log2(cand)))}})
-    layered = _deep_merge(layered, user)
+                layered = deep_merge(layered, {"cher": {"graph_k": max(1, math.ceil(math.log2(cand)))}})
+    layered = deep_merge(layered, user)
     cfg = from_mapping(TrainConfig, layered)
     cfg._check()
     cfg = _resolve_eta(cfg, cher_user if isinstance(cher_user, Mapping) else {})
@@ -465,8 +399,8 @@ def _resolve_eta(cfg: TrainConfig, cher_user: Mapping[str, Any]) -> TrainConfig:
 
 def train_dict(base: Mapping, point: Mapping, overrides: Mapping, scale: str, seed: int) -> dict[str, Any]:
     """The training-config dict of one run: base ← grid point (dotted keys) ← --set overrides, + scale, seed."""
-    d = _deep_merge(dict(base), unflatten(dict(point)))
-    d = _deep_merge(d, overrides)
+    d = deep_merge(dict(base), unflatten(dict(point)))
+    d = deep_merge(d, overrides)
     d["scale"], d["seed"] = scale, int(seed)
     return d
 
@@ -478,7 +412,7 @@ def constant_lambda(cfg: TrainConfig) -> TrainConfig:
     is λ0 — bit for bit what ``lambda_schedule: fixed`` at that λ computes, since the schedule acts on
     nothing but λ. Under ``fixed``, λ0, η and their pace act on nothing: they take the values a fixed-λ
     spec leaves them at (λ0 = 1, the authors' growth per epoch, η resolved from it), so every way of
-    writing one fixed λ is one configuration (``tests/test_identities.py`` trains each pair)."""
+    writing one fixed λ is one configuration (``tests/analysis/test_identities.py`` trains each pair)."""
     c = cfg.cher
     if cfg.method != "cher":
         return cfg
@@ -521,267 +455,3 @@ def group_ids(cfg: TrainConfig) -> tuple[str, ...]:
     return (now,) if written == now else (now, written)
 
 
-@dataclass(frozen=True)
-class Allowed:
-    """What a field allows beyond its type: ``Annotated[T, Allowed(...), ...]``.
-
-    ``text`` follows "allowed: " in the error. The first Allowed of a field also speaks for a value
-    that is not a T, so "not an integer" and "an integer < 1" read as one rule; then each Allowed with
-    ``ok`` (a predicate) or ``among`` (the values it may take; a near miss gets a did-you-mean) checks
-    the coerced value, in order. Its error shows the value as written ("[0, 1]", not "(0, 1)").
-    """
-
-    text: str
-    ok: Callable[[Any], bool] | None = None
-    among: tuple[str, ...] = ()
-
-    def check(self, key: str, written: Any, value: Any) -> None:
-        if self.among and value not in self.among:
-            hint = _suggest(value, self.among) if isinstance(value, str) else ""
-            raise ConfigError(key, written, f"allowed: {self.text}{hint}")
-        if self.ok is not None and not self.ok(value):
-            raise ConfigError(key, written, f"allowed: {self.text}")
-
-
-def from_mapping(cls, d: Any, prefix: str = ""):
-    """Build the frozen dataclass ``cls`` from a mapping, every value coerced to its field's type.
-
-    The one validator of every configuration section (TrainConfig's, the sweep spec's): an unknown
-    key gets a did-you-mean, a missing field without a default is read as None (so its type's own
-    error names it), a nested dataclass is built the same way one dotted level down. A class may say
-    what a value that is no mapping should be with ``MAPPING_ALLOWED: ClassVar[str]`` ("{keys}": its
-    keys in order). Cross-field rules stay with the caller (TrainConfig._check). Raises ConfigError.
-    """
-    fields = {f.name: f for f in dataclasses.fields(cls)}
-    if not isinstance(d, Mapping):
-        what = getattr(cls, "MAPPING_ALLOWED", "a mapping of keys").format(keys=", ".join(fields))
-        raise ConfigError(prefix.rstrip(".") or "<root>", d, f"allowed: {what}")
-    hints = typing.get_type_hints(cls, include_extras=True)
-    kwargs = {}
-    for k, v in d.items():
-        if k not in fields:
-            raise ConfigError(prefix + str(k), v, "unknown key" + _suggest(str(k), fields, always_list=True))
-        kwargs[k] = coerce(prefix + k, v, hints[k])
-    for name, f in fields.items():
-        if name not in kwargs and f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
-            kwargs[name] = coerce(prefix + name, None, hints[name])
-    return cls(**kwargs)
-
-
-def _about_itself(error_key: str, key: str) -> bool:
-    """Whether an error is about the value at ``key`` (or an item of its list), not a named part of it."""
-    return error_key == key or error_key.startswith(key + "[")
-
-
-def coerce(key: str, v: Any, t: Any) -> Any:
-    """``v`` as the type ``t`` (a field's annotation), or a ConfigError naming ``key``."""
-    origin = typing.get_origin(t)
-    args = typing.get_args(t)
-    if t is Any:
-        return v
-    if dataclasses.is_dataclass(t):
-        return from_mapping(t, v, key + ".")
-    if origin is typing.Annotated:
-        rules = [a for a in t.__metadata__ if isinstance(a, Allowed)]
-        try:
-            out = coerce(key, v, args[0])
-        except ConfigError as e:
-            if rules and _about_itself(e.key, key):
-                raise ConfigError(key, v, f"allowed: {rules[0].text}") from None
-            raise
-        for r in rules:
-            r.check(key, v, out)
-        return out
-    if origin is typing.Union or (origin is not None and str(origin) == "<class 'types.UnionType'>"):
-        if type(None) in args:  # Optional: null is "not given"; any other value must be the one type
-            rest = tuple(a for a in args if a is not type(None))
-            return None if v is None else coerce(key, v, rest[0] if len(rest) == 1 else typing.Union[rest])
-        errors = []
-        for a in args:
-            try:
-                return coerce(key, v, a)
-            except ConfigError as e:
-                errors.append(e.allowed.removeprefix("allowed: "))
-        raise ConfigError(key, v, "allowed: " + " or ".join(errors))
-    if origin is Literal:
-        return _check_literal(key, v, t)
-    if t is bool:
-        if isinstance(v, bool):
-            return v
-        raise ConfigError(key, v, "allowed: true or false")
-    if t is int:
-        if isinstance(v, bool) or not isinstance(v, int):
-            raise ConfigError(key, v, "allowed: an integer")
-        return v
-    if t is float:
-        if isinstance(v, str):
-            # PyYAML reads 1e-4 (no dot) as a string; accept any float spelling, inf included.
-            try:
-                v = float(v.strip().lstrip("+").replace(".inf", "inf"))
-            except ValueError:
-                raise ConfigError(key, v, "allowed: a number") from None
-        if isinstance(v, bool) or not isinstance(v, (int, float)):
-            raise ConfigError(key, v, "allowed: a number")
-        if math.isnan(v):
-            raise ConfigError(key, v, "allowed: a number, not NaN")
-        return float(v)
-    if t is str:
-        if not isinstance(v, str):
-            raise ConfigError(key, v, "allowed: a string")
-        return v
-    if origin is tuple:
-        if not isinstance(v, (list, tuple)):
-            raise ConfigError(key, v, "allowed: a list of integers")
-        return tuple(coerce(f"{key}[{i}]", x, args[0]) for i, x in enumerate(v))
-    if origin is list:
-        if not isinstance(v, list):
-            raise ConfigError(key, v, "allowed: a list")
-        return [coerce(f"{key}[{i}]", x, args[0]) for i, x in enumerate(v)]
-    if origin is collections.abc.Mapping:
-        if not isinstance(v, Mapping):
-            raise ConfigError(key, v, "allowed: a mapping")
-        return {k: coerce(f"{key}.{k}", x, args[1]) for k, x in v.items()}
-    raise TypeError(f"config type {t!r} of {key} is not handled")  # a bug in this module, not user input
-
-
-def _check_literal(key: str, v: Any, lit: Any) -> Any:
-    allowed = typing.get_args(lit)
-    if v not in allowed or isinstance(v, bool):
-        s = _suggest(str(v), [str(a) for a in allowed]) if isinstance(v, str) else ""
-        raise ConfigError(key, v, "allowed: " + " | ".join(map(str, allowed)) + s)
-    return v
-
-
-def _suggest(word: str, options, always_list: bool = False) -> str:
-    close = difflib.get_close_matches(word, list(options), n=1, cutoff=0.6)
-    if close:
-        return f" (did you mean {close[0]!r}?)"
-    if always_list:
-        return "; allowed keys: " + ", ".join(sorted(options))
-    return ""
-
-
-def _positive(prefix: str, obj: Any, *names: str) -> None:
-    for n in names:
-        v = getattr(obj, n)
-        if not v > 0:
-            raise ConfigError(prefix + n, v, "allowed: a value > 0")
-
-
-def _in_range(prefix: str, obj: Any, name: str, lo: float, hi: float, high_open: bool = False) -> None:
-    v = getattr(obj, name)
-    ok = lo <= v < hi if high_open else lo <= v <= hi
-    if not ok:
-        bracket = ")" if high_open else "]"
-        raise ConfigError(prefix + name, v, f"allowed: a value in [{lo}, {hi}{bracket}")
-
-
-def flatten(d: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
-    """{'cher': {'lambda0': 1}} → {'cher.lambda0': 1}."""
-    out: dict[str, Any] = {}
-    for k, v in d.items():
-        if isinstance(v, Mapping):
-            out.update(flatten(v, f"{prefix}{k}."))
-        else:
-            out[f"{prefix}{k}"] = v
-    return out
-
-
-def parse_sets(sets: list[str], source: str = "--set") -> dict[str, Any]:
-    """['cher.lambda0=0.5', 'epochs=3'] → {'cher.lambda0': 0.5, 'epochs': 3} (flat, dotted); values parsed
-    as YAML. A malformed pair is a ConfigError naming ``source``."""
-    import yaml
-
-    flat: dict[str, Any] = {}
-    for kv in sets:
-        if "=" not in kv:
-            raise ConfigError(kv, kv, "expected KEY=VALUE", source=source)
-        k, v = kv.split("=", 1)
-        k = k.strip()
-        try:
-            flat[k] = load_yaml(v)
-        except yaml.YAMLError:
-            raise ConfigError(k, v, "the value must parse as YAML", source=source) from None
-        except YAMLTooBig as e:
-            raise ConfigError(k, v, str(e), source=source) from None
-    return flat
-
-
-class YAMLTooBig(ValueError):
-    """A YAML document past MAX_YAML_VALUES values (aliases expanded) or MAX_YAML_DEPTH levels."""
-
-
-def _yaml_size(root: Any) -> tuple[int, int]:
-    """(values, depth) of a composed YAML node graph with its aliases expanded, computed on the graph
-    (each node once), so an alias bomb is measured without being built. Raises YAMLTooBig for a
-    recursive alias (a node inside itself)."""
-    import yaml
-
-    def children(node):
-        if isinstance(node, yaml.MappingNode):
-            return [c for kv in node.value for c in kv]
-        return list(node.value) if isinstance(node, yaml.SequenceNode) else []
-
-    size: dict[int, tuple[int, int]] = {}
-    open_: set[int] = set()
-    stack = [(root, False)]
-    while stack:
-        node, closing = stack.pop()
-        if closing:
-            kids = [size[id(c)] for c in children(node)]
-            size[id(node)] = (1 + sum(n for n, _ in kids), 1 + max((d for _, d in kids), default=0))
-            open_.discard(id(node))
-        elif id(node) in open_:
-            raise YAMLTooBig("a recursive YAML alias (a node inside itself); allowed: none")
-        elif id(node) not in size:
-            open_.add(id(node))
-            stack.append((node, True))
-            stack.extend((c, False) for c in children(node))
-    return size[id(root)]
-
-
-def load_yaml(text: str) -> Any:
-    """yaml.safe_load, refusing (YAMLTooBig) a document past MAX_YAML_VALUES values with its aliases
-    expanded or MAX_YAML_DEPTH levels deep, before it is built. Raises yaml.YAMLError for invalid YAML."""
-    import yaml
-    # PyYAML's scanner takes time quadratic in the flow nesting ([[[[…: a minute for 20,000 levels):
-    # count the brackets first. Brackets inside quoted strings count too, which only errs on the safe side.
-    depth = 0
-    for m in re.finditer(r"[\[\]{}]", text):
-        depth += 1 if m.group() in "[{" else -1
-        if depth > MAX_YAML_DEPTH:
-            raise YAMLTooBig(f"brackets nested more than {MAX_YAML_DEPTH} levels deep; "
-                             f"allowed: at most {MAX_YAML_DEPTH} levels")
-    loader = yaml.SafeLoader(text)
-    try:
-        try:
-            node = loader.get_single_node()
-        except RecursionError:  # PyYAML composes nested collections recursively
-            raise YAMLTooBig(f"nested too deeply for the YAML parser; allowed: at most {MAX_YAML_DEPTH} levels") from None
-        if node is None:
-            return None
-        values, depth = _yaml_size(node)
-        if depth > MAX_YAML_DEPTH:
-            raise YAMLTooBig(f"nested {depth} levels deep; allowed: at most {MAX_YAML_DEPTH} levels")
-        if values > MAX_YAML_VALUES:
-            raise YAMLTooBig(f"{values:,} values with its YAML aliases expanded; allowed: at most {MAX_YAML_VALUES:,}")
-        return loader.construct_document(node)
-    finally:
-        loader.dispose()
-
-
-def unflatten(d: Mapping[str, Any]) -> dict[str, Any]:
-    """{'cher.lambda0': 1} → {'cher': {'lambda0': 1}}; nested dicts pass through."""
-    out: dict[str, Any] = {}
-    for k, v in d.items():
-        parts = str(k).split(".")
-        cur = out
-        for p in parts[:-1]:
-            cur = cur.setdefault(p, {})
-            if not isinstance(cur, dict):
-                raise ConfigError(k, v, f"{p} is not a section")
-        if isinstance(v, Mapping):
-            cur[parts[-1]] = _deep_merge(cur.get(parts[-1], {}), unflatten(v))
-        else:
-            cur[parts[-1]] = v
-    return out

@@ -6,6 +6,8 @@ and result.json verbatim, so analysis can rely on the same spelling.
 
 import json
 import math
+from dataclasses import dataclass
+from types import MappingProxyType
 from typing import Any, Mapping
 
 
@@ -103,3 +105,53 @@ def from_strict(obj: Any) -> Any:
 
 def to_json(obj: Any, **kw) -> str:
     return json.dumps(strict(obj), allow_nan=False, default=str, **kw)
+
+
+def core_hours(core_seconds: float) -> float:
+    """Core-seconds (a trial's CPU time, or its wall time × its CPUs) in core-hours: the one unit every
+    cost is quoted in, by the sweep's --dry-run, decide's estimates and the reports' tables."""
+    return float(core_seconds) / 3600
+
+
+# --------------------------------------------------------------------------------------
+# what each column may hold: analysis refuses a value outside it (impossible data is never ranked)
+
+
+@dataclass(frozen=True)
+class Bound:
+    """What a curves.csv column may hold. An empty cell is "not measured" unless ``required``."""
+
+    low: float = -math.inf
+    high: float = math.inf
+    integer: bool = False
+    inf_ok: bool = False  # +inf is a value (λ = ∞: proximity-only ranking), not an overflow
+    required: bool = False  # every row of a run has it: the learner reports it every epoch
+
+    def allowed(self) -> str:
+        kind = "an integer" if self.integer else "a number"
+        if self.low == 0.0 and self.high == 1.0:
+            return "a rate in [0, 1]"
+        rng = f" ≥ {self.low:g}" if self.high == math.inf else f" in [{self.low:g}, {self.high:g}]"
+        return kind + ("" if self.low == -math.inf and self.high == math.inf else rng) + (
+            ", or inf" if self.inf_ok else "")
+
+
+_RATE = Bound(0.0, 1.0)
+_COUNT = Bound(0.0)
+# The columns with bounds (above): rates lie in [0, 1], counts and times are ≥ 0, and the
+# learner raises on a non-finite value (the run diverges: no row), so ±inf and NaN where required
+# are impossible. Every other numeric column must be finite when present.
+BOUNDS: Mapping[str, Bound] = MappingProxyType({
+    EPOCH: Bound(1.0, integer=True, required=True),
+    SEED: Bound(0.0, integer=True, required=True),
+    "workers": Bound(1.0, integer=True, required=True),
+    "epochs_planned": Bound(1.0, integer=True, required=True),
+    "lambda0": Bound(0.0), "eta": Bound(0.0), "fixed_lambda": Bound(0.0, inf_ok=True),
+    TEST_SUCCESS: Bound(0.0, 1.0, required=True), TEST_SUCCESS_AUC: _RATE, TEST_MET_AT_RESET: _RATE,
+    TRAIN_SUCCESS: _RATE,
+    ENV_STEPS: _COUNT, TEST_ENV_STEPS: _COUNT, GRAD_STEPS: _COUNT, EPISODES: _COUNT, TIME_S: _COUNT,
+    CPU_TIME_S: _COUNT,
+    EPOCH_TIME_S: _COUNT, STEPS_PER_S: _COUNT, SELECT_TIME_S: _COUNT, REGENERATED: _COUNT,
+    LOSS_Q: _COUNT, STATS_O_STD: _COUNT, STATS_G_STD: _COUNT,
+    LAMBDA: Bound(0.0, inf_ok=True),
+})

@@ -6,10 +6,10 @@ description: >
   i.e. eta = 0, 1e-5, 1e-4, 1e-3, 1e-2 per call at paper scale; per-epoch reset schedule, on
   HandReach, Egg and Pen (lambda0 = 1), against HER once per env and seed, 5 seeds
   (3 x (5 + 1) x 5 = 90 trials). Block is left out: its Fig. 3 lambda0 = 0 keeps lambda at 0.
-  At laptop scale HandReach runs the paper's shape for 10 epochs, where HER learns (median 0.28 over 5 seeds, floor 0.10; reports/budgets.md), about 32 core-min per trial; Egg and Pen keep 2 workers x 10 epochs x 10 cycles, about 2 min per trial, where no budget that fits this machine is known to make them learn, so expect the analysis to say it cannot compare them there.
-  About 18 core-hours by --dry-run (9 h on 2 cores); paper scale
-  about 520 core-hours (--dry-run).
-scale: laptop
+  Paper scale, for a cluster (about 520 core-hours by --dry-run): Egg and Pen learn at no budget this
+  machine can run, so the spec never starts them below paper scale by default; on a laptop,
+  handreach_eta.yaml runs the HandReach part (`make ablation ENVS=hand`).
+scale: paper
 grid:
   - {env: &envs [HandReach-v3, HandManipulateEggFull-v1, HandManipulatePenRotate-v1],
      method: [cher], cher.lambda_growth_per_epoch: [1.0, 1.0207, 1.2274, 7.752, 7.153e8]}

@@ -1,16 +1,19 @@
-"""Shared fixtures: a 2-CPU local Ray on loopback for the `ray` tests; helpers for the processes
-those tests start (ended by PID, never by name); and the comparisons of learner histories and
+"""Shared fixtures: a 2-CPU local Ray on loopback for the `ray` tests; a moto S3 server on loopback
+(``s3``); helpers for the processes those tests start (ended by PID, never by name); and the comparisons of learner histories and
 states that the restore and determinism tests share (``untimed``, ``assert_same``)."""
 
 from __future__ import annotations
 
+import logging
 import os
 import signal
+import socket
 import subprocess
 import time
 from pathlib import Path
 
 import numpy as np
+import pyarrow.fs as pafs
 import pytest
 import torch
 
@@ -134,3 +137,45 @@ def listening(pids) -> list[str]:
     except (OSError, subprocess.SubprocessError):
         return []
     return [line.split()[3] for line in out.splitlines() if any(f"pid={p}," in line for p in pids)]
+
+
+# ---- a real S3 server on loopback (moto's), for storage URIs ------------------------------------
+
+BUCKET = "cher-test"
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture
+def s3(monkeypatch):
+    """A moto S3 server on 127.0.0.1 with one bucket; AWS_* variables point pyarrow (and child
+    processes) at it. Yields the pyarrow filesystem."""
+    moto_server = pytest.importorskip("moto.server")
+    logging.getLogger("werkzeug").setLevel(logging.WARNING)  # one line per request otherwise
+    port = free_port()
+    server = moto_server.ThreadedMotoServer(ip_address="127.0.0.1", port=port, verbose=False)
+    server.start()
+    for k, v in {"AWS_ENDPOINT_URL": f"http://127.0.0.1:{port}", "AWS_ACCESS_KEY_ID": "testing",
+                 "AWS_SECRET_ACCESS_KEY": "testing", "AWS_DEFAULT_REGION": "us-east-1",
+                 "AWS_EC2_METADATA_DISABLED": "true"}.items():
+        monkeypatch.setenv(k, v)
+    fs = pafs.S3FileSystem(endpoint_override=f"127.0.0.1:{port}", scheme="http", access_key="testing",
+                           secret_key="testing", region="us-east-1", allow_bucket_creation=True)
+    fs.create_dir(BUCKET)
+    yield fs
+    server.stop()
+
+
+def wait_for(check, what: str, timeout: float = 180.0, every: float = 0.2):
+    """Poll ``check()`` until it returns a truthy value (returned), or fail naming ``what`` after
+    ``timeout`` s: tests wait on data (a file's content), never on a fixed sleep, so a loaded machine
+    only makes them slower. The timeout bounds a hang; it is no performance threshold."""
+    deadline = time.monotonic() + timeout
+    while not (got := check()):
+        assert time.monotonic() < deadline, f"waited {timeout:.0f} s for {what}"
+        time.sleep(every)
+    return got

@@ -2,7 +2,9 @@ import math
 
 import pytest
 
-from cher_sweep.config import SCALE_PRESETS, ConfigError, TrainConfig, flatten, unflatten
+from cher_sweep.config import SCALE_PRESETS, TrainConfig
+from cher_sweep.schema import ConfigError
+from cher_sweep.yamlutil import flatten, unflatten
 
 
 def test_defaults_are_the_authors_code():

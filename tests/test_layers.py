@@ -1,4 +1,4 @@
-"""The import directions of DESIGN's layout: config/metrics/uri are the contract (stdlib only), the learner
+"""The import directions of DESIGN's layout: config/schema/yamlutil/metrics/uri are the contract (stdlib only), the learner
 never reaches Ray or the sweep layer, the sweep's spec stays light, and analysis reads only the contract."""
 
 import ast
@@ -9,7 +9,8 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-CONTRACT = ("cher_sweep.config", "cher_sweep.metrics", "cher_sweep.uri")
+CONTRACT = ("cher_sweep.config", "cher_sweep.schema", "cher_sweep.yamlutil", "cher_sweep.layout", "cher_sweep.cli",
+            "cher_sweep.metrics", "cher_sweep.uri")
 
 
 def _modules(folder: str) -> list[str]:
@@ -62,7 +63,8 @@ def test_the_contract_is_stdlib_only():
     for m in CONTRACT:
         got = {n for n in _imported(ROOT / (m.replace(".", "/") + ".py")) if n.split(".")[0] in
                ("cher_sweep", "numpy", "torch", "ray", "pandas", "yaml")}
-        assert got <= {"yaml"} | set(CONTRACT) | {f"{c}.{x}" for c in CONTRACT for x in ("*",)}, (m, got)
+        inside = {f"{c}.{n}" for c in CONTRACT for n in dir(__import__(c, fromlist=["x"]))}
+        assert got <= {"yaml"} | set(CONTRACT) | inside, (m, got)
 
 
 def test_the_spec_layer_needs_neither_ray_nor_torch():
@@ -70,8 +72,30 @@ def test_the_spec_layer_needs_neither_ray_nor_torch():
     assert not {m for m in loaded if m.split(".")[0] in ("ray", "torch")}, loaded
 
 
+# decide trains through the `cher_sweep.run` command, and reads a plan's specs with the sweep's spec reader
+# (no Ray, no torch): the one door from analysis into the sweep layer.
+SPEC_READER = "cher_sweep.sweep.spec"
+
+
 @pytest.mark.parametrize("path", sorted((ROOT / "analysis").glob("*.py")), ids=lambda p: p.name)
 def test_analysis_reads_only_the_contract_of_cher_sweep(path):
     used = {m for m in _imported(path) if m.startswith("cher_sweep")}
     allowed = {"cher_sweep", *CONTRACT} | {f"{c}.{n}" for c in CONTRACT for n in dir(__import__(c, fromlist=["x"]))}
+    if path.name == "decide.py":
+        allowed |= {SPEC_READER, "cher_sweep.sweep"} | {f"{SPEC_READER}.{n}" for n in ("SpecError", "load_spec")}
     assert used <= allowed, f"{path.name} imports {sorted(used - allowed)}"
+
+
+@pytest.mark.parametrize("path", sorted((ROOT / "cher_sweep").rglob("*.py")), ids=lambda p: p.relative_to(ROOT).as_posix())
+def test_nothing_in_cher_sweep_imports_analysis(path):
+    """The sweep layer and the learner sit below analysis: no arrow runs back up (a former entry point that
+    hands its command line over to an analysis command does so without importing it)."""
+    bad = {m for m in _imported(path) if m.split(".")[0] == "analysis"}
+    assert not bad, f"{path.relative_to(ROOT)} imports {sorted(bad)}"
+
+
+def test_decide_loads_neither_ray_nor_torch():
+    loaded = _fresh_import(["analysis.decide"])
+    assert not {m for m in loaded if m.split(".")[0] in ("ray", "torch")}, loaded
+    assert not {m for m in loaded if m.startswith("cher_sweep.sweep.") and m != SPEC_READER
+                and m != "cher_sweep.sweep.seed_groups"}, loaded

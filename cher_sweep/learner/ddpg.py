@@ -70,6 +70,8 @@ class DDPG:
     def __init__(self, obs_dim: int, goal_dim: int, act_dim: int, cfg: DDPGConfig, gamma: float,
                  gen: torch.Generator, device: str = "cpu", workers: int = 1):
         self.cfg, self.gamma, self.device = cfg, gamma, torch.device(device)
+        self._on_cpu = self.device.type == "cpu"
+        self._stats_cat: tuple | None = None  # _input_stats' cache
         self.max_u = cfg.max_u
         self.clip_return = 1.0 / (1.0 - gamma) if cfg.clip_return else float("inf")
         # workers: the virtual MPI workers whose pooled statistics the normalisers hold (A5).
@@ -89,9 +91,30 @@ class DDPG:
     def _input(self, o: np.ndarray, g: np.ndarray) -> torch.Tensor:
         """Raw o (B, do), g (B, dg) → clip ±clip_obs → normalise → (B, do+dg) tensor (A2)."""
         c = self.cfg.clip_obs
-        on = self.o_norm.normalize(np.clip(o, -c, c))
-        gn = self.g_norm.normalize(np.clip(g, -c, c))
-        return torch.from_numpy(np.concatenate([on, gn], axis=-1)).to(self.device)
+        on, gn = self.o_norm, self.g_norm
+        if o.dtype == np.float32 and g.dtype == np.float32 and on.clip == gn.clip:
+            # Both halves at once: each step is elementwise and in float32 either way, so concatenating
+            # first gives the same bits as normalising o and g apart (5 array operations instead of 11;
+            # acting does this once per env step).
+            mean, std = self._input_stats()
+            x = np.concatenate([o, g], axis=-1)
+            np.clip(x, -c, c, out=x)
+            np.subtract(x, mean, out=x)
+            np.divide(x, std, out=x)
+            np.clip(x, -on.clip, on.clip, out=x)
+        else:
+            x = np.concatenate([on.normalize(np.clip(o, -c, c)), gn.normalize(np.clip(g, -c, c))], axis=-1)
+        t = torch.from_numpy(x)
+        return t if self._on_cpu else t.to(self.device)
+
+    def _input_stats(self) -> tuple[np.ndarray, np.ndarray]:
+        """[μ_o‖μ_g] and [σ_o‖σ_g], rebuilt whenever a normaliser has recomputed its arrays (it assigns new ones)."""
+        on, gn = self.o_norm, self.g_norm
+        key = (on.mean, on.std, gn.mean, gn.std)
+        c = self._stats_cat
+        if c is None or any(a is not b for a, b in zip(c[0], key)):
+            c = self._stats_cat = (key, np.concatenate([on.mean, gn.mean]), np.concatenate([on.std, gn.std]))
+        return c[1], c[2]
 
     def update_normalizers(self, o: np.ndarray, g: np.ndarray) -> None:
         """o (n, do) and relabelled g (n, dg), clipped like the network inputs (A5)."""
@@ -100,18 +123,20 @@ class DDPG:
         self.g_norm.update(np.clip(g, -c, c))
 
     # ---- acting ------------------------------------------------------------------
-    @torch.no_grad()
     def act(self, o: np.ndarray, g: np.ndarray, with_q: bool = False, target: bool = False):
         """Greedy actions (B, du); with_q also returns Q(o, g, π(o, g)) (B,).
 
         target picks the Polyak-averaged nets (baselines' test_with_polyak); training always acts with the main ones.
+        Runs under inference_mode (the same kernels as no_grad, less dispatch per op; called every env step)
+        and calls the nets' forward directly (no hooks are registered).
         """
-        x = self._input(o, g)
-        actor, critic = (self.actor_targ, self.critic_targ) if target else (self.actor, self.critic)
-        u = actor(x)
-        if with_q:
-            return u.cpu().numpy(), critic(x, u)[:, 0].cpu().numpy()
-        return u.cpu().numpy()
+        with torch.inference_mode():
+            x = self._input(o, g)
+            actor, critic = (self.actor_targ, self.critic_targ) if target else (self.actor, self.critic)
+            u = actor.forward(x)
+            if with_q:
+                return u.cpu().numpy(), critic.forward(x, u)[:, 0].cpu().numpy()
+            return u.cpu().numpy()
 
     # ---- learning ----------------------------------------------------------------
     def update(self, batch: Mapping[str, np.ndarray]) -> dict[str, torch.Tensor]:

@@ -16,7 +16,9 @@ with contextlib.redirect_stderr(io.StringIO()):
     import gymnasium_robotics
 from gymnasium_robotics.utils import rotations
 
-from ..config import PAPER_ENVS, ConfigError, TrainConfig, _suggest, parse_sets, unflatten
+from ..config import PAPER_ENVS, TrainConfig
+from ..schema import ConfigError, suggest
+from ..yamlutil import parse_sets, unflatten
 
 gym.register_envs(gymnasium_robotics)
 
@@ -33,12 +35,31 @@ class EnvSpec:
     max_u: float
 
 
+def _needs_mujoco_py(env_id: str) -> bool:
+    """Whether a registered id is one of gymnasium-robotics' mujoco_py envs (Fetch v1, Hand v0): listed,
+    but not buildable here (mujoco_py is not installed, and does not build on current MuJoCo)."""
+    return "MujocoPy" in str(gym.registry[env_id].entry_point)
+
+
+def _buildable_twin(env_id: str) -> str | None:
+    """The newest id of the same task that gymnasium-robotics builds with mujoco ("FetchReach-v1" →
+    "FetchReach-v4"), or None."""
+    task = env_id.rsplit("-v", 1)[0]
+    twins = [k for k in gym.registry if k.rsplit("-v", 1)[0] == task and not _needs_mujoco_py(k)]
+    return max(twins, key=lambda k: int(k.rsplit("-v", 1)[1]), default=None)
+
+
 def check_env_id(env_id: str) -> None:
-    """Raise ConfigError('env', ...) unless env_id is a registered goal env."""
+    """Raise ConfigError('env', ...) unless env_id is a registered goal env that builds here: an old
+    mujoco_py id is refused at validation, naming the id to use, before anything starts."""
     if env_id not in gym.registry:
         robotics = [k for k in gym.registry if k.startswith(("Fetch", "Hand"))]
         raise ConfigError("env", env_id, "allowed: a gymnasium-robotics goal env id such as "
-                          + ", ".join(PAPER_ENVS) + _suggest(env_id, robotics))
+                          + ", ".join(PAPER_ENVS) + suggest(env_id, robotics))
+    if _needs_mujoco_py(env_id):
+        twin = _buildable_twin(env_id)
+        raise ConfigError("env", env_id, f"allowed: {twin or 'an id of ' + ', '.join(PAPER_ENVS)} ({env_id} is "
+                          "gymnasium-robotics' mujoco_py version, which does not build on current MuJoCo)")
 
 
 def cli_config(flags: dict[str, Any], sets: list[str]) -> TrainConfig:

@@ -9,7 +9,7 @@ existed, from the seed and the budget alone.
 It can, because it does not depend on the policy: the robotics envs draw from their RNG only in
 ``reset()`` (the goal, and the initial object pose of the manipulate envs), and a reset restores the
 initial simulator state, so the test envs' goals and their achieved goals at reset follow from the
-seed and the number of test episodes before them. ``tests/test_floor.py`` checks this against the
+seed and the number of test episodes before them. ``tests/learner/test_floor.py`` checks this against the
 learner's own metric.
 
     python -m cher_sweep.floor --env HandReach-v3 --scale paper --epochs 10 --seeds 5
@@ -17,15 +17,17 @@ learner's own metric.
 
 from __future__ import annotations
 
-import argparse
 import sys
 from typing import Any
 
 import numpy as np
 
-from ..config import ConfigError, TrainConfig, unflatten
+from ..config import TrainConfig
+from ..schema import ConfigError
+from ..yamlutil import unflatten
 from .envs import RewardFn, cli_config, make_env
 from .seeding import int_seeds
+from ..cli import ArgumentParser
 
 # Each seed resets every test env once per test episode of its whole run: a mistyped count
 # (--seeds 1000000) would run for days, where a floor needs a few dozen seeds at most.
@@ -57,7 +59,7 @@ def met_at_reset(cfg: TrainConfig) -> np.ndarray:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(allow_abbrev=False, prog="python -m cher_sweep.floor", description=__doc__.splitlines()[0])
+    p = ArgumentParser(prog="python -m cher_sweep.floor", description=__doc__.splitlines()[0])
     p.add_argument("--env", default="HandReach-v3")
     p.add_argument("--scale", default="paper", help="paper | laptop | smoke (budget presets)")
     p.add_argument("--epochs", type=int)

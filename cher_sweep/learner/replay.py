@@ -89,25 +89,82 @@ class ReplayBuffers:
             her[:] = True  # the same draws either way, so the rest of the stream does not shift
         # t_f uniform on {t+1, …, T}; t_f = t+1 makes g = ag' and so r = 0 (A8 step 3).
         t_f = t + 1 + (rng.random((W, C)) * (T - t)).astype(np.int64)
-        w = np.arange(W)[:, None]
-        d = self.data
-        ag = d["ag"][w, ep, t]
-        ag2 = d["ag"][w, ep, t + 1]
-        desired = d["g"][w, ep, t]
-        g = np.where(her[..., None], d["ag"][w, ep, t_f], desired)
-        cands = Candidates(g=g, ag=ag, ag_next=ag2, desired=desired, relabelled=her, episode=ep, t=t)
-        idx = selector.select(cands, sel_rng, for_normalizer=normalizer)
-        ep_s, t_s = np.take_along_axis(ep, idx, 1), np.take_along_axis(t, idx, 1)
-        take = lambda a: np.take_along_axis(a, idx[..., None], 1).reshape(-1, a.shape[-1])  # noqa: E731
-        out = {
-            "o": d["o"][w, ep_s, t_s].reshape(-1, self.dims["o"]),
-            "o2": d["o"][w, ep_s, t_s + 1].reshape(-1, self.dims["o"]),
-            "u": d["u"][w, ep_s, t_s].reshape(-1, self.dims["u"]),
-            "g": take(g), "ag": take(ag), "ag2": take(ag2),
-        }
+        # Gathers through flat row indices into (W·S·len, d) views of the episode arrays: the same
+        # rows as indexing [w, ep, t] (S = allocated slots), with one index array instead of three.
+        S = self.data["o"].shape[1]
+        row = np.arange(W)[:, None] * S + ep  # (W, C) episode rows
+        r1 = row * (T + 1)                    # their first step in o, ag (T+1 long)
+        it, ig = r1 + t, row * T + t          # step t in o, ag and in g, u
+        ag_v = self._rows("ag")
+        ag, ag2 = ag_v[it], ag_v[it + 1]
+        desired = self._rows("g")[ig]
+        g = np.where(her[..., None], ag_v[r1 + t_f], desired)
+        if type(selector).select is Selector.select:
+            # Uniform selection keeps every candidate in order: the gathers below with idx = identity.
+            i1 = it
+            flat = lambda a: a.reshape(-1, a.shape[-1])  # noqa: E731
+            out = {"g": flat(g), "ag": flat(ag), "ag2": flat(ag2)}
+        else:
+            cands = Candidates(g=g, ag=ag, ag_next=ag2, desired=desired, relabelled=her, episode=ep, t=t)
+            idx = selector.select(cands, sel_rng, for_normalizer=normalizer)
+            ep_s, t_s = np.take_along_axis(ep, idx, 1), np.take_along_axis(t, idx, 1)
+            row_s = np.arange(W)[:, None] * S + ep_s
+            i1, ig = row_s * (T + 1) + t_s, row_s * T + t_s
+            take = lambda a: np.take_along_axis(a, idx[..., None], 1).reshape(-1, a.shape[-1])  # noqa: E731
+            out = {"g": take(g), "ag": take(ag), "ag2": take(ag2)}
+        i1, ig = i1.ravel(), ig.ravel()
+        o_v = self._rows("o")
+        out = {"o": o_v[i1], "o2": o_v[i1 + 1], "u": self._rows("u")[ig], **out}
         # Rewards only for what trains (B2 step 3); equal to recomputing all for HER.
         out["r"] = reward_fn(out["ag2"], out["g"])
         return out
+
+    def sample_batches(self, n: int, k: int, selector: Selector, rng: np.random.Generator,
+                       sel_rng: np.random.Generator, future_p: float, reward_fn: RewardFn) -> list[dict[str, np.ndarray]]:
+        """n training batches: equal, bit for bit, to ``[self.sample(k, ...) for _ in range(n)]``.
+
+        With uniform selection (HER, DDPG, HEREBP) only the draws go batch by batch, in the order
+        sample() makes them (episodes, t, relabel coin, t_f), so the generator's stream is the same;
+        the relabelling arithmetic and the gathers run once for all n batches (elementwise and pure
+        copies, so the same values), and each batch's reward is computed on its own rows, as
+        sample() does. A selector that selects goes through sample() n times.
+        """
+        if type(selector).select is not Selector.select:
+            return [self.sample(k, selector, rng, sel_rng, future_p, reward_fn) for _ in range(n)]
+        W, T = self.W, self.T
+        C = selector.n_candidates(k)
+        ep, t, coin, u_f = (np.empty((n, W, C), dt) for dt in (np.int64, np.int64, np.float64, np.float64))
+        for b in range(n):
+            ep[b] = selector.sample_episodes(rng, self.n_stored, W, C)
+            t[b] = rng.integers(0, T, size=(W, C))
+            coin[b] = rng.random((W, C))
+            u_f[b] = rng.random((W, C))
+        her = coin < future_p
+        if selector.relabel_all:
+            her[:] = True
+        t_f = t + 1 + (u_f * (T - t)).astype(np.int64)
+        S = self.data["o"].shape[1]
+        row = np.arange(W)[:, None] * S + ep  # (n, W, C)
+        r1 = row * (T + 1)
+        it, ig = r1 + t, row * T + t
+        ag_v = self._rows("ag")
+        ag, ag2 = ag_v[it], ag_v[it + 1]
+        g = np.where(her[..., None], ag_v[r1 + t_f], self._rows("g")[ig])
+        o_v = self._rows("o")
+        per = lambda a: a.reshape(n, W * C, a.shape[-1])  # noqa: E731  (batch b, its W·C rows, d)
+        cols = {"o": per(o_v[it]), "o2": per(o_v[it + 1]), "u": per(self._rows("u")[ig]),
+                "g": per(g), "ag": per(ag), "ag2": per(ag2)}
+        out = []
+        for b in range(n):
+            batch = {key: a[b] for key, a in cols.items()}
+            batch["r"] = reward_fn(batch["ag2"], batch["g"])
+            out.append(batch)
+        return out
+
+    def _rows(self, k: str) -> np.ndarray:
+        """data[k] as a (W·S·len, d) view: row (w·S + slot)·len + t is step t of that episode."""
+        a = self.data[k]
+        return a.reshape(-1, a.shape[-1])
 
     def state_dict(self) -> dict:
         n = self.n_stored

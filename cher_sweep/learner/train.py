@@ -2,13 +2,12 @@
 
 Runs without Ray. The sweep layer wraps it; ``python -m cher_sweep.train`` runs it alone.
 
-    epochs → cycles: rollout → store → normaliser update → n_batches × (sample → select → update) → polyak
+    epochs → cycles: rollout → store → normaliser update → n_batches × (sample → select) → n_batches updates → polyak
            → test rollouts → report(metrics, state)
 """
 
 from __future__ import annotations
 
-import argparse
 import os
 import sys
 import time
@@ -21,7 +20,8 @@ import torch
 
 from .. import metrics as M
 from ..metrics import to_json
-from ..config import ConfigError, TrainConfig
+from ..config import TrainConfig
+from ..schema import ConfigError
 from .ddpg import DDPG, NonFiniteError, exploration_actions
 from .envs import RewardFn, cli_config, env_spec, make_env, rng_state, set_rng_state
 from .replay import ReplayBuffers
@@ -29,6 +29,7 @@ from .rollout import Rollouts
 from .stepping import make_stepper
 from .seeding import generator, int_seeds
 from .selection import make_selector
+from ..cli import ArgumentParser
 
 # report(metrics, state): state() builds the whole-run state dict on demand, so a
 # reporter that does not checkpoint this epoch pays nothing for it.
@@ -158,10 +159,16 @@ class Learner:
             nb, dt = self._timed_sample(cfg.rollouts_per_worker * self.T, from_slots=slots)
             select_s += dt
             agent.update_normalizers(nb["o"], nb["g"])
+            # The cycle's batches first, then its updates. Sampling reads only the replay, the selector and
+            # the sampling/selection generators, none of which an update touches, so these are the batches
+            # (and stream positions) that sampling before each update gives; drawn together, they skip the
+            # cold caches that each update leaves for the sampler (and each sampler call for the update).
+            ts = time.perf_counter()
+            batches = self.buffers.sample_batches(cfg.batches, cfg.batch_size, sel, self.rng["sampling"],
+                                                  self.rng["selection"], cfg.future_p, self.reward)
+            select_s += time.perf_counter() - ts
             cyc_q = []
-            for _ in range(cfg.batches):
-                batch, dt = self._timed_sample(cfg.batch_size)
-                select_s += dt
+            for batch in batches:
                 out = agent.update(batch)
                 losses_q.append(out["loss_q"])
                 losses_pi.append(out["loss_pi"])
@@ -310,7 +317,7 @@ def _fmt(res: dict) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(allow_abbrev=False, prog="python -m cher_sweep.train", description=__doc__.splitlines()[0])
+    p = ArgumentParser(prog="python -m cher_sweep.train", description=__doc__.splitlines()[0])
     p.add_argument("--env", default="FetchReach-v4")
     p.add_argument("--method", default="her", help="ddpg | her | cher | herebp")
     p.add_argument("--scale", default="paper", help="paper | laptop | smoke (budget presets)")

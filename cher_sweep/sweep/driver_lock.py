@@ -26,7 +26,8 @@ import stat
 import time
 from typing import Any
 
-from .storage import LOCK_FILE, _fs
+from ..layout import LOCK_FILE
+from .storage import _fs
 
 
 

@@ -8,6 +8,7 @@ import time
 from dataclasses import dataclass
 from typing import Any
 
+from .. import metrics as M
 from ..config import TrainConfig
 from .spec import SweepSpec
 
@@ -190,7 +191,7 @@ def format_plan(spec: SweepSpec, budgets: list[TrialBudget], notes: list[str], c
     steps = sum(b.env_steps for b in budgets)
     test = sum(b.test_env_steps for b in budgets)
     grads = sum(b.grad_steps for b in budgets)
-    core_h = sum(b.seconds for b in budgets) * spec.resources["cpu"] / 3600
+    core_h = M.core_hours(sum(b.seconds for b in budgets) * spec.resources["cpu"])
     cpus = cpus or os.cpu_count() or 1
     conc = max(1, int(cpus // spec.resources["cpu"]))
     kind = "trials" if spec.search is None else f"trials (Optuna samples × {spec.search.seeds_per_trial} seeds; " \

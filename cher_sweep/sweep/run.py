@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import importlib.util
+import logging
 import os
 import shlex
 import signal
@@ -20,16 +21,17 @@ import sys
 import tempfile
 from dataclasses import dataclass
 
-from ..config import ConfigError
+from ..schema import ConfigError
 from .spec import SpecError, SweepSpec, load_spec
 from ..uri import has_credentials, join, redact
+from ..cli import ArgumentParser
 
 # 128 + SIGINT: what a shell reports for a command stopped by Ctrl-C.
 EXIT_INTERRUPTED = 130
 
 
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(allow_abbrev=False, prog="python -m cher_sweep.run",
+    p = ArgumentParser(prog="python -m cher_sweep.run",
                                 description=__doc__.splitlines()[0])
     p.add_argument("spec", help="a sweep spec, e.g. search_spaces/lambda0.yaml")
     p.add_argument("--scale", help="paper | laptop | smoke (budget presets; default: the spec's scale)")
@@ -52,8 +54,9 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--dry-run", action="store_true",
                    help="list the trials, total env and gradient steps, and a core-hours estimate; start nothing")
     p.add_argument("--max-concurrent", type=int, default=None, metavar="N", help="at most N trials at once")
-    p.add_argument("--verbose", type=int, default=1, choices=(0, 1, 2, 3),
-                   help="Tune's output: 0 silent, 1 the progress table (default), 2 + each result, 3 + details")
+    p.add_argument("--verbose", type=int, default=None, choices=(0, 1, 2, 3),
+                   help="Tune's own output instead of the one-line progress: 0 silent, 1 its status table, "
+                        "2 + each result, 3 + details")
     p.add_argument("--num-cpus", type=int, default=None, help="CPUs of the local Ray (default: all)")
     p.add_argument("--fresh-actors", action="store_true",
                    help="start a new process for every trial (by default a finished trial's process runs the next)")
@@ -86,6 +89,18 @@ def resume_command(a: argparse.Namespace) -> str:
     if a.address:
         cmd += ["--address", a.address]
     return shlex.join(cmd)
+
+
+class _TuneResumeWords(logging.Filter):
+    """Tune's own words on a sweep it stopped: its ``Tuner.restore(path=…, trainable=…)`` hint (this command
+    prints its own ``continue with: … --resume``), and its warning for trials that had not started (they
+    have no metrics yet, by design). Every other record of those loggers passes."""
+
+    DROPPED = ("Experiment has been interrupted", "Failed to fetch metrics")
+    LOGGERS = ("ray.tune.tune", "ray.tune.analysis.experiment_analysis")
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        return not record.getMessage().startswith(self.DROPPED)
 
 
 class SigintWatch:
@@ -124,9 +139,9 @@ def _init_ray(address: str | None, num_cpus: int | None) -> bool:
         return False
     address = address or os.environ.get("RAY_ADDRESS") or None
     if address:
-        ray.init(address=address, include_dashboard=False, log_to_driver=True)
+        ray.init(address=address, include_dashboard=False, log_to_driver=True, logging_level=logging.WARNING)
         return True
-    ray.init(num_cpus=num_cpus, include_dashboard=False, log_to_driver=True)
+    ray.init(num_cpus=num_cpus, include_dashboard=False, log_to_driver=True, logging_level=logging.WARNING)
     return True
 
 
@@ -323,8 +338,14 @@ def _tuner(a: argparse.Namespace, spec: SweepSpec, folder: _Folder, callbacks: l
     if a.resume:
         return TU.restore_tuner(spec, folder.storage)
     S.write_sweep_json(spec, folder.storage)
-    return TU.build_tuner(spec, folder.storage, max_concurrent=a.max_concurrent, verbose=a.verbose,
-                          callbacks=callbacks, reuse_actors=not a.fresh_actors)
+    if a.verbose is None:  # the one-line progress (cher_sweep.sweep.progress) instead of Tune's status block
+        from . import plan as P  # noqa: PLC0415
+        from .progress import Progress  # noqa: PLC0415
+        budgets, _ = P.plan(spec, measure=False)
+        callbacks = [*callbacks, Progress(len(budgets), sum(b.epochs for b in budgets))]
+    return TU.build_tuner(spec, folder.storage, max_concurrent=a.max_concurrent,
+                          verbose=0 if a.verbose is None else a.verbose, callbacks=callbacks,
+                          reuse_actors=not a.fresh_actors)
 
 
 def _fit(a: argparse.Namespace, spec: SweepSpec, folder: _Folder, callbacks: list):
@@ -351,14 +372,20 @@ def _fit(a: argparse.Namespace, spec: SweepSpec, folder: _Folder, callbacks: lis
                 import ray  # noqa: PLC0415
                 ray.shutdown()
             raise _Refused(redact(str(e).splitlines()[0] if str(e) else repr(e))) from None
+    words = _TuneResumeWords()
     try:
         tuner = _tuner(a, spec, folder, callbacks)
+        print(f"results: {folder.shown}", file=sys.stderr, flush=True)
+        for name in _TuneResumeWords.LOGGERS:
+            logging.getLogger(name).addFilter(words)
         with SigintWatch() as sigint:
             results = tuner.fit()
     except KeyboardInterrupt:  # a second Ctrl-C: Tune skipped its last state snapshot; the one before stands
         print(f"\ninterrupted: {folder.shown}\ncontinue with: {resume_command(a)}", file=sys.stderr)
         return None
     finally:
+        for name in _TuneResumeWords.LOGGERS:
+            logging.getLogger(name).removeFilter(words)
         if started:
             import ray  # noqa: PLC0415
             ray.shutdown()

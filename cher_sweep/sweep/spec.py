@@ -52,9 +52,10 @@ from typing import Annotated, Any, ClassVar, Literal, Mapping
 import yaml
 
 from .. import metrics as M
-from ..config import (MAX_SEED, Allowed, ConfigError, Scale, TrainConfig, YAMLTooBig, _deep_merge, _suggest, coerce,
-                      flatten, from_mapping, group_id, train_dict, load_yaml, unflatten)
-from ..config import parse_sets as config_parse_sets
+from ..config import MAX_SEED, Scale, TrainConfig, group_id, train_dict
+from ..schema import Allowed, ConfigError, coerce, from_mapping, suggest
+from ..yamlutil import YAMLTooBig, deep_merge, flatten, load_yaml, unflatten
+from ..yamlutil import parse_sets as config_parse_sets
 from .seed_groups import SPREAD_METRICS
 
 
@@ -71,7 +72,7 @@ SCALES = Scale.__args__
 RESERVED = {"seed": "seeds", "scale": "scale"}
 METRIC_NAMES = tuple(v for k, v in vars(M).items() if k.isupper() and isinstance(v, str))
 # What a trial reports besides the metrics: the seed spread (cher_sweep.sweep.seed_groups) and the counters
-# Tune adds to every result (ray.tune.result's AUTO_RESULT_KEYS; tests/test_sweep_tuner.py checks this list).
+# Tune adds to every result (ray.tune.result's AUTO_RESULT_KEYS; tests/sweep/test_sweep_tuner.py checks this list).
 SPREAD_NAMES = tuple(f"seed_{b}/{m}" for m in SPREAD_METRICS for b in ("min", "max"))
 TUNE_RESULT_KEYS = ("training_iteration", "time_total_s", "time_this_iter_s", "time_since_restore",
                     "iterations_since_restore", "timesteps_total", "timesteps_since_restore", "episodes_total")
@@ -455,7 +456,7 @@ def _seed_list(written: int | tuple[int, ...] | None) -> list[int] | None:
 def _stop(written: Mapping[str, Any]) -> dict[str, Any]:
     for k, v in written.items():
         if k not in STOP_KEYS:
-            raise _err(f"stop.{k}", v, "unknown result key" + (_suggest(str(k), STOP_KEYS) or
+            raise _err(f"stop.{k}", v, "unknown result key" + (suggest(str(k), STOP_KEYS) or
                        f"; allowed: a metric of cher_sweep.metrics (e.g. {M.TEST_SUCCESS}), seed_min/… or "
                        "seed_max/… of " + ", ".join(SPREAD_METRICS) + ", or Tune's " + ", ".join(TUNE_RESULT_KEYS)))
     return dict(written)
@@ -559,7 +560,7 @@ def heldout_spec(spec: SweepSpec, best: Mapping[str, Any]) -> dict[str, Any]:
         "description": f"Follow-up of {spec.spec_file or spec.name}: the search's best configuration against "
                        f"the defaults, on held-out seeds {seeds}.",
         "scale": spec.scale,
-        "base": _deep_merge(dict(spec.base), spec.overrides),
+        "base": deep_merge(dict(spec.base), spec.overrides),
         "grid": [{k: [plain(best[k])] for k in s.space}, {k: [default[k]] for k in s.space}],
         "seeds": seeds,
         "resources": dict(spec.resources),

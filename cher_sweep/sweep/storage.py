@@ -11,12 +11,12 @@ from pathlib import Path
 from typing import Any
 
 from .spec import SweepSpec
+from ..layout import LOCK_FILE, PARAMS_FILE, SWEEP_FILE, is_sweep_folder
 from ..metrics import to_json
 from ..uri import join, redact, split_query
 
 
 # The lock a driver holds in its sweep folder (cher_sweep.sweep.driver_lock): not part of the sweep.
-LOCK_FILE = ".driver.lock"
 
 def resolve_storage(storage: str | None) -> str:
     """A local path (made absolute; Tune requires it) or a URI Tune accepts (s3://, gs://, file://)."""
@@ -103,7 +103,7 @@ def sweep_record(spec: SweepSpec) -> dict[str, Any]:
 
 
 def write_sweep_json(spec: SweepSpec, storage: str) -> str:
-    path = join(experiment_path(storage, spec.name), "sweep.json")
+    path = join(experiment_path(storage, spec.name), SWEEP_FILE)
     write_text(path, to_json(sweep_record(spec), indent=2) + "\n")
     return path
 
@@ -128,9 +128,6 @@ class BadStorage(FolderRefused):
     """--storage is a URI that pyarrow does not open (the message is redacted)."""
 
 
-# Tune's experiment-level files; a trial folder is one with Tune's params.json in it.
-_TUNE_STATE = ("tuner.pkl", "trainable.pkl", "experiment_state", "basic-variant-state", "search_gen_state",
-               "searcher-state")
 
 
 def _listing(exp: str) -> list | None:
@@ -150,12 +147,10 @@ def holds_sweep(exp: str) -> bool:
     Tune trial folder (its params.json)."""
     import pyarrow.fs  # noqa: PLC0415
     entries = _listing(exp) or []
-    if any(i.type == pyarrow.fs.FileType.File and (i.base_name == "sweep.json" or i.base_name.startswith(_TUNE_STATE))
-           for i in entries):
-        return True
     fs, _ = _fs(exp)
-    return any(i.type == pyarrow.fs.FileType.Directory
-               and fs.get_file_info(f"{i.path}/params.json").type == pyarrow.fs.FileType.File for i in entries)
+    return is_sweep_folder((i.base_name for i in entries if i.type == pyarrow.fs.FileType.File),
+                           lambda: any(i.type == pyarrow.fs.FileType.Directory and fs.get_file_info(
+                               f"{i.path}/{PARAMS_FILE}").type == pyarrow.fs.FileType.File for i in entries))
 
 
 def refuse_foreign(exp: str, overwrite: bool) -> None:

@@ -53,13 +53,12 @@ from . import checkpoints as CK
 from .. import metrics as M
 from ..config import TrainConfig, group_id, train_dict
 from .seed_groups import aggregate
+from ..layout import CURVES_FILE, PROVENANCE_FILE
 from ..metrics import strict, to_json
 from .storage import versions
 from ..learner.train import Learner, TrainingError, train_epoch
 
 CHECKPOINT_FORMAT = 2  # 2: replay in incremental chunks (cher_sweep.sweep.checkpoints)
-CURVES_FILE = "curves.csv"
-PROVENANCE_FILE = "provenance.json"
 
 PROVENANCE_COLUMNS = M.PROVENANCE_COLUMNS
 # Metric names of cher_sweep.metrics, in definition order, less the provenance names.
@@ -70,6 +69,15 @@ METRIC_COLUMNS = tuple(v for k, v in vars(M).items()
 DIVERGED, DIVERGED_REASON, DIVERGED_SEED = "diverged", "diverged_reason", "diverged_seed"
 # A trial whose checkpoint cannot be read reports this (the reason) once, then fails, unretried.
 CHECKPOINT_ERROR = "checkpoint_error"
+# A trial whose own code raised (the same config and seed would raise again) reports this once, then
+# fails, unretried; a transient fault (I/O, memory, Ray's own, a node lost) is retried from its checkpoint.
+FATAL_ERROR = "fatal_error"
+
+
+def transient(e: BaseException) -> bool:
+    """Whether a trial's exception may pass on a retry: I/O (storage, disk), memory, or Ray's own."""
+    from ray.exceptions import RayError  # noqa: PLC0415
+    return isinstance(e, (OSError, MemoryError, RayError))
 
 
 # --------------------------------------------------------------------------------------
@@ -212,7 +220,22 @@ def _tune_values(report: dict[str, Any], objective: str | None) -> dict[str, Any
 
 
 def train_trial(config: dict) -> None:
-    """Tune function trainable: config → Learners (one per seed) → per-epoch report + checkpoint."""
+    """Tune function trainable: config → Learners (one per seed) → per-epoch report + checkpoint. An
+    exception of the trial's own code is reported once (FATAL_ERROR: the driver's NoRetryOnDeterministicError
+    takes its retries away), then raised; a transient one is raised for Tune to retry."""
+    try:
+        _train_trial(config)
+    except CK.CheckpointError:
+        raise  # reported where it was raised
+    except Exception as e:
+        if not transient(e):
+            objective = config.get("objective")
+            tune.report({FATAL_ERROR: f"{type(e).__name__}: {e}", DIVERGED: False,
+                         **({objective: math.nan} if objective else {})})
+        raise
+
+
+def _train_trial(config: dict) -> None:
     # One "Checkpoint successfully created" line per trial and epoch would drown the progress table.
     logging.getLogger("ray.train._internal.storage").setLevel(logging.WARNING)
     ctx = tune.get_context()
@@ -234,7 +257,7 @@ def train_trial(config: dict) -> None:
                 rows, state = restore_state(Path(d), learners, seeds, trial_id, stored=ckpt.path)
             except CK.CheckpointError as e:
                 # Every retry would restore the same file: say so in a result (the driver's
-                # NoRetryOnBadCheckpoint callback then takes the trial's retries away), then fail.
+                # NoRetryOnDeterministicError callback then takes the trial's retries away), then fail.
                 bad = {CHECKPOINT_ERROR: str(e), DIVERGED: False}
                 if objective:
                     bad[objective] = math.nan

@@ -135,15 +135,21 @@ def progress_reporter(spec: SweepSpec):
     return tune.CLIReporter(metric_columns=cols, parameter_columns=params, max_report_frequency=10)
 
 
-class NoRetryOnBadCheckpoint(tune.Callback):
-    """Fails a trial whose checkpoint cannot be read without Tune's retries: each would restore the
-    same file. Tune retries any exception up to max_failures and has no exception type it won't, so
-    the trainable reports ``checkpoint_error`` before it raises, and this takes the retries away.
-    Tune stores it with the run config, so a --resume keeps it."""
+class NoRetryOnDeterministicError(tune.Callback):
+    """Fails a trial without Tune's retries where a retry would fail the same way: its checkpoint cannot
+    be read (each retry restores the same file), or its own code raised (the same config and seed raise
+    again). Tune retries any exception up to max_failures and has no exception type it won't, so the
+    trainable reports ``checkpoint_error`` / ``fatal_error`` before it raises, and this takes the retries
+    away; a transient fault (I/O, Ray's own, a node lost) keeps them. Tune stores it with the run config,
+    so a --resume keeps it."""
 
     def on_trial_result(self, iteration, trials, trial, result, **info):
-        if result.get(T.CHECKPOINT_ERROR):
+        if result.get(T.CHECKPOINT_ERROR) or result.get(T.FATAL_ERROR):
             trial.max_failures = 0
+
+
+# The name a tuner pickled before fatal errors were unretried holds: such a sweep still resumes.
+NoRetryOnBadCheckpoint = NoRetryOnDeterministicError
 
 
 def build_tuner(spec: SweepSpec, storage: str, max_concurrent: int | None = None,
@@ -160,7 +166,7 @@ def build_tuner(spec: SweepSpec, storage: str, max_concurrent: int | None = None
     # and log files) instead of a fresh process importing torch, MuJoCo and gymnasium-robotics again,
     # about 5 s per trial here against trials of 20-40 s at the laptop FetchReach budget. A learner
     # keeps nothing in module state (its generators come from its seed), so a reused actor trains
-    # the same curve as a fresh one (tests/test_reports.py compares runs repeated across sweeps).
+    # the same curve as a fresh one (tests/integration/test_reports.py compares runs repeated across sweeps).
     tune_config = tune.TuneConfig(**components, trial_dirname_creator=T.trial_dirname, reuse_actors=reuse_actors,
                                   max_concurrent_trials=None if spec.search else max_concurrent)
     old_output = os.environ.get("RAY_AIR_NEW_OUTPUT") == "0"
@@ -171,7 +177,7 @@ def build_tuner(spec: SweepSpec, storage: str, max_concurrent: int | None = None
         # Trial artifacts (curves.csv, provenance.json, snapshots) live in the trial's working
         # directory and reach storage on every checkpoint and at the trial's end, from any node.
         sync_config=tune.SyncConfig(sync_artifacts=True),
-        callbacks=[NoRetryOnBadCheckpoint(), *(callbacks or [])],
+        callbacks=[NoRetryOnDeterministicError(), *(callbacks or [])],
         progress_reporter=progress_reporter(spec) if old_output and verbose != 0 else None,
         verbose=verbose,
     )

@@ -1,0 +1,37 @@
+"""The project's command lines: argparse, with every mistake on one line.
+
+argparse prints its whole usage (8 lines for ``cher_sweep.run``) before an error. Here an unknown or
+malformed flag is one line, exit 2: the mistake, a did-you-mean for a near miss among the command's own
+flags, and where the full list is (``--help``). Abbreviated flags are refused (``allow_abbrev=False``):
+``--seed 5`` must not run as ``--seeds 5``. Stdlib only, so analysis' commands use it too.
+"""
+
+from __future__ import annotations
+
+import argparse
+import difflib
+import re
+import sys
+from typing import NoReturn
+
+
+class ArgumentParser(argparse.ArgumentParser):
+    def __init__(self, *args, **kw):
+        kw.setdefault("allow_abbrev", False)
+        super().__init__(*args, **kw)
+
+    def error(self, message: str) -> NoReturn:
+        sys.stderr.write(f"error: {self.prog}: {message}{self._hint(message)}; {self.prog} --help lists its flags\n")
+        sys.exit(2)
+
+    def _hint(self, message: str) -> str:
+        """"; did you mean --seeds?" for the first unknown flag close to one of this command's."""
+        if not message.startswith("unrecognized arguments:"):
+            return ""
+        flags = [s[2:] for a in self._actions for s in a.option_strings if s.startswith("--")]
+        for word in re.findall(r"(?<!\S)--?([\w-]+)", message.split(":", 1)[1]):
+            # compared without the dashes, which every flag shares
+            close = difflib.get_close_matches(word.split("=", 1)[0], flags, n=1, cutoff=0.6)
+            if close:
+                return f"; did you mean --{close[0]}?"
+        return ""

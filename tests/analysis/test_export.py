@@ -1,0 +1,185 @@
+"""python -m analysis.export never deletes or writes into what it exports, and replaces an earlier
+copy only once the new one is whole."""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from analysis.export import main as export
+from analysis.synthetic import make_sweep, paper_like
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def sweep(root: Path, name: str = "X") -> Path:
+    return make_sweep(root, name, paper_like(methods=("her", "cher"), seeds=range(2)), epochs=3)
+
+
+def snapshot(folder: Path) -> dict[str, bytes]:
+    return {str(f.relative_to(folder)): f.read_bytes() for f in sorted(folder.rglob("*")) if f.is_file()}
+
+
+def test_the_reported_case_exporting_a_sweep_into_its_own_folder_keeps_it(tmp_path):
+    src = sweep(tmp_path)
+    before = snapshot(src)
+    assert len(before) > 10
+    r = subprocess.run([sys.executable, "-m", "analysis.export", str(src), "--to", str(tmp_path)],
+                       cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2, r.stderr
+    err = r.stderr.strip()
+    assert "\n" not in err and err.startswith(f"error: --to {tmp_path}: ") and "is the sweep" in err, err
+    assert snapshot(src) == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["X"]  # no temporary folder left either
+
+
+@pytest.mark.parametrize("case", ["to-the-source", "to-inside-the-source", "copy-holds-the-source",
+                                  "through-a-symlink", "two-sweeps-one-name", "copy-is-another-source"])
+def test_destinations_that_would_delete_or_write_into_a_source_are_refused(tmp_path, capsys, case):
+    if case == "copy-holds-the-source":  # DIR/X/X exported to DIR: its copy DIR/X is the folder holding it
+        sources = [sweep(tmp_path / "X")]
+        to = tmp_path
+    else:
+        sources = [sweep(tmp_path / "a")]
+        to = {"to-the-source": sources[0], "to-inside-the-source": sources[0] / "copies",
+              "through-a-symlink": tmp_path / "link", "two-sweeps-one-name": tmp_path / "out",
+              "copy-is-another-source": tmp_path / "b"}[case]
+        if case == "through-a-symlink":
+            to.symlink_to(tmp_path / "a")
+        if case in ("two-sweeps-one-name", "copy-is-another-source"):
+            sources.append(sweep(tmp_path / "b"))
+    before = {s: snapshot(s) for s in sources}
+    assert export([*map(str, sources), "--to", str(to)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and err.startswith(f"error: --to {to}: "), err
+    assert {s: snapshot(s) for s in sources} == before
+    assert not (tmp_path / "out").exists() and not (sources[0] / "copies").exists()
+
+
+def test_a_failure_midway_leaves_the_earlier_copy_as_it_was(tmp_path, capsys):
+    src = sweep(tmp_path / "runs")
+    out = tmp_path / "data"
+    assert export([str(src), "--to", str(out)]) == 0
+    first = snapshot(out / "X")
+    assert "sweep.json" in first and len(first) > 5
+    trials = sorted(p for p in src.iterdir() if (p / "curves.csv").exists())
+    # A stale trial of the earlier copy does not survive a successful export ...
+    (out / "X" / "stale_trial").mkdir()
+    (out / "X" / "stale_trial" / "curves.csv").write_text("epoch\n1\n")
+    assert export([str(src), "--to", str(out)]) == 0
+    assert snapshot(out / "X") == first
+    # ... and an export that fails midway (a trial's error.txt that cannot be copied) changes nothing.
+    (trials[-1] / "error.txt").mkdir()
+    assert export([str(src), "--to", str(out)]) == 1
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    assert err.startswith(f"error: exporting {src}: ") and "left as it was" in err, err
+    assert snapshot(out / "X") == first
+    assert sorted(p.name for p in out.iterdir()) == ["X"]
+
+
+def test_finished_only_copies_the_trials_every_seed_of_which_reached_its_planned_epochs(tmp_path):
+    from analysis.synthetic import TrialSpec
+
+    src = make_sweep(tmp_path / "results", "X", [
+        TrialSpec(method="her", seeds=(0,)),                                # finished
+        TrialSpec(method="cher", seeds=(1,), epochs_done=2),                # at epoch 2 of 3
+        TrialSpec(method="ddpg", seeds=(2, 3), epochs_done={2: 3, 3: 1}),   # one seed of two finished
+        TrialSpec(method="herebp", seeds=(4,), epochs_done=0),              # listed, no epoch yet
+    ], epochs=3)
+    # A running trial's half-written last line is not an epoch.
+    her = next(p for p in src.iterdir() if "method=her_" in p.name)
+    with open(her / "curves.csv", "a") as f:
+        f.write("X,abc")
+    assert export([str(src), "--to", str(tmp_path / "a"), "--finished-only"]) == 0
+    assert sorted(p.name for p in (tmp_path / "a" / "X").iterdir()) == sorted(["sweep.json", her.name])
+    assert export([str(src), "--to", str(tmp_path / "b")]) == 0  # without it: every trial with a curves.csv
+    assert len([p for p in (tmp_path / "b" / "X").iterdir() if p.is_dir()]) == 4
+
+
+def test_merge_keeps_the_earlier_copys_trials_the_sweep_lacks(tmp_path):
+    from analysis.synthetic import TrialSpec
+
+    a = make_sweep(tmp_path / "one", "X", [TrialSpec(method="her", seeds=(0,)), TrialSpec(method="cher", seeds=(1,))])
+    b = make_sweep(tmp_path / "two", "X", [TrialSpec(method="ddpg", seeds=(2,))], seed=1)
+    out = tmp_path / "data"
+    assert export([str(a), "--to", str(out)]) == 0
+    before = snapshot(out / "X")
+    assert export([str(b), "--to", str(out), "--merge"]) == 0
+    trials = lambda d: sorted(p.name for p in d.iterdir() if p.is_dir())  # noqa: E731
+    assert trials(out / "X") == sorted(trials(a) + trials(b))
+    after = snapshot(out / "X")
+    assert all(after[k] == v for k, v in before.items() if k != "sweep.json")  # a's trials kept as they were
+    assert export([str(b), "--to", str(out)]) == 0  # without --merge the copy is b's alone
+    assert trials(out / "X") == trials(b)
+
+
+@pytest.mark.parametrize("merge", [[], ["--merge"]])
+def test_a_folder_that_is_no_earlier_export_is_never_replaced(tmp_path, capsys, merge):
+    """The reported case: <to>/<sweep name> holding a note and a source tree is refused, with or without
+    --merge, and left as it was; an earlier export (sweep.json, trial folders of export files) is replaced."""
+    src = sweep(tmp_path / "runs", "fetchreach_lambda0")
+    home = tmp_path / "H"
+    (home / "fetchreach_lambda0" / "src").mkdir(parents=True)
+    (home / "fetchreach_lambda0" / "NOTES.txt").write_text("x")
+    (home / "fetchreach_lambda0" / "src" / "main.py").write_text("print(1)")
+    before = snapshot(home)
+    assert export([str(src), "--to", str(home), *merge]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "holds 'NOTES.txt', which an export does not write" in err, err
+    assert snapshot(home) == before
+    # a trial folder with a file an export does not write is no export's either
+    (home / "fetchreach_lambda0" / "NOTES.txt").unlink()
+    shutil.rmtree(home / "fetchreach_lambda0" / "src")
+    assert export([str(src), "--to", str(home), *merge]) == 0
+    trial = next(p for p in (home / "fetchreach_lambda0").iterdir() if p.is_dir())
+    (trial / "notes.md").write_text("mine")
+    assert export([str(src), "--to", str(home), *merge]) == 2
+    assert (trial / "notes.md").read_text() == "mine"
+    # another sweep's export under this name is not this sweep's
+    (trial / "notes.md").unlink()
+    (home / "fetchreach_lambda0" / "sweep.json").write_text('{"name": "other"}')
+    assert export([str(src), "--to", str(home), *merge]) == 2
+    assert "is sweep 'other''s" in capsys.readouterr().err
+
+
+def test_a_link_in_the_source_is_left_out_not_followed(tmp_path, capsys):
+    src = sweep(tmp_path / "runs")
+    outside = tmp_path / "secret.txt"
+    outside.write_text("host secret")
+    trial = next(p for p in src.iterdir() if (p / "curves.csv").exists())
+    (trial / "error.txt").symlink_to(outside)
+    (src / "linked_trial").symlink_to(trial)
+    assert export([str(src), "--to", str(tmp_path / "out")]) == 0
+    err = capsys.readouterr().err
+    assert f"not exported: {trial / 'error.txt'} is a symbolic link" in err and "linked_trial" in err
+    copied = snapshot(tmp_path / "out" / "X")
+    assert not any(v == b"host secret" for v in copied.values())
+    assert not (tmp_path / "out" / "X" / "linked_trial").exists()
+
+
+def test_finished_only_keeps_diverged_and_errored_trials_with_their_error(tmp_path):
+    """A diverged seed (provenance.json's "diverged") and an errored trial (error.txt) are data: they are
+    exported as they are, so the committed copy keeps what went wrong."""
+    import json
+
+    from analysis.synthetic import TrialSpec
+
+    src = make_sweep(tmp_path / "results", "X", [
+        TrialSpec(method="her", seeds=(0,)),
+        TrialSpec(method="cher", seeds=(1,), epochs_done=1),   # diverged at epoch 1 of 3
+        TrialSpec(method="ddpg", seeds=(2,), epochs_done=2),   # errored at epoch 2
+        TrialSpec(method="herebp", seeds=(3,), epochs_done=2),  # still running
+    ], epochs=3)
+    by = {m: next(p for p in src.iterdir() if f"method={m}_" in p.name) for m in ("her", "cher", "ddpg", "herebp")}
+    prov = json.loads((by["cher"] / "provenance.json").read_text())
+    prov["diverged"] = [{"seed": 1, "epoch": 1, "reason": "non-finite critic loss"}]
+    (by["cher"] / "provenance.json").write_text(json.dumps(prov))
+    (by["ddpg"] / "error.txt").write_text("RuntimeError: boom")
+    assert export([str(src), "--to", str(tmp_path / "a"), "--finished-only"]) == 0
+    got = sorted(p.name for p in (tmp_path / "a" / "X").iterdir() if p.is_dir())
+    assert got == sorted(by[m].name for m in ("her", "cher", "ddpg"))
+    assert (tmp_path / "a" / "X" / by["ddpg"].name / "error.txt").read_text() == "RuntimeError: boom"
