@@ -54,7 +54,7 @@ def targets(plan: PlanFile, looks: Sequence[dict[str, Any]]) -> tuple[int, dict[
                  for i in open_checks(plan, looks) if k <= plan.checks[i].max_looks}
     per_arm: dict[str, int] = {}
     for i, n in per_check.items():
-        for a in (plan.checks[i].x, plan.checks[i].y):
+        for a in plan.checks[i].uses():
             per_arm[a] = max(per_arm.get(a, 0), n)
     return k, per_check, per_arm
 
@@ -114,10 +114,36 @@ def _check_record(plan: PlanFile, k: int, h: int, rec: Any) -> str | None:
     return None
 
 
+def _check_spread(ch: PlanCheck, rec: dict[str, Any]) -> str | None:
+    """A spread record's own statistics: its arms, Kendall's W and p in [0, 1], a median and a mean rank
+    per arm, the range of the medians, the best and worst arm."""
+    k = len(ch.group)
+    if rec.get("arms") != list(ch.group):
+        return f"arms = {rec.get('arms')!r} (the plan's: {list(ch.group)!r})"
+    for key in ("w", "p_exact", "diff"):
+        if not _unit(rec.get(key)):
+            return f"{key} = {rec.get(key)!r}; allowed: a number in [0, 1]"
+    med, ranks = rec.get("medians"), rec.get("mean_ranks")
+    if not isinstance(med, list) or len(med) != k or not all(_unit(v) for v in med):
+        return f"medians = {med!r}; allowed: {k} success rates, one per arm"
+    if not isinstance(ranks, list) or len(ranks) != k or not all(is_number(r) and 1 <= r <= k for r in ranks):
+        return f"mean_ranks = {ranks!r}; allowed: {k} numbers in [1, {k}], one per arm"
+    if not math.isclose(rec["diff"], max(med) - min(med), abs_tol=1e-9):
+        return f"diff = {rec['diff']!r}, not the range of the medians {max(med) - min(med)!r}"
+    if rec.get("best") not in ch.group or rec.get("worst") not in ch.group:
+        return f"best = {rec.get('best')!r}, worst = {rec.get('worst')!r}; allowed: arms of the check"
+    return None
+
+
 def _check_paired(plan: PlanFile, k: int, ch: PlanCheck, rec: dict[str, Any]) -> str | None:
     """A paired record's statistics (``_check_record`` has checked its identity): the median X − Y and
     its repeated CI in [−1, 1] (success rates differ by at most 1), the share of seeds X beats Y in [0, 1],
-    its pairs and seeds."""
+    its pairs and seeds; a spread record's by ``_check_spread``."""
+    if ch.spread:
+        why = _check_spread(ch, rec)
+        if why:
+            return why
+        return _check_common(plan, k, ch, rec, ("z", "t", "bound"))
     for key in ("diff", "lo", "hi"):
         if not is_number(rec.get(key)) or not -1 <= rec[key] <= 1:
             return f"{key} = {rec.get(key)!r}; allowed: a number in [-1, 1] (a difference of success rates)"
@@ -126,7 +152,12 @@ def _check_paired(plan: PlanFile, k: int, ch: PlanCheck, rec: dict[str, Any]) ->
     for key in ("p_improve", "p_exact"):
         if not _unit(rec.get(key)):
             return f"{key} = {rec.get(key)!r}; allowed: a number in [0, 1]"
-    for key in ("z", "t", "bound", "median_x", "median_y"):
+    return _check_common(plan, k, ch, rec, ("z", "t", "bound", "median_x", "median_y"))
+
+
+def _check_common(plan: PlanFile, k: int, ch: PlanCheck, rec: dict[str, Any], numbers: Sequence[str]) -> str | None:
+    """What every paired record holds: its finite numbers, its fraction and bound, pairs, look and seeds."""
+    for key in numbers:
         if not is_number(rec.get(key)):
             return f"{key} = {rec.get(key)!r}; allowed: a finite number"
     if not 0 < rec["t"] <= 1 or rec["bound"] <= 0:
@@ -270,7 +301,8 @@ class CheckState:
     hi: float = math.nan  # of the median difference X − Y (``diff``)
     p_adjusted: float = math.nan  # at the latest look (α recycled from the others since)
     family: str = ""  # a paired plan's claim (its Holm family)
-    diff: float = math.nan  # paired: the Hodges–Lehmann median of X − Y, in success-rate units
+    diff: float = math.nan  # paired: the Hodges–Lehmann median of X − Y, in success-rate units; a spread's:
+    # the range of its arms' medians (lo, hi and p_improve stay NaN: it has no one difference)
 
     @property
     def paired(self) -> bool:
@@ -324,9 +356,10 @@ def plan_state(plan: PlanFile, looks: Sequence[dict[str, Any]]) -> PlanState:
             out.append(CheckState(ch, m, 0, "open", None, "open", family=family))
             continue
         at, now = tested[-1], looks[-1]["hypotheses"][h]
+        nan = math.nan
         out.append(CheckState(ch, m, len(tested), now["stop"], now.get("stop_look"), outcome(ch.expect, now),
-                              at["n_x"], at["n_y"], tuple(at["seeds"]), at["p_improve"], at["lo"], at["hi"],
-                              now["p_adjusted"], family, at.get("diff", math.nan)))
+                              at["n_x"], at["n_y"], tuple(at["seeds"]), at.get("p_improve", nan), at.get("lo", nan),
+                              at.get("hi", nan), now["p_adjusted"], family, at.get("diff", nan)))
     return PlanState(plan, len(looks), tuple(out))
 
 

@@ -13,8 +13,12 @@ functions on d; ``analysis.paired_look`` runs a plan's look with them.
   estimate of the median difference, and ``hl_interval`` its CI by inverting the exact test
   (T⁺(d − δ) = #{Walsh averages > δ}).
 * ``share_better``: the share of seeds at which X beats Y (a tie counts half).
+* ``equivalence_test``: a "≈" check's two one-sided signed-rank tests against ±margin (TOST), as one z.
+* ``friedman_test``: k ≥ 3 arms on the same seeds, the seeds as blocks (``scipy.stats.friedmanchisquare``),
+  with Kendall's W and each arm's mean rank.
 
-Shapes: d is (n,) for one check, (..., n) where a function says it batches.
+Shapes: d is (n,) for one check, (..., n) where a function says it batches; a spread's values are (n, k),
+one row per seed.
 """
 
 from __future__ import annotations
@@ -177,3 +181,57 @@ def conf_of_bound(c: float) -> float:
     """The two-sided confidence a critical value c stands for: 1 − 2(1 − Φ(c)) (a repeated CI at the
     boundary in force)."""
     return 1.0 - math.erfc(c / math.sqrt(2.0))  # 1 − 2(1 − Φ(c)) = 1 − erfc(c/√2)
+
+
+def equivalence_test(d: np.ndarray, margin: float) -> tuple[float, float]:
+    """(z, p) of a "≈" check: the two one-sided signed-rank tests of d (n,) against +margin (d − margin < 0)
+    and −margin (d + margin > 0), read as one z = max(z(d − margin), −z(d + margin)): z ≤ −c when both
+    cross (the median difference lies within ±margin: supported), z ≥ c when one side is beyond its margin
+    (contradicted). p is the two-sided p of the side that gives z. Under either edge of the margin the side
+    at that edge is the signed-rank test's own null, and the other lies a whole 2·margin away, so z's
+    error is that test's (the intersection–union test: no α split is owed)."""
+    z_hi, p_hi = signed_rank_test(np.asarray(d, float) - margin)
+    z_lo, p_lo = signed_rank_test(np.asarray(d, float) + margin)
+    return (z_hi, p_hi) if z_hi >= -z_lo else (-z_lo, p_lo)
+
+
+def friedman_test(values: np.ndarray) -> tuple[float, float, np.ndarray]:
+    """Friedman's test that k arms differ, seeds as blocks: values (n, k) → (Kendall's W, p, mean ranks (k,)).
+    ``scipy.stats.friedmanchisquare``'s χ² (ranks within each seed, ties by average ranks, its tie
+    correction) and its p from χ²(k − 1); W = χ² / (n (k − 1)) in [0, 1], the share of the rank variance
+    between arms (0: no arm ranks apart, 1: the same order at every seed). p = 1 and W = 0 where every seed
+    ties all its arms (scipy's χ² is 0/0 there)."""
+    v = np.asarray(values, float)
+    n, k = v.shape
+    ranks = sps.rankdata(v, axis=1)
+    mean_ranks = ranks.mean(axis=0)
+    if np.all(v == v[:, :1]):
+        return 0.0, 1.0, mean_ranks
+    chi2, p = sps.friedmanchisquare(*v.T)
+    return float(min(1.0, chi2 / (n * (k - 1)))), float(p), mean_ranks
+
+
+def spread_seeds_needed(values: np.ndarray, alpha: float, power: float = 0.8, n_sim: int = 400,
+                        most: int = 200, seed: int = 0) -> float:
+    """Seeds per arm a one-look Friedman test of these k arms needs to reach ``power`` at level ``alpha``,
+    by simulation: the observed seeds (rows of values (n, k), a seed's arms kept together, so their
+    correlation is kept) drawn again with replacement, N at a time, ``n_sim`` times; the smallest N ≤ ``most``
+    whose share of draws with p ≤ alpha reaches ``power`` (bisection; each N's draws from a generator keyed by
+    (seed, N), so the figure is reproducible), inf beyond ``most``. Where every observed seed ties all its
+    arms, inf: the data show no spread to find."""
+    v = np.asarray(values, float)
+    if len(v) < 2 or np.all(v == v[:, :1]):
+        return math.inf
+
+    def reaches(n: int) -> bool:
+        rng = np.random.default_rng([seed, n])
+        hits = sum(friedman_test(v[rng.integers(0, len(v), n)])[1] <= alpha for _ in range(n_sim))
+        return hits >= power * n_sim
+
+    if not reaches(most):
+        return math.inf
+    lo, hi = 1, most  # reaches(hi); not reaches(lo) (one seed never separates)
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        lo, hi = (lo, mid) if reaches(mid) else (mid, hi)
+    return float(hi)

@@ -5,8 +5,14 @@ a check with n pairs so far (the plan's first n seeds, trained for both arms) is
 seed: the signed-rank z (``analysis.paired``; from the exact p where scipy has one), its information
 fraction t = n / the check's most pairs (1 at its last look), against O'Brien–Fleming-type boundaries, with
 Holm and α recycling within the family (``analysis.sequential``). A "≤" check's hypothesis tests
-d − margin, and is rejected (supported) on the low side. The effect recorded is the Hodges–Lehmann
+d − margin, and is rejected (supported) on the low side. A "≈" check's z is its two one-sided tests
+against ±margin as one (``paired.equivalence_test``): rejected on the low side, both margins cleared
+(supported); on the high side, beyond one (contradicted). The effect recorded is the Hodges–Lehmann
 median of d with its repeated CI at the boundary in force, beside the share of seeds X beats Y.
+
+A spread check (k ≥ 3 arms, the seeds as blocks) takes Friedman's p as its z (``paired.friedman_test``,
+z = Φ⁻¹(1 − p/2), always ≥ 0), against the same boundaries; its effect is the range of its arms' medians
+beside Kendall's W, with the best and worst arm by mean rank, and no CI.
 
 Stops: "separated" (rejected; may come later through α recycled from the family), "x better" (a "≤"
 check whose repeated CI of d lies above 0), "last look", else "open". No futility stop.
@@ -21,22 +27,32 @@ import numpy as np
 from . import paired as P
 from . import sequential as Q
 from .looks import history, targets
-from .plan_file import PlanError, PlanFile, seed_ranges
+from .plan_file import PlanCheck, PlanError, PlanFile, seed_ranges
 from .verdicts import outcome
 
 
 def _pairs(plan: PlanFile, i: int, n: int, measure: str, runs: Mapping[str, Mapping[int, Any]],
-           k: int) -> tuple[list[int], np.ndarray, np.ndarray]:
+           k: int) -> tuple[list[int], np.ndarray]:
+    """The check's first n seeds and its arms' values at them: (n, arms) in ``PlanCheck.uses()``' order."""
     ch = plan.checks[i]
     seeds = list(plan.seeds[:n])
-    lacking = {a: [s for s in seeds if s not in runs.get(a, {})] for a in (ch.x, ch.y)}
+    lacking = {a: [s for s in seeds if s not in runs.get(a, {})] for a in ch.uses()}
     if lacking := {a: s for a, s in lacking.items() if s}:
         raise PlanError("(data)", "; ".join(f"{a} seeds {seed_ranges(s)}" for a, s in lacking.items()),
                         f"look {k} of {ch.label()} needs its {n} pairs complete: train them (a seed one arm lacks "
                         "is never dropped)", plan.path)
-    xs = np.array([getattr(runs[ch.x][s], measure) for s in seeds], float)
-    ys = np.array([getattr(runs[ch.y][s], measure) for s in seeds], float)
-    return seeds, xs, ys
+    return seeds, np.array([[getattr(runs[a][s], measure) for a in ch.uses()] for s in seeds], float)
+
+
+def _spread_record(ch: PlanCheck, v: np.ndarray) -> dict[str, Any]:
+    """A spread check's statistics on values (n, k): Friedman's p and z, Kendall's W, each arm's median and
+    mean rank, and the range of the medians (best − worst, success-rate units) as the effect."""
+    w, p, mean_ranks = P.friedman_test(v)
+    med = np.median(v, axis=0)
+    return {"arms": list(ch.group), "z": P.z_of_p(p, 1.0), "p_exact": p, "w": w,
+            "medians": [float(x) for x in med], "mean_ranks": [float(r) for r in mean_ranks],
+            "diff": float(med.max() - med.min()), "best": ch.group[int(np.argmax(mean_ranks))],
+            "worst": ch.group[int(np.argmin(mean_ranks))]}
 
 
 def paired_look(plan: PlanFile, looks: Sequence[dict[str, Any]], k: int, per_check: Mapping[int, int],
@@ -59,23 +75,28 @@ def paired_look(plan: PlanFile, looks: Sequence[dict[str, Any]], k: int, per_che
             recs.append({**(prev[h] or {}), "tested": False})
             continue
         n = per_check[i]
-        seeds, xs, ys = _pairs(plan, i, n, m, runs, k)
+        seeds, v = _pairs(plan, i, n, m, runs, k)
         tk = 1.0 if k == ch.max_looks else n / ch.max_seeds
         if t[h] and tk <= t[h][-1]:
             raise PlanError("(data)", f"{n} pairs", f"look {k} of {ch.label()} has no more pairs than the look "
                             "before; see the trials' error.txt", plan.path)
-        d = xs - ys
-        shifted = d - (ch.margin_of(m) if ch.expect == "≤" else 0.0)
-        zk, p = P.signed_rank_test(shifted)
-        z[h].append(zk)
-        t[h].append(tk)
-        diffs[h] = d
         rec = {"check": i, "family": figures[f], "x": ch.x, "y": ch.y, "expect": ch.expect, "measure": m,
-               "tested": True, "look": k, "n_pairs": n, "n_x": n, "n_y": n, "seeds": seeds, "t": tk, "z": zk,
-               "p_exact": p, "diff": P.hodges_lehmann(d), "p_improve": float(P.share_better(d)),
-               "median_x": float(np.median(xs)), "median_y": float(np.median(ys))}
-        if ch.expect == "≤":
-            rec["margin"] = ch.margin_of(m)
+               "tested": True, "look": k, "n_pairs": n, "n_x": n, "n_y": n, "seeds": seeds, "t": tk}
+        if ch.spread:
+            rec.update(_spread_record(ch, v))
+        else:
+            d = v[:, 0] - v[:, 1]
+            if ch.expect == "≈":
+                zk, p = P.equivalence_test(d, ch.margin_of(m))
+            else:
+                zk, p = P.signed_rank_test(d - (ch.margin_of(m) if ch.expect == "≤" else 0.0))
+            diffs[h] = d
+            rec.update({"z": zk, "p_exact": p, "diff": P.hodges_lehmann(d), "p_improve": float(P.share_better(d)),
+                        "median_x": float(np.median(v[:, 0])), "median_y": float(np.median(v[:, 1]))})
+            if ch.margin:
+                rec["margin"] = ch.margin_of(m)
+        z[h].append(rec["z"])
+        t[h].append(tk)
         recs.append(rec)
     for f in range(len(figures)):
         _decide_family(plan, [h for h in range(H) if fams[h] == f], z, t, stop, recs, diffs, k, adjusted)
@@ -108,7 +129,8 @@ def _decide_family(plan: PlanFile, hs: list[int], z: list[list[float]], t: list[
         if rec["tested"]:
             c = float(Q.obf_boundaries(t[h], level)[-1])
             rec["bound"], rec["level"] = c, level
-            rec["lo"], rec["hi"] = P.hl_interval(diffs[h], P.conf_of_bound(c))
+            if h in diffs:  # a spread has no one difference: its effect is the range of its arms' medians
+                rec["lo"], rec["hi"] = P.hl_interval(diffs[h], P.conf_of_bound(c))
         if rej[h]:
             if stop[h] != "separated":
                 rec["stop"], rec["stop_look"] = "separated", k

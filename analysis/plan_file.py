@@ -55,22 +55,34 @@ class PlanArm:
 class PlanCheck:
     """One check of a plan: X against Y in the direction expected, in looks of seeds_per_look seeds per arm."""
 
-    x: str
+    x: str  # a spread check's: "" (its arms are ``group``)
     y: str
-    expect: str  # ">", "≈" or "≤"; a paired plan's: ">", "≤" or "≠"
+    expect: str  # ">", "≈" or "≤"; a paired plan's: ">", "≤", "≈", "≠" or "spread"
     seeds_per_look: int  # a paired plan's pairs_per_look
     max_looks: int
     name: str = ""  # a paired plan's name of the check (its key under checks:)
-    margin: tuple[tuple[str, float], ...] = ()  # a paired "≤" check's margin per measure, in success-rate units
+    # a paired "≤" or "≈" check's margin per measure, in success-rate units
+    margin: tuple[tuple[str, float], ...] = ()
+    group: tuple[str, ...] = ()  # a paired "spread" check's arms (k ≥ 3; the seeds are its blocks)
 
     def margin_of(self, measure: str) -> float:
         return dict(self.margin)[measure]
+
+    @property
+    def spread(self) -> bool:
+        return self.expect == "spread"
+
+    def uses(self) -> tuple[str, ...]:
+        """The arms the check compares: (x, y), or a spread check's group."""
+        return self.group if self.spread else (self.x, self.y)
 
     @property
     def max_seeds(self) -> int:
         return self.seeds_per_look * self.max_looks
 
     def label(self) -> str:
+        if self.spread:
+            return f"spread over {', '.join(self.group)}"
         return f"{self.x} {self.expect} {self.y}"
 
     def design(self) -> str:
@@ -148,14 +160,15 @@ class PlanFile:
         its checks takes), in the plan's arm order."""
         n: dict[str, int] = {}
         for c in self.checks:
-            for a in (c.x, c.y):
+            for a in c.uses():
                 n[a] = max(n.get(a, 0), c.seeds_per_look)
         return {a.name: self.seeds[:n[a.name]] for a in self.arms if a.name in n}
 
 
 MEASURES = ("auc", "final")
 EXPECTS = (">", "≈", "≤")
-PAIRED_EXPECTS = (">", "≤", "≠")
+PAIRED_EXPECTS = (">", "≤", "≈", "≠", "spread")
+MARGINED = ("≤", "≈")  # the paired checks that name a margin: supported only within it
 PAIRINGS = ("seed", "none")
 # A plan is a page of YAML with at most a few hundred seeds: these bound what reading one may cost.
 MAX_PLAN_BYTES = 256 * 1024
@@ -227,12 +240,13 @@ class CheckIn:
 
 @dataclass(frozen=True)
 class PairedCheckIn:
-    x: str
-    y: str
-    expect: Annotated[Literal[">", "≤", "≠"], Allowed(", ".join(PAIRED_EXPECTS))]
+    expect: Annotated[Literal[">", "≤", "≈", "≠", "spread"], Allowed(", ".join(PAIRED_EXPECTS))]
     pairs_per_look: Looked
     max_looks: Count
-    margin: Any = None  # a "≤" check's, per measure: checked against the plan's measures
+    x: str | None = None  # every check's but a spread's
+    y: str | None = None
+    arms: tuple[str, ...] | None = None  # a spread check's: its arms, k ≥ 3
+    margin: Any = None  # a "≤" or "≈" check's, per measure: checked against the plan's measures
 
 
 @dataclass(frozen=True)
@@ -271,7 +285,8 @@ class PairedPlanIn:
     seeds: Seeds
     arms: Annotated[Mapping[str, ArmIn], Allowed("a mapping of arm names to {spec, existing}", ok=bool)]
     checks: Annotated[Mapping[str, PairedCheckIn], Allowed(
-        "a mapping of check names to {x, y, expect, pairs_per_look, max_looks}", ok=bool)]
+        "a mapping of check names to {x, y, expect, pairs_per_look, max_looks, margin} (a spread check: arms: "
+        "[...] for x and y)", ok=bool)]
     claims: Annotated[Mapping[str, ClaimIn], Allowed("a mapping of the paper's figures to {text, rule}", ok=bool)]
     text: str = ""
     pairing: Annotated[Literal["seed"], Allowed("seed (a plan with claims: is paired; an unpaired plan states one "
@@ -368,6 +383,33 @@ def _sides(c: CheckIn | PairedCheckIn, key: str, names: list[str], src: str) -> 
         raise PlanError(f"{key}.y", c.y, "allowed: an arm other than x", src)
 
 
+def _group(c: PairedCheckIn, key: str, names: list[str], src: str) -> tuple[str, ...]:
+    """A paired check's arms: x and y (checked by ``_sides``), or a spread check's ``arms`` (k ≥ 3 distinct
+    arms of the plan, and no x or y)."""
+    if c.expect != "spread":
+        if c.arms is not None:
+            raise PlanError(f"{key}.arms", list(c.arms), "allowed: only on a spread check (this one compares x "
+                            "with y)", src)
+        for side in ("x", "y"):
+            if getattr(c, side) is None:
+                raise PlanError(f"{key}.{side}", None, f"allowed: an arm ({', '.join(names)})", src)
+        _sides(c, key, names, src)
+        return ()
+    for side in ("x", "y"):
+        if getattr(c, side) is not None:
+            raise PlanError(f"{key}.{side}", getattr(c, side), "allowed: none on a spread check (its arms: "
+                            "arms: [...])", src)
+    group = c.arms or ()
+    if len(group) < 3 or len(set(group)) != len(group):
+        raise PlanError(f"{key}.arms", list(group), "allowed: 3 or more distinct arms (two arms: a \"≠\" check)",
+                        src)
+    for j, a in enumerate(group):
+        if a not in names:
+            raise PlanError(f"{key}.arms[{j}]", a, f"allowed: an arm ({', '.join(names)}){suggest(str(a), names)}",
+                            src)
+    return tuple(group)
+
+
 def _sized(ch: PlanCheck, key: str, seeds: tuple[int, ...], src: str) -> PlanCheck:
     if ch.max_seeds > len(seeds):
         raise PlanError(f"{key}.max_looks", ch.max_looks, f"allowed: seeds_per_look × max_looks ≤ the "
@@ -376,9 +418,9 @@ def _sized(ch: PlanCheck, key: str, seeds: tuple[int, ...], src: str) -> PlanChe
 
 
 def _every_arm_used(checks: Sequence[PlanCheck], names: list[str], src: str) -> None:
-    if len({(c.x, c.y) for c in checks}) != len(checks):
+    if len({c.uses() for c in checks}) != len(checks):
         raise PlanError("checks", [c.label() for c in checks], "allowed: each pair of arms once", src)
-    used = {a for c in checks for a in (c.x, c.y)}
+    used = {a for c in checks for a in c.uses()}
     if unused := [a for a in names if a not in used]:
         raise PlanError(f"arms.{unused[0]}", unused[0], "allowed: arms that a check compares", src)
 
@@ -395,18 +437,19 @@ def _paired(plan: PairedPlanIn, src: str, sha: str) -> PlanFile:
         key = f"checks.{cn}"
         if not isinstance(cn, str) or not _NAME.match(cn):
             raise PlanError(key, cn, "allowed: a check name of lower-case letters, digits and _", src)
-        _sides(c, key, names, src)
+        group = _group(c, key, names, src)
         margin: tuple[tuple[str, float], ...] = ()
-        if c.expect == "≤":
+        if c.expect in MARGINED:
             m = c.margin
             if not isinstance(m, dict) or set(m) != set(measures) or not all(
                     is_number(v) and 0 < v < 1 for v in m.values()):
                 raise PlanError(f"{key}.margin", m, f"allowed: per measure ({', '.join(measures)}) a margin in "
-                                "(0, 1), in success-rate units (\"≤\" is supported only within it)", src)
+                                f"(0, 1), in success-rate units (\"{c.expect}\" is supported only within it)", src)
             margin = tuple((mm, float(m[mm])) for mm in measures)
         elif c.margin is not None:
-            raise PlanError(f"{key}.margin", c.margin, "allowed: only on a \"≤\" check", src)
-        checks.append(_sized(PlanCheck(c.x, c.y, c.expect, c.pairs_per_look, c.max_looks, cn, margin), key, seeds, src))
+            raise PlanError(f"{key}.margin", c.margin, "allowed: only on a \"≤\" or \"≈\" check", src)
+        checks.append(_sized(PlanCheck(c.x or "", c.y or "", c.expect, c.pairs_per_look, c.max_looks, cn, margin,
+                                       group), key, seeds, src))
     _every_arm_used(checks, names, src)
     index = {c.name: i for i, c in enumerate(checks)}
 

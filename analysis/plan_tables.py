@@ -55,6 +55,8 @@ def _seeds(c: CheckState) -> str:
 def effect(c: CheckState) -> str:
     """P(X > Y) with its repeated CI; paired, the median X − Y in success-rate units with its repeated CI
     and the share of seeds X beats Y."""
+    if c.check.spread and c.paired:
+        return f"range of the arms' medians {c.diff:.3f}"
     if c.paired:
         return f"X − Y {c.diff:+.3f} [{c.lo:+.3f}, {c.hi:+.3f}]; X better at {c.p_improve:.0%} of seeds"
     return f"P(X > Y) {c.p_improve:.2f} [{c.lo:.2f}, {c.hi:.2f}]"
@@ -204,6 +206,23 @@ def _unpaired_markdown(plan: PlanFile, state: dict[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _kinds_words(plan: PlanFile) -> str:
+    """How the plan's "≈" and spread checks are tested, where it has any (decision.md's header)."""
+    expects = {c.expect for c in plan.checks}
+    return ("; a \"≈\" check against ±margin by two one-sided tests" if "≈" in expects else "") + \
+        ("; a spread check over k arms is Friedman's test with the seeds as blocks, its p read as the z"
+         if "spread" in expects else "")
+
+
+def _paired_effect(at: dict[str, Any]) -> str:
+    """The effect and "X better at" cells of a paired record: the median X − Y [its repeated CI] and the
+    share of seeds X beats Y; a spread's: the range of its arms' medians, best and worst, Kendall's W."""
+    if "w" in at:
+        return (f"medians range {at['diff']:.3f} (best {at['best']}, worst {at['worst']}) | Kendall's W "
+                f"{at['w']:.2f}")
+    return f"{at['diff']:+.3f} [{at['lo']:+.3f}, {at['hi']:+.3f}] | {at['p_improve']:.0%}"
+
+
 def _paired_markdown(plan: PlanFile, state: dict[str, Any]) -> str:
     """``<reports>/<plan>/decision.md`` of a paired plan: per claim (its Holm family) a table of its checks ×
     measures at the latest look they were tested, and the claim's verdict by its rule."""
@@ -214,7 +233,7 @@ def _paired_markdown(plan: PlanFile, state: dict[str, Any]) -> str:
              f"{plan.alpha} over its checks × {', '.join(plan.measures)}. Per look, the Wilcoxon signed-rank test "
              "on X − Y per seed (zeros by Pratt; its z from scipy's exact p where n is small) against O'Brien–"
              "Fleming-type α-spending boundaries, Holm with α recycling within the family (Maurer & Bretz 2013); a "
-             "\"≤\" check tests X − Y against its margin. The effect is the Hodges–Lehmann median of X − Y in "
+             "\"≤\" check tests X − Y against its margin" + _kinds_words(plan) + ". The effect is the Hodges–Lehmann median of X − Y in "
              "success-rate units, with its repeated CI at the level in force. A check stops when separated, when a "
              "\"≤\" check's CI lies above 0, or at its last look.", "",
              f"Looks done: {len(looks)} of at most {plan.max_looks}.", ""]
@@ -230,14 +249,15 @@ def _paired_markdown(plan: PlanFile, state: dict[str, Any]) -> str:
                 continue
             ch = plan.checks[i]
             tested = [lk["hypotheses"][h] for lk in looks if lk["hypotheses"][h].get("tested")]
-            label = ch.label() + (f" (margin {ch.margin_of(m):g})" if ch.expect == "≤" else "")
+            label = ch.label() + (f" (margin ±{ch.margin_of(m):g})" if ch.expect == "≈" else
+                                  f" (margin {ch.margin_of(m):g})" if ch.margin else "")
             if not tested:
                 lines.append(f"| {label} | {m} | 0 | — | open | — | — | — | — | — | open |")
                 continue
             at, now = tested[-1], last[h]
             stop = now["stop"] + (f" at look {now['stop_look']}" if now.get("stop_look") else "")
             lines.append(f"| {label} | {m} | {len(tested)} | {at['n_pairs']} (seeds {seed_ranges(at['seeds'])}) | "
-                         f"{stop} | {at['diff']:+.3f} [{at['lo']:+.3f}, {at['hi']:+.3f}] | {at['p_improve']:.0%} | "
+                         f"{stop} | {_paired_effect(at)} | "
                          f"{at['z']:.2f} / {at['bound']:.2f} | {at['p_exact']:.3g} | {now['p_adjusted']:.3g} | "
                          f"{outcome(ch.expect, now)} |")
         v = verdicts[claim.figure]

@@ -136,14 +136,17 @@ def outcome(expect: str, rec: dict[str, Any]) -> str:
 
 def paired_outcome(expect: str, rec: dict[str, Any]) -> str:
     """A paired record's outcome (the plan's words: ``reports/plans/handreach_ablations.yaml``).
-    ">": supported / contradicted when separated with X / Y better; "≠": supported when separated;
-    "≤": supported when its margin test rejected on the low side (X − Y under the margin), contradicted
-    when the repeated CI of X − Y lies above 0 ("x better") or its margin test rejected on the high side;
-    otherwise "cannot tell" at the last look, "open" before it."""
+    ">": supported / contradicted when separated with X / Y better; "≠" and "spread": supported when
+    separated; "≤": supported when its margin test rejected on the low side (X − Y under the margin),
+    contradicted when the repeated CI of X − Y lies above 0 ("x better") or its margin test rejected on the
+    high side; "≈": supported when both one-sided tests cleared the margins (its z on the low side),
+    contradicted when X − Y lies beyond one of them (the high side); otherwise "cannot tell" at the last
+    look, "open" before it."""
     if rec["stop"] == "separated":
-        if expect == "≠":
+        if expect in ("≠", "spread"):
             return "supported"
-        # the side is the test's own (z > 0: X beats Y; a "≤" check's z is of X − Y − margin)
+        # the side is the test's own (z > 0: X beats Y; a "≤" check's z is of X − Y − margin, a "≈" one's
+        # the worse of its two margin tests)
         if expect == ">":
             return "supported" if rec["z"] > 0 else "contradicted"
         return "supported" if rec["z"] < 0 else "contradicted"

@@ -75,6 +75,17 @@ def test_a_verdict_says_when_only_a_large_gain_is_ruled_out():
     assert said(HOLDS, ["supported"]) == HOLDS and said(OPEN, ["cannot tell"]) == OPEN
 
 
+def test_a_spread_check_names_its_arms_and_an_equivalence_its_margin(tmp_path):
+    text = PAIRED.replace('x: a, y: b, expect: ">"', 'arms: [a, b, c], expect: "spread"').replace(
+        'expect: "≤"', 'expect: "≈"')
+    plan = PF.read_plan(_write(tmp_path, text))
+    spread, eq = plan.checks
+    assert spread.spread and spread.uses() == ("a", "b", "c") and spread.label() == "spread over a, b, c"
+    assert eq.expect == "≈" and eq.uses() == ("c", "a") and eq.margin_of("final") == 0.1
+    assert plan.first_look() == {"a": (100, 101, 102, 103, 104), "b": (100, 101, 102, 103, 104),
+                                 "c": (100, 101, 102, 103, 104)}
+
+
 def test_a_plan_with_no_look_is_open_on_every_claim(tmp_path):
     state = L.plan_state(PF.read_plan(_write(tmp_path, PAIRED)), [])
     assert state.claim_verdicts() == [("Fig. 3", "open"), ("Fig. 4", "open")] and state.verdict() == "open"
@@ -86,8 +97,15 @@ def test_a_plan_with_no_look_is_open_on_every_claim(tmp_path):
     ('margin: {auc: 0.05, final: 0.1}', "margin: {auc: 0.05}", "checks.c_vs_a.margin", "per measure"),
     ('margin: {auc: 0.05, final: 0.1}', "margin: {auc: 0.05, final: 1.5}", "checks.c_vs_a.margin", "(0, 1)"),
     ('expect: ">", pairs', 'expect: ">", margin: {auc: 0.1, final: 0.1}, pairs', "checks.a_vs_b.margin",
-     'only on a "≤" check'),
-    ('expect: ">"', 'expect: "≈"', "checks.a_vs_b.expect", ">, ≤, ≠"),
+     'only on a "≤" or "≈" check'),
+    ('expect: ">"', 'expect: "≥"', "checks.a_vs_b.expect", ">, ≤, ≈, ≠, spread"),
+    ('expect: ">"', 'expect: "≈"', "checks.a_vs_b.margin", '"≈" is supported only within it'),
+    ('x: a, y: b, expect: ">"', 'x: a, y: b, expect: "spread"', "checks.a_vs_b.x", "none on a spread check"),
+    ('x: a, y: b, expect: ">"', 'arms: [a, b], expect: "spread"', "checks.a_vs_b.arms", "3 or more distinct arms"),
+    ('x: a, y: b, expect: ">"', 'arms: [a, b, d], expect: "spread"', "checks.a_vs_b.arms[2]", "allowed: an arm"),
+    ('x: a, y: b, expect: ">"', 'x: a, y: b, arms: [a, b, c], expect: ">"', "checks.a_vs_b.arms",
+     "only on a spread check"),
+    ('x: a, y: b, expect: ">"', 'x: a, expect: ">"', "checks.a_vs_b.y", "allowed: an arm"),
     ("rule: a_vs_b}", "rule: a_vs_c}", "claims.Fig. 3.rule", "did you mean"),
     ("rule: {all: [a_vs_b, c_vs_a]}", "rule: {every: [a_vs_b, c_vs_a]}", "claims.Fig. 4.rule", "{all: [...]}"),
     ("rule: {all: [a_vs_b, c_vs_a]}", "rule: a_vs_b", "checks.c_vs_a", "a claim's rule names"),
