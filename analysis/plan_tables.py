@@ -233,8 +233,9 @@ def _paired_markdown(plan: PlanFile, state: dict[str, Any]) -> str:
              f"{plan.alpha} over its checks × {', '.join(plan.measures)}. Per look, the Wilcoxon signed-rank test "
              "on X − Y per seed (zeros by Pratt; its z from scipy's exact p where n is small) against O'Brien–"
              "Fleming-type α-spending boundaries, Holm with α recycling within the family (Maurer & Bretz 2013); a "
-             "\"≤\" check tests X − Y against its margin" + _kinds_words(plan) + ". The effect is the Hodges–Lehmann median of X − Y in "
-             "success-rate units, with its repeated CI at the level in force. A check stops when separated, when a "
+             "\"≤\" check tests X − Y against its margin" + _kinds_words(plan)
+             + ". The effect is the Hodges–Lehmann median of X − Y in success-rate units, with its repeated CI at the "
+             "level in force. A check stops when separated, when a "
              "\"≤\" check's CI lies above 0, or at its last look.", "",
              f"Looks done: {len(looks)} of at most {plan.max_looks}.", ""]
     last = looks[-1]["hypotheses"] if looks else []

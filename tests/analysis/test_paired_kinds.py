@@ -4,7 +4,6 @@ plan through ``paired_look``, and, slow, their error under the null simulated wi
 
 from __future__ import annotations
 
-import itertools
 import math
 from pathlib import Path
 
