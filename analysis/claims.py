@@ -65,7 +65,7 @@ from scipy import stats as sps
 from cher_sweep import metrics as M
 from cher_sweep.cli import ArgumentParser
 
-from . import looks, plan_tables, render, stats, tables
+from . import answer, effects, looks, plan_tables, render, stats, tables
 from .curves import ConfigCurve, fmt_value
 from .load import AnalysisError, core_s, load_sweeps
 from .verdicts import (ALPHA, FAILED, FAILS, HOLDS, LARGE, OPEN, All, Any_, Rule, check_outcome,  # noqa: F401 (FAILED: claims' API)
@@ -129,6 +129,9 @@ AUTHORS = pick(method="cher", cher_variant="authors", lambda_schedule="per_call_
                **{"cher.coverage_quirk": True, "cher.graph_k": 1, "cher.proximity": "distance_penalty",
                   "cher.proximity_bandwidth": "graph", "cher.relabel_all": False, "cher.select_normalizer": True,
                   "cher.self_similarity": False})
+# reports/plans/b5_fetchreach.yaml's arms: the paper variant, and each switch from the authors' code alone
+B5_SWITCHES = ("paper", "no_quirk", "self_similarity", "graph_k7", "rbf", "rbf_fitted", "relabel_all", "per_episode",
+               "per_call", "plain_normalizer")
 HAND = ("HandReach learns at its laptop budget, the paper's shape for 10 epochs (HER against its floor of goals met "
         "at reset: reports/handreach_calibration/budgets.md); search_spaces/handreach.yaml runs Fig. 3 there, "
         "20 trials, and has not been exported yet")
@@ -151,9 +154,11 @@ CLAIMS: tuple[Claim, ...] = (
           (Check(FIXED, None, "spread"),
            *(Check(CURRICULUM, pick(method="cher", lambda_schedule="fixed", fixed_lambda=v), ">")
              for v in (0.0, 0.1, 1.0, 10.0, float("inf")))), rule=All(0, Any_(1, 2, 3, 4, 5)),
-          plan_checks=(("curriculum > fixed_0", 1), ("curriculum > fixed_inf", 5))),
+          plan_checks=(("curriculum > fixed_0", 1), ("curriculum > fixed_inf", 5),
+                       ("spread over fixed_0, fixed_0_1, fixed_1, fixed_10, fixed_inf", 0))),
     Claim("B5", "the authors' code and the paper's equations perform alike (each deviation alone, and all)",
-          "fetchreach_cher_variants", "FetchReach-v4", (Check(Pick(others_than=AUTHORS), AUTHORS, "≈"),)),
+          "fetchreach_cher_variants", "FetchReach-v4", (Check(Pick(others_than=AUTHORS), AUTHORS, "≈"),),
+          plan_checks=tuple((f"{v} ≈ authors", 0) for v in B5_SWITCHES)),
 )
 
 
@@ -174,6 +179,8 @@ class Outcome:
     p_holm: float = math.nan
     separated: bool = False
     needs: str = ""  # the seeds an open check would need, and their cost
+    # the two-sample shift of X over Y in success-rate units and its 95 % CI (``effects.shift``)
+    shift: tuple[float, float, float] = (math.nan, math.nan, math.nan)
 
 
 @dataclass
@@ -185,6 +192,8 @@ class Decided:
     outcomes: list[Outcome] = field(default_factory=list)
     # the outcomes the verdict was combined from, where a plan replaced some of ``outcomes`` (with_plans)
     combined: tuple[str, ...] | None = None
+    # per claim check a plan decided (with_plans): the plan's name and its check × measure states
+    from_plans: dict[int, list[tuple[str, looks.CheckState]]] = field(default_factory=dict)
 
     def said(self) -> str:
         """The verdict in a reader's words (``verdicts.said``)."""
@@ -333,8 +342,11 @@ def decide_claim(claim: Claim, results, sweep_tests: dict[str, tuple[list, pd.Da
             for x in xs:
                 t, _ = _row(pw, claim.env, measure, x.label, ys[0].label)
                 res = outcome(ch.expect, t)
+                ep = int(min(x.epochs[-1], ys[0].epochs[-1]))
+                shift = effects.shift(x.measure_at(measure, ep), ys[0].measure_at(measure, ep), sps.norm.ppf(0.975))
                 out.append(Outcome(claim, what, x.label, ys[0].label, ch.expect, res, _fmt_numbers(t), i,
-                                   t.p_improve, t.lo, t.hi, t.p_holm, t.separated, _needs(ch.expect, t, res, x, ys[0])))
+                                   t.p_improve, t.lo, t.hi, t.p_holm, t.separated, _needs(ch.expect, t, res, x, ys[0]),
+                                   shift))
     rs = [o.result for o in out]
     kinds = ("supported", "contradicted", "not supported", "no large gain", "cannot tell")
     counts = [f"{rs.count(r)} {r}" for r in kinds if rs.count(r)]
@@ -351,13 +363,18 @@ def with_plans(decided: Sequence[Decided], plans: Sequence[looks.PlanState]) -> 
     for d in decided:
         at = dict(d.claim.plan_checks)
         taken: dict[int, list[tuple[str, looks.CheckState]]] = {}
+        still_open: set[int] = set()
         for s in plans:
             if s.plan.claim != d.claim.figure:
                 continue
             for c in s.checks:
                 i = at.get(c.check.label())
-                if i is not None and c.stop != "open":
+                if i is not None:
                     taken.setdefault(i, []).append((s.plan.name, c))
+                    if c.stop == "open":
+                        still_open.add(i)
+        # a claim check that several plan checks decide (B5: one per switch) is taken once all have stopped
+        taken = {i: cs for i, cs in taken.items() if i not in still_open}
         if not taken:
             out.append(d)
             continue
@@ -372,7 +389,7 @@ def with_plans(decided: Sequence[Decided], plans: Sequence[looks.PlanState]) -> 
             names = sorted({name for cs in taken.values() for name, _ in cs})
             why, ran = f"{rule_text(d.claim)}; no sweep of it here", f"the runs of its plan ({', '.join(names)})"
         out.append(Decided(d.claim, verdict(d.claim, kept + planned), f"{why}; with {words}", ran, d.outcomes,
-                           tuple(o.result for o in kept + planned)))
+                           tuple(o.result for o in kept + planned), taken))
     return out
 
 
@@ -426,9 +443,11 @@ def verdict_cell(d: Decided, plans: Sequence[looks.PlanState]) -> str:
     return f"**{d.said()}**"
 
 
-def markdown(decided: Sequence[Decided], results=None, plans: Sequence[looks.PlanState] = ()) -> str:
+def markdown(decided: Sequence[Decided], results=None, plans: Sequence[looks.PlanState] = (),
+             plan_hours: Sequence[tuple[str, int, float]] = ()) -> str:
     """The claims table (a column per claim for the plans that decide it with seeds in looks, when
-    ``plans`` are given), the per-check outcomes, the forest plots' links and the core-hours."""
+    ``plans`` are given), the per-check outcomes, the forest plots' links and the core-hours of every
+    sweep and plan (``plan_hours``: ``answer.plan_hours``), with their total."""
     by_claim: dict[str, list[looks.PlanState]] = {}
     for s in plans:
         by_claim.setdefault(s.plan.claim, []).append(s)
@@ -453,8 +472,13 @@ def markdown(decided: Sequence[Decided], results=None, plans: Sequence[looks.Pla
         rows += ["", "Forest plots (P(X > Y) and its 95 % CI per check and measure): "
                  + ", ".join(f"[{d.claim.figure}]({FOREST_DIR}/{slug(d.claim)}.png)" for d in plotted) + "."]
     if results is not None:
-        rows += ["", "| sweep | trials | runs | core-hours of training |", "|---|---|---|---|"]
-        rows += [f"| {name} | {t} | {r} | {h:.2f} |" for name, t, r, h in core_hours(results)]
+        sweeps = core_hours(results)
+        rows += ["", "| sweep or plan | trials | runs | core-hours of training |", "|---|---|---|---|"]
+        rows += [f"| {name} | {t} | {r} | {h:.2f} |" for name, t, r, h in sweeps]
+        rows += [f"| plan `{name}` (its looks) | {r} | {r} | {h:.2f} |" for name, r, h in plan_hours]
+        total_r = sum(r for _, _, r, _ in sweeps) + sum(r for _, r, _ in plan_hours)
+        total_h = sum(h for *_, h in sweeps) + sum(h for *_, h in plan_hours)
+        rows.append(f"| **total** | | {total_r} | {total_h:.2f} |")
     return "\n".join(rows) + "\n"
 
 
@@ -477,7 +501,7 @@ def splice(readme: str, block: str, markers: tuple[str, str] = (BEGIN, END)) -> 
     begin, end = markers
     pat = re.compile(re.escape(begin) + r".*?" + re.escape(end), re.S)
     if not pat.search(readme):
-        raise AnalysisError(f"no {begin} … {end} markers to write the {'claims' if begin == BEGIN else 'plans'} between")
+        raise AnalysisError(f"no {begin} … {end} markers to write between")
     return pat.sub(lambda _: f"{begin}\n{block}{end}", readme)
 
 
@@ -494,6 +518,16 @@ def plan_blocks(states: Sequence[looks.PlanState], base: Path) -> list[tuple[tup
         return []
     return [(plan_tables.LOOKS_MARKERS, plan_tables.looks_markdown(states)),
             (plan_tables.PLANS_MARKERS, plan_tables.plans_markdown(states, base))]
+
+
+def readme_blocks(decided: Sequence[Decided], results, states: Sequence[looks.PlanState], data: Path,
+                  base: Path) -> list[tuple[tuple[str, str], str]]:
+    """The README's first screen (``answer``) and the claims block, with their markers, from the claims
+    decided with their plans (``with_plans``); ``data``: the plans' data folder; ``base``: the README's."""
+    figures = {d.claim.figure: f"{FOREST_DIR}/{slug(d.claim)}.png" for d in decided
+               if any(o.expect != "spread" for o in d.outcomes)}
+    first = answer.markdown(answer.rows(decided, states, results, data, figures, reports=base))
+    return [(answer.MARKERS, first), ((BEGIN, END), markdown(decided, results, states, answer.plan_hours(states, data)))]
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -516,12 +550,14 @@ def main(argv: list[str] | None = None) -> int:
         blocks = plan_blocks(states, base)
         results = load_sweeps(a.data)
         decided = with_plans(decide_results(results, a.bootstrap, seed=a.seed), states)
-        block = markdown(decided, results, states)
+        mine = readme_blocks(decided, results, states, Path(a.data[0]), base)
         if a.readme is None:
-            print("\n".join([block, *(b for _, b in blocks)]), end="")
+            print("\n".join(b for _, b in [*mine, *blocks]), end="")
             return 0
         path = Path(a.readme)
-        text = splice(path.read_text(), block)
+        text = path.read_text()
+        for markers, b in mine:
+            text = splice(text, b, markers)
         for markers, b in blocks:
             text = splice(text, b, markers)
         path.write_text(text)

@@ -303,6 +303,9 @@ class CheckState:
     family: str = ""  # a paired plan's claim (its Holm family)
     diff: float = math.nan  # paired: the Hodges–Lehmann median of X − Y, in success-rate units; a spread's:
     # the range of its arms' medians (lo, hi and p_improve stay NaN: it has no one difference)
+    bound: float = math.nan  # the z boundary it was last tested against: its repeated CI's level
+    median_x: float = math.nan  # X's and Y's medians over the seeds it was last tested on
+    median_y: float = math.nan
 
     @property
     def paired(self) -> bool:
@@ -359,7 +362,8 @@ def plan_state(plan: PlanFile, looks: Sequence[dict[str, Any]]) -> PlanState:
         nan = math.nan
         out.append(CheckState(ch, m, len(tested), now["stop"], now.get("stop_look"), outcome(ch.expect, now),
                               at["n_x"], at["n_y"], tuple(at["seeds"]), at.get("p_improve", nan), at.get("lo", nan),
-                              at.get("hi", nan), now["p_adjusted"], family, at.get("diff", nan)))
+                              at.get("hi", nan), now["p_adjusted"], family, at.get("diff", nan),
+                              at.get("bound", nan), at.get("median_x", nan), at.get("median_y", nan)))
     return PlanState(plan, len(looks), tuple(out))
 
 

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
 from analysis import claims as C
 from analysis import looks as L
@@ -403,11 +404,13 @@ def test_every_committed_plan_check_decides_a_check_of_its_claim():
     for path in PLANS:
         plan = PF.read_plan(path)
         if plan.paired:
-            # A paired plan decides claims on its own env (HandReach for handreach_ablations); the claims
-            # table takes none of its checks into another env's claim: they name the paper's figures only.
             assert {f.figure for f in plan.the_claims()} <= set(claims), path.name
-            assert not any(s.plan.claim == c for c in claims for s in [L.plan_state(plan, [])]), path.name
-            continue
+            if plan.claim not in claims:
+                # several claims (handreach_ablations): the claims table takes none of its checks
+                continue
+            # one claim: the claims table takes its checks, so they must be on the claim's env
+            envs = {yaml.safe_load((ROOT / a.spec).read_text())["base"]["env"] for a in plan.arms}
+            assert envs == {claims[plan.claim].env}, f"{path.name}: {envs} for {plan.claim}"
         mapped = dict(claims[plan.claim].plan_checks)
         for ch in plan.checks:
             i = mapped.get(ch.label())

@@ -1,0 +1,262 @@
+"""The first screen of ``reports/README.md``: one row per claim and env, with what decided it.
+
+Each row gives the claim's verdict in words that keep apart *supported*, *contradicted* (a part failed:
+separated the wrong way, or a "≈" pair separated), *a large gain ruled out* (the seeds exclude a large
+gain, not a small one) and *cannot tell*; the evidence that decided each part (a preregistered plan and its
+look, with its pairs or seeds per arm, where one stopped it; otherwise the sweep's exploratory test); the
+effect of each deciding check in success-rate units with its CI; and the budget in env steps beside the
+paper's. Rows come from ``claims.with_plans`` (the claims of ``claims.CLAIMS`` on their own env), then
+one row per claim of each paired plan on another env (``handreach_ablations``: Fig. 3-5 on HandReach).
+
+Effects: a paired plan's check records the Hodges–Lehmann median of X − Y per seed and its repeated CI;
+an unpaired plan's records P(X > Y), so its effect is computed here from the same runs, the two-sample
+shift with its CI at the boundary the check was last tested against (``effects.shift``); a spread gives
+the range of its arms' medians. A part the sweep decided gives P(X > Y) and its CI, marked exploratory.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from cher_sweep.config import SCALE_PRESETS, env_family
+
+from . import effects
+from .looks import CheckState, PlanState
+from .plan_file import PlanFile
+from .verdicts import FAILS, HOLDS, NO_LARGE_GAIN, OPEN, combine, evaluate, rule_checks, truth
+
+MARKERS = ("<!-- answer:begin -->", "<!-- answer:end -->")
+MEASURE = {"auc": "AUC", "final": "final"}
+
+
+@dataclass(frozen=True)
+class Row:
+    claim: str
+    env: str
+    budget: str
+    verdict: str
+    evidence: str
+    effect: str
+    figure: str  # a link relative to the README, or ""
+
+
+def verdict_words(verdict: str, outcomes: Sequence[str], pending: Sequence[str] = ()) -> str:
+    """The claim's verdict for the first screen, from its rule's verdict and the outcomes it combined."""
+    if verdict == HOLDS:
+        return "**supported**"
+    if verdict == FAILS:
+        failing = [o for o in outcomes if truth(o) == FAILS]
+        if failing and all(o == NO_LARGE_GAIN for o in failing):
+            return "**a large gain ruled out** (a small one is not)"
+        return "**contradicted**"
+    if pending:
+        return f"cannot tell yet ({', '.join(f'`{p}`' for p in pending)} takes seeds)"
+    return "cannot tell" if verdict == OPEN else verdict
+
+
+def paper_steps(env: str, steps: float) -> float:
+    """The paper's budget for ``env``, from the laptop run's measured ``steps``: both presets share the
+    rollouts per worker and the episode length, so the ratio is of epochs × cycles × workers."""
+    fam = env_family(env)
+    p, lap = SCALE_PRESETS["paper"][fam], SCALE_PRESETS["laptop"][fam]
+    ratio = (p["epochs"] * p["cycles"] * p["workers"]) / (lap["epochs"] * lap["cycles"] * lap["workers"])
+    return steps * ratio
+
+
+def budget_cell(env: str, steps: float | None) -> str:
+    if steps is None or math.isnan(steps):
+        return "—"
+    paper = paper_steps(env, steps)
+    return f"{steps:,.0f} env steps ({steps / paper:.1%} of the paper's {paper:,.0f})"
+
+
+def _ci(lo: float, hi: float) -> str:
+    return f"[{lo:+.3f}, {hi:+.3f}]"
+
+
+def _effect(s: PlanState | None, c: CheckState, values: dict[tuple[str, str], dict[int, float]]) -> str:
+    """One check × measure's effect in success-rate units."""
+    m = MEASURE[c.measure]
+    if c.check.spread:
+        return f"{m}: medians range {c.diff:.3f}"
+    if c.paired:
+        return f"{m} {c.diff:+.3f} {_ci(c.lo, c.hi)}"
+    xs, ys = values.get((c.check.x, c.measure)), values.get((c.check.y, c.measure))
+    if xs and ys and not math.isnan(c.bound):
+        x = np.array([xs[sd] for sd in c.seeds if sd in xs])
+        y = np.array([ys[sd] for sd in c.seeds if sd in ys])
+        est, lo, hi = effects.shift(x, y, c.bound)
+        return f"{m} {est:+.3f} {_ci(lo, hi)}"
+    return f"{m} medians {c.median_x:.3f} vs {c.median_y:.3f}"
+
+
+def check_effect(s: PlanState | None, cs: Sequence[CheckState], values) -> str:
+    c = cs[0].check
+    head = c.label() if c.spread else f"{c.x} − {c.y}"
+    return f"{head}: " + ", ".join(_effect(s, x, values) for x in cs)
+
+
+def _pairs(c: CheckState) -> str:
+    return f"{c.n_x} pairs" if c.paired or c.check.spread else f"{c.n_x} vs {c.n_y} seeds"
+
+
+def plan_evidence(name: str, cs: Sequence[CheckState]) -> str:
+    c = cs[0]
+    if not c.looks:
+        return f"plan `{name}`: no look yet"
+    at = f"stopped at look {c.stop_look}" if c.stop != "open" else f"open after look {c.looks}"
+    return f"plan `{name}` ({at}, {_pairs(c)})"
+
+
+def plan_claim_rows(s: PlanState, env: str, steps: float | None, values, figure: str) -> list[Row]:
+    """A multi-claim paired plan's rows: each claim it decides, on its own env."""
+    rows = []
+    for (fig, v), f in zip(s.claim_verdicts(), s.plan.the_claims()):
+        idx = rule_checks(f.rule)
+        mine = [c for c in s.checks if c.family == fig and s.plan.checks.index(c.check) in idx]
+        by_check: dict[str, list[CheckState]] = {}
+        for c in mine:
+            by_check.setdefault(c.check.label(), []).append(c)
+        tested = [cs for cs in by_check.values() if cs[0].looks]
+        if v == "open":
+            words = "open: no look yet" if not s.looks else f"open after look {s.looks}"
+            verdict = f"{words} (`{s.plan.name}` takes seeds)"
+        else:
+            per = {i: combine("all", [truth(c.outcome) for c in mine if c.check == ch])
+                   for i, ch in enumerate(s.plan.checks)}
+            verdict = verdict_words(evaluate(f.rule, per), [c.outcome for c in mine])
+        evidence = f"plan `{s.plan.name}` (fresh seeds {s.plan.seeds[0]}–{s.plan.seeds[-1]}), " + (
+            f"look {s.looks} of at most {s.plan.max_looks}" if s.looks else "no look tested yet")
+        effect = "; ".join(check_effect(s, cs, values) for cs in tested) or "—"
+        rows.append(Row(f"{fig}: {f.text}", env, budget_cell(env, steps), verdict, evidence, effect, figure))
+    return rows
+
+
+def markdown(rows: Sequence[Row]) -> str:
+    out = ["| claim | env, budget | verdict | what decided it | effect, success-rate units (CI) | figure |",
+           "|---|---|---|---|---|---|"]
+    for r in rows:
+        fig = f"[{'plot' if r.figure.endswith('.png') else 'decision'}]({r.figure})" if r.figure else "—"
+        out.append(f"| {r.claim} | {r.env}: {r.budget} | {r.verdict} | {r.evidence} | {r.effect} | {fig} |")
+    return "\n".join(out) + "\n"
+
+
+def plan_env(plan: PlanFile, root: Path = Path(".")) -> str:
+    """The env every arm's spec names (``base.env``), read as plain YAML."""
+    import yaml
+
+    envs = {yaml.safe_load((root / a.spec).read_text()).get("base", {}).get("env") for a in plan.arms}
+    return ", ".join(sorted(str(e) for e in envs))
+
+
+def arm_values(s: PlanState, data: Path) -> dict[tuple[str, str], dict[int, float]]:
+    """Per (arm, measure), each counted run's value by seed: an unpaired plan's effects are computed from
+    them (``_effect``). Only for plans with a tested look."""
+    from .decide import load_plan
+    from .plan_runs import arm_runs
+
+    if not s.looks:
+        return {}
+    plan = load_plan(s.plan.path)
+    out: dict[tuple[str, str], dict[int, float]] = {}
+    for arm in plan.arms:
+        runs = arm_runs(plan, arm, data, s.looks)
+        for m in s.plan.measures:
+            out[(arm.name, m)] = {sd: float(getattr(r, m)) for sd, r in runs.items()}
+    return out
+
+
+def claim_row(d, plans: dict[str, PlanState], values, steps: float | None, sweep_seeds: str,
+              figure: str) -> Row:
+    """A claim of ``claims.CLAIMS`` (``d``: its ``claims.Decided`` after ``with_plans``) on its own env."""
+    claim = d.claim
+    parts, effect, quiet = [], [], 0
+    for i in range(len(claim.checks)):
+        words = "spread" if claim.checks[i].expect == "spread" else f"check {i + 1} ({claim.checks[i].expect})"
+        if i in d.from_plans:
+            by_plan: dict[str, list[CheckState]] = {}
+            for name, c in d.from_plans[i]:
+                by_plan.setdefault(name, []).append(c)
+            for name, cs in by_plan.items():
+                by_check: dict[str, list[CheckState]] = {}
+                for c in cs:
+                    by_check.setdefault(c.check.label(), []).append(c)
+                stops = sorted({c.stop_look for c in cs if c.stop_look})
+                n = sorted({_pairs(c) for c in cs})
+                parts.append(f"{words}: plan `{name}` (look {'/'.join(map(str, stops))}, {', '.join(n)})")
+                effect += [check_effect(plans.get(name), v, values.get(name, {})) for v in by_check.values()]
+            continue
+        mine = [o for o in d.outcomes if o.check == i]
+        told = [o for o in mine if truth(o.result) != OPEN]
+        if not told:
+            quiet += bool(mine)
+            continue
+        parts.append(f"{words}: sweep `{claim.sweep}` ({sweep_seeds} seeds per arm, exploratory)")
+        if claim.checks[i].expect == "spread":
+            effect += [f"spread ({o.measure}): {o.numbers}, exploratory" for o in told[:1]]
+            continue
+        pairs = list(dict.fromkeys((o.x, o.y) for o in told))
+        for x, y in pairs[:2]:
+            cs = [o for o in told if (o.x, o.y) == (x, y)]
+            effect.append(f"{x} − {y}: " + ", ".join(f"{o.measure} {o.shift[0]:+.3f} {_ci(*o.shift[1:])}" for o in cs)
+                          + " (exploratory)")
+        if len(pairs) > 2:
+            effect.append(f"and {len(pairs) - 2} more pairs")
+    if quiet:
+        parts.append(f"{quiet} more check(s) the sweep's {sweep_seeds} seeds cannot tell")
+    results = d.combined if d.combined is not None else tuple(o.result for o in d.outcomes)
+    pending = [name for name, s in plans.items() if s.plan.claim == claim.figure and s.open]
+    verdict = verdict_words(d.verdict, results, pending)
+    return Row(f"{claim.figure}: {claim.text}", claim.env, budget_cell(claim.env, steps), verdict,
+               "; ".join(parts) or d.why, "; ".join(effect) or "—", figure)
+
+
+def rows(decided: Sequence, states: Sequence[PlanState], results, data: Path, figures: dict[str, str],
+         root: Path = Path("."), reports: Path = Path("reports")) -> list[Row]:
+    """The first screen's rows: each claim on its own env (``decided``: ``claims.with_plans``'s), then
+    each claim of a multi-claim paired plan on its env. ``figures``: per claim figure, its plot's link
+    (else its plan's ``decision.md`` under ``reports``, the README's folder); ``root``: where the plans'
+    spec paths start."""
+    frame = results.frame
+    steps = {str(e): float(v) for e, v in frame.groupby("env")["env_steps"].max().items()}
+    plans = {s.plan.name: s for s in states}
+    values = {s.plan.name: arm_values(s, data) for s in states if s.looks and not s.plan.paired}
+    out = []
+    for d in decided:
+        per = frame[frame["sweep"] == d.claim.sweep].groupby("group_id")["seed"].nunique()
+        seeds = "—" if per.empty else str(per.min()) if per.min() == per.max() else f"{per.min()}–{per.max()}"
+        fig = figures.get(d.claim.figure) or next(
+            (f"{n}/decision.md" for n in dict.fromkeys(n for cs in d.from_plans.values() for n, _ in cs)
+             if (reports / n / "decision.md").is_file()), "")
+        out.append(claim_row(d, plans, values, steps.get(d.claim.env), seeds, fig))
+    claimed = {d.claim.figure for d in decided}
+    for s in states:
+        if s.plan.paired and s.plan.claim not in claimed:
+            env = plan_env(s.plan, root)
+            fig = f"{s.plan.name}/decision.md" if (reports / s.plan.name / "decision.md").is_file() else ""
+            out += plan_claim_rows(s, env, steps.get(env), values.get(s.plan.name, {}), fig)
+    return out
+
+
+def plan_hours(states: Sequence[PlanState], data: Path) -> list[tuple[str, int, float]]:
+    """Per plan with runs: the runs its own looks trained (exported under ``<data>/<plan>/``; runs it
+    adopts from a sweep are that sweep's) and their core-hours (``RunValue.time_s``: CPU time, else wall)."""
+    from cher_sweep.metrics import core_hours
+
+    from .decide import load_plan
+    from .plan_runs import arm_runs
+
+    out = []
+    for s in states:
+        plan = load_plan(s.plan.path)
+        own = (data / s.plan.name).resolve()
+        runs = [r for arm in plan.arms for r in arm_runs(plan, arm, data, s.looks).values()
+                if own in Path(r.where).resolve().parents]
+        if runs:  # the look under way's exported runs count too
+            out.append((s.plan.name, len(runs), core_hours(sum(r.time_s for r in runs))))
+    return out
