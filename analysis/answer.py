@@ -133,12 +133,22 @@ def plan_claim_rows(s: PlanState, env: str, steps: float | None, values, figure:
         evidence = f"plan `{s.plan.name}` (fresh seeds {s.plan.seeds[0]}–{s.plan.seeds[-1]}), " + (
             f"look {s.looks} of at most {s.plan.max_looks}" if s.looks else "no look tested yet")
         effect = "; ".join(check_effect(s, cs, values) for cs in tested) or "—"
-        rows.append(Row(f"{fig}: {f.text}", env, budget_cell(env, steps), verdict, evidence, effect, figure))
+        rows.append(Row(f"{fig}, fresh seeds: {f.text}", env, budget_cell(env, steps), verdict, evidence, effect, figure))
     return rows
 
 
+def short_answer(rows: Sequence[Row]) -> str:
+    """One sentence: the claims grouped by their verdict's first words, each with its env."""
+    groups: dict[str, list[str]] = {}
+    for r in rows:
+        word = r.verdict.strip("*").split("**")[0].split(" (")[0].split(":")[0]
+        groups.setdefault(word, []).append(f"{r.claim.split(':')[0]} ({r.env.removesuffix('-v4').removesuffix('-v3')})")
+    return "**In short:** " + "; ".join(f"{w}: {', '.join(cs)}" for w, cs in groups.items()) + "."
+
+
 def markdown(rows: Sequence[Row]) -> str:
-    out = ["| claim | env, budget | verdict | what decided it | effect, success-rate units (CI) | figure |",
+    out = [short_answer(rows), "",
+           "| claim | env, budget | verdict | what decided it | effect, success-rate units (CI) | figure |",
            "|---|---|---|---|---|---|"]
     for r in rows:
         fig = f"[{'plot' if r.figure.endswith('.png') else 'decision'}]({r.figure})" if r.figure else "—"

@@ -1,0 +1,40 @@
+"""analysis.answer: the first screen's words, budgets and rows."""
+
+from __future__ import annotations
+
+import pytest
+
+from analysis import answer as A
+from analysis.verdicts import FAILS, HOLDS, OPEN
+
+
+@pytest.mark.parametrize("verdict,outcomes,pending,words", [
+    (HOLDS, ["supported"], [], "**supported**"),
+    (FAILS, ["supported", "no large gain"], [], "**a large gain ruled out** (a small one is not)"),
+    (FAILS, ["no large gain", "contradicted"], [], "**contradicted**"),
+    (FAILS, ["not supported"], [], "**contradicted**"),  # a "≈" pair separated
+    (OPEN, ["cannot tell"], ["fig5_spread_fetchreach"], "cannot tell yet (`fig5_spread_fetchreach` takes seeds)"),
+    (OPEN, ["cannot tell"], [], "cannot tell"),
+])
+def test_verdict_words_keep_contradicted_ruled_out_and_cannot_tell_apart(verdict, outcomes, pending, words):
+    assert A.verdict_words(verdict, outcomes, pending) == words
+
+
+def test_the_papers_budget_scales_the_measured_one_by_the_presets():
+    # FetchReach: 50 × 50 × 1 worker against 5 × 2 × 1; HandReach: 50 epochs against 10 (same cycles, workers)
+    assert A.paper_steps("FetchReach-v4", 1000) == 250_000
+    assert A.paper_steps("HandReach-v3", 1_000_000) == 5_000_000
+    assert A.budget_cell("FetchReach-v4", 1000) == "1,000 env steps (0.4% of the paper's 250,000)"
+    assert A.budget_cell("FetchReach-v4", None) == "—"
+
+
+def test_the_short_answer_groups_claims_by_verdict():
+    rows = [A.Row("Fig. 3: CHER > HER", "HandReach-v3", "", "**supported**", "", "", ""),
+            A.Row("Fig. 4: λ0", "FetchReach-v4", "", "**contradicted**", "", "", ""),
+            A.Row("B5: alike", "FetchReach-v4", "", "**contradicted**", "", "", ""),
+            A.Row("Fig. 5: spread", "FetchReach-v4", "", "cannot tell yet (`p` takes seeds)", "", "", "")]
+    assert A.short_answer(rows) == ("**In short:** supported: Fig. 3 (HandReach); contradicted: Fig. 4 (FetchReach), "
+                                    "B5 (FetchReach); cannot tell yet: Fig. 5 (FetchReach).")
+    md = A.markdown(rows).splitlines()
+    assert md[0].startswith("**In short:**") and md[2].startswith("| claim | env, budget | verdict |")
+    assert len(md) == 4 + len(rows)
