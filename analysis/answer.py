@@ -11,7 +11,8 @@ one row per claim of each paired plan on another env (``handreach_ablations``: F
 Effects: a paired plan's check records the Hodges–Lehmann median of X − Y per seed and its repeated CI;
 an unpaired plan's records P(X > Y), so its effect is computed here from the same runs, the two-sample
 shift with its CI at the boundary the check was last tested against (``effects.shift``); a spread gives
-the range of its arms' medians. A part the sweep decided gives P(X > Y) and its CI, marked exploratory.
+the range of its arms' medians. A part the sweep decided gives the same two-sample shift with its 95 % CI,
+marked exploratory. ``overview`` draws every row's effects as one forest plot (``plots.plot_effects``).
 """
 
 from __future__ import annotations
@@ -41,8 +42,12 @@ class Row:
     budget: str
     verdict: str
     evidence: str
-    effect: str
+    effects: tuple  # of Effect: the deciding checks'
     figure: str  # a link relative to the README, or ""
+
+    @property
+    def effect(self) -> str:
+        return effect_text(self.effects)
 
 
 def verdict_words(verdict: str, outcomes: Sequence[str], pending: Sequence[str] = ()) -> str:
@@ -79,26 +84,55 @@ def _ci(lo: float, hi: float) -> str:
     return f"[{lo:+.3f}, {hi:+.3f}]"
 
 
-def _effect(s: PlanState | None, c: CheckState, values: dict[tuple[str, str], dict[int, float]]) -> str:
-    """One check × measure's effect in success-rate units."""
-    m = MEASURE[c.measure]
-    if c.check.spread:
-        return f"{m}: medians range {c.diff:.3f}"
+@dataclass(frozen=True)
+class Effect:
+    """One deciding check × measure's effect, X − Y in success-rate units (a spread: the range of its
+    arms' medians, no CI), and what it rests on."""
+
+    check: str  # "cher − her", or a spread's label
+    measure: str  # "AUC" | "final"
+    est: float
+    lo: float = math.nan
+    hi: float = math.nan
+    source: str = ""  # the plan or sweep
+    exploratory: bool = False  # a sweep's test, not a preregistered plan's
+    outcome: str = ""
+
+    def text(self) -> str:
+        if math.isnan(self.lo):
+            return f"{self.measure}: medians range {self.est:.3f}"
+        return f"{self.measure} {self.est:+.3f} {_ci(self.lo, self.hi)}"
+
+
+def effect_text(effs: Sequence[Effect]) -> str:
+    """"cher − her: AUC +0.098 [+0.030, +0.180], final …; …", a sweep's marked exploratory."""
+    by: dict[tuple[str, bool], list[Effect]] = {}
+    for e in effs:
+        by.setdefault((e.check, e.exploratory), []).append(e)
+    return "; ".join(f"{c}: " + ", ".join(e.text() for e in es) + (" (exploratory)" if x else "")
+                     for (c, x), es in by.items()) or "—"
+
+
+def _effect(name: str, c: CheckState, values: dict[tuple[str, str], dict[int, float]]) -> Effect:
+    """One plan check × measure's effect in success-rate units."""
+    m, ch = MEASURE[c.measure], c.check
+    head = ch.label() if ch.spread else f"{ch.x} − {ch.y}"
+    src = f"plan {name}, look {c.stop_look or c.looks}"
+    if ch.spread:
+        return Effect(head, m, c.diff, source=src, outcome=c.outcome)
     if c.paired:
-        return f"{m} {c.diff:+.3f} {_ci(c.lo, c.hi)}"
-    xs, ys = values.get((c.check.x, c.measure)), values.get((c.check.y, c.measure))
+        return Effect(head, m, c.diff, c.lo, c.hi, src, outcome=c.outcome)
+    xs, ys = values.get((ch.x, c.measure)), values.get((ch.y, c.measure))
     if xs and ys and not math.isnan(c.bound):
         x = np.array([xs[sd] for sd in c.seeds if sd in xs])
         y = np.array([ys[sd] for sd in c.seeds if sd in ys])
         est, lo, hi = effects.shift(x, y, c.bound)
-        return f"{m} {est:+.3f} {_ci(lo, hi)}"
-    return f"{m} medians {c.median_x:.3f} vs {c.median_y:.3f}"
+        return Effect(head, m, est, lo, hi, src, outcome=c.outcome)
+    return Effect(head, m, c.median_x - c.median_y, source=src, outcome=c.outcome)
 
 
-def check_effect(s: PlanState | None, cs: Sequence[CheckState], values) -> str:
-    c = cs[0].check
-    head = c.label() if c.spread else f"{c.x} − {c.y}"
-    return f"{head}: " + ", ".join(_effect(s, x, values) for x in cs)
+def check_effects(name: str, cs: Sequence[CheckState], values) -> list[Effect]:
+    return [_effect(name, c, values) for c in cs]
 
 
 def _pairs(c: CheckState) -> str:
@@ -132,8 +166,8 @@ def plan_claim_rows(s: PlanState, env: str, steps: float | None, values, figure:
             verdict = verdict_words(evaluate(f.rule, per), [c.outcome for c in mine])
         evidence = f"plan `{s.plan.name}` (fresh seeds {s.plan.seeds[0]}–{s.plan.seeds[-1]}), " + (
             f"look {s.looks} of at most {s.plan.max_looks}" if s.looks else "no look tested yet")
-        effect = "; ".join(check_effect(s, cs, values) for cs in tested) or "—"
-        rows.append(Row(f"{fig}, fresh seeds: {f.text}", env, budget_cell(env, steps), verdict, evidence, effect, figure))
+        effs = tuple(e for cs in tested for e in check_effects(s.plan.name, cs, values))
+        rows.append(Row(f"{fig}, fresh seeds: {f.text}", env, budget_cell(env, steps), verdict, evidence, effs, figure))
     return rows
 
 
@@ -199,7 +233,7 @@ def claim_row(d, plans: dict[str, PlanState], values, steps: float | None, sweep
                 stops = sorted({c.stop_look for c in cs if c.stop_look})
                 n = sorted({_pairs(c) for c in cs})
                 parts.append(f"{words}: plan `{name}` (look {'/'.join(map(str, stops))}, {', '.join(n)})")
-                effect += [check_effect(plans.get(name), v, values.get(name, {})) for v in by_check.values()]
+                effect += [e for v in by_check.values() for e in check_effects(name, v, values.get(name, {}))]
             continue
         mine = [o for o in d.outcomes if o.check == i]
         told = [o for o in mine if truth(o.result) != OPEN]
@@ -207,23 +241,21 @@ def claim_row(d, plans: dict[str, PlanState], values, steps: float | None, sweep
             quiet += bool(mine)
             continue
         parts.append(f"{words}: sweep `{claim.sweep}` ({sweep_seeds} seeds per arm, exploratory)")
+        src = f"sweep {claim.sweep}"
         if claim.checks[i].expect == "spread":
-            effect += [f"spread ({o.measure}): {o.numbers}, exploratory" for o in told[:1]]
-            continue
+            continue  # its Kruskal–Wallis p is in the claims table below: it has no one difference
         pairs = list(dict.fromkeys((o.x, o.y) for o in told))
         for x, y in pairs[:2]:
-            cs = [o for o in told if (o.x, o.y) == (x, y)]
-            effect.append(f"{x} − {y}: " + ", ".join(f"{o.measure} {o.shift[0]:+.3f} {_ci(*o.shift[1:])}" for o in cs)
-                          + " (exploratory)")
+            effect += [Effect(f"{x} − {y}", o.measure, *o.shift, src, True, o.result) for o in told if (o.x, o.y) == (x, y)]
         if len(pairs) > 2:
-            effect.append(f"and {len(pairs) - 2} more pairs")
+            parts.append(f"{len(pairs) - 2} more pairs of it in the claims table below")
     if quiet:
         parts.append(f"{quiet} more check(s) the sweep's {sweep_seeds} seeds cannot tell")
     results = d.combined if d.combined is not None else tuple(o.result for o in d.outcomes)
     pending = [name for name, s in plans.items() if s.plan.claim == claim.figure and s.open]
     verdict = verdict_words(d.verdict, results, pending)
     return Row(f"{claim.figure}: {claim.text}", claim.env, budget_cell(claim.env, steps), verdict,
-               "; ".join(parts) or d.why, "; ".join(effect) or "—", figure)
+               "; ".join(parts) or d.why, tuple(effect), figure)
 
 
 def rows(decided: Sequence, states: Sequence[PlanState], results, data: Path, figures: dict[str, str],
@@ -270,3 +302,18 @@ def plan_hours(states: Sequence[PlanState], data: Path) -> list[tuple[str, int, 
         if runs:  # the look under way's exported runs count too
             out.append((s.plan.name, len(runs), core_hours(sum(r.time_s for r in runs))))
     return out
+
+
+def overview(rows: Sequence[Row], path: Path) -> Path:
+    """``claims/overview.png``: every row's deciding effects, plans' with their repeated CIs, sweeps'
+    exploratory ones hollow, grouped by claim and env, beside its verdict."""
+    from . import plots
+
+    lines = []
+    for r in rows:
+        head = f"{r.claim.split(':')[0]} ({r.env.removesuffix('-v4').removesuffix('-v3')}): {r.verdict.replace('**', '').replace('`', '')}"
+        for e in r.effects:
+            if not math.isnan(e.lo):
+                lines.append((head, f"{e.check}, {e.measure}", e.est, e.lo, e.hi, e.exploratory, e.outcome))
+    return plots.plot_effects(lines, path, "Every claim's deciding checks: X − Y in success-rate units "
+                              "(filled: a preregistered plan, its repeated CI; hollow: a sweep's exploratory 95 % CI)")

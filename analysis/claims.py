@@ -521,13 +521,15 @@ def plan_blocks(states: Sequence[looks.PlanState], base: Path) -> list[tuple[tup
 
 
 def readme_blocks(decided: Sequence[Decided], results, states: Sequence[looks.PlanState], data: Path,
-                  base: Path) -> list[tuple[tuple[str, str], str]]:
-    """The README's first screen (``answer``) and the claims block, with their markers, from the claims
-    decided with their plans (``with_plans``); ``data``: the plans' data folder; ``base``: the README's."""
+                  base: Path) -> tuple[list[tuple[tuple[str, str], str]], list[answer.Row]]:
+    """The README's first screen (``answer``) and the claims block, with their markers, and the first
+    screen's rows, from the claims decided with their plans (``with_plans``); ``data``: the plans' data
+    folder; ``base``: the README's."""
     figures = {d.claim.figure: f"{FOREST_DIR}/{slug(d.claim)}.png" for d in decided
                if any(o.expect != "spread" for o in d.outcomes)}
-    first = answer.markdown(answer.rows(decided, states, results, data, figures, reports=base))
-    return [(answer.MARKERS, first), ((BEGIN, END), markdown(decided, results, states, answer.plan_hours(states, data)))]
+    rows = answer.rows(decided, states, results, data, figures, reports=base)
+    return [(answer.MARKERS, answer.markdown(rows)),
+            ((BEGIN, END), markdown(decided, results, states, answer.plan_hours(states, data)))], rows
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -550,7 +552,7 @@ def main(argv: list[str] | None = None) -> int:
         blocks = plan_blocks(states, base)
         results = load_sweeps(a.data)
         decided = with_plans(decide_results(results, a.bootstrap, seed=a.seed), states)
-        mine = readme_blocks(decided, results, states, Path(a.data[0]), base)
+        mine, rows = readme_blocks(decided, results, states, Path(a.data[0]), base)
         if a.readme is None:
             print("\n".join(b for _, b in [*mine, *blocks]), end="")
             return 0
@@ -561,7 +563,8 @@ def main(argv: list[str] | None = None) -> int:
         for markers, b in blocks:
             text = splice(text, b, markers)
         path.write_text(text)
-        for f in write_forest_plots(decided, path.parent / FOREST_DIR):
+        for f in [*write_forest_plots(decided, path.parent / FOREST_DIR),
+                  answer.overview(rows, path.parent / FOREST_DIR / "overview.png")]:
             print(f"wrote: {f}", file=sys.stderr)
     except AnalysisError as e:
         print(f"error: {e}", file=sys.stderr)

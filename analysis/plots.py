@@ -260,3 +260,47 @@ def plot_forest(rows: Sequence[tuple[str, str, float, float, float, str]], path:
     fig.savefig(path, dpi=110, bbox_inches="tight")
     plt.close(fig)
     return path
+
+
+def plot_effects(rows: Sequence[tuple[str, str, float, float, float, bool, str]], path: Path, title: str = "") -> Path:
+    """A forest plot of effects in success-rate units: rows (group, check, X − Y, lo, hi, exploratory,
+    outcome), grouped under a bold line per group (a claim and env with its verdict), each a point and its
+    CI coloured by outcome; an exploratory one (a sweep's test) hollow and dashed. The 0 line is no
+    difference. Written as PNG at ``path``."""
+    items: list[tuple[str, tuple | None]] = []
+    for g in dict.fromkeys(r[0] for r in rows):
+        items.append((g, None))
+        items += [(f"{r[1]}: {r[6]}", r) for r in rows if r[0] == g]
+    n = len(items)
+    fig, ax = plt.subplots(figsize=(9, 0.8 + 0.26 * n))
+    ax.axvline(0.0, color="black", lw=0.8, zorder=1)
+    labels = []
+    for i, (label, r) in enumerate(items):
+        y = n - 1 - i
+        labels.append(label)
+        if r is None:
+            continue
+        _, _, est, lo, hi, exploratory, outcome = r
+        color = OUTCOME_COLORS.get(outcome, "#7f7f7f")
+        ax.plot([lo, hi], [y, y], color=color, lw=2, ls="--" if exploratory else "-", zorder=2)
+        ax.plot([est], [y], "o", ms=6, zorder=3, color=color, mfc="white" if exploratory else color)
+    ax.set_yticks(range(n))
+    ax.set_yticklabels(list(reversed(labels)), fontsize=7)
+    for tick, (_, r) in zip(ax.get_yticklabels(), reversed(items)):
+        if r is None:
+            tick.set_fontweight("bold")
+    ax.set_ylim(-0.7, n - 0.3)
+    from matplotlib.lines import Line2D
+
+    seen = list(dict.fromkeys(r[6] for r in rows))
+    handles = [Line2D([], [], color=OUTCOME_COLORS.get(o, "#7f7f7f"), marker="o", lw=2, label=o) for o in seen]
+    handles += [Line2D([], [], color="black", marker="o", lw=2, label="a plan (repeated CI)"),
+                Line2D([], [], color="black", marker="o", mfc="white", lw=2, ls="--", label="a sweep (exploratory)")]
+    ax.legend(handles=handles, fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
+    ax.set_xlabel("X − Y, success rate (per-run AUC, or final success)")
+    if title:
+        ax.set_title(title, fontsize=8, wrap=True)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110, bbox_inches="tight")
+    plt.close(fig)
+    return path

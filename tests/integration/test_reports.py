@@ -83,12 +83,14 @@ def test_claims_block_regenerates_exactly(committed):
     results, decided = committed
     readme = (REPORTS / "README.md").read_text()
     states = C.plan_states(REPORTS / "plans", [REPORTS / "data"])
-    blocks = C.readme_blocks(C.with_plans(decided, states), results, states, REPORTS / "data", REPORTS)
+    blocks, rows = C.readme_blocks(C.with_plans(decided, states), results, states, REPORTS / "data", REPORTS)
     text = readme
     for markers, b in blocks:
         text = C.splice(text, b, markers)
     assert text == readme, "reports/README.md: rerun python -m analysis.claims reports/data --readme reports/README.md"
     block = blocks[1][1]
+    assert len(rows) >= len(C.CLAIMS) and (REPORTS / C.FOREST_DIR / "overview.png").stat().st_size > 0
+    assert "(claims/overview.png)" in readme
     for d in decided:  # each claim's forest plot, linked from the block, is committed beside it
         if any(o.expect != "spread" for o in d.outcomes):
             assert f"({C.FOREST_DIR}/{C.slug(d.claim)}.png)" in block
