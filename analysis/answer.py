@@ -311,7 +311,8 @@ def overview(rows: Sequence[Row], path: Path) -> Path:
 
     lines = []
     for r in rows:
-        head = f"{r.claim.split(':')[0]} ({r.env.removesuffix('-v4').removesuffix('-v3')}): {r.verdict.replace('**', '').replace('`', '')}"
+        env = r.env.removesuffix("-v4").removesuffix("-v3")
+        head = f"{r.claim.split(':')[0]} ({env}): {r.verdict.replace('**', '').replace('`', '')}"
         for e in r.effects:
             if not math.isnan(e.lo):
                 lines.append((head, f"{e.check}, {e.measure}", e.est, e.lo, e.hi, e.exploratory, e.outcome))
