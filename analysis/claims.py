@@ -429,6 +429,16 @@ def slug(claim: Claim) -> str:
 FOREST_DIR = "claims"
 
 
+def covers_claim(plan) -> bool:
+    """Whether an unpaired plan's checks map every check of its claim (``Claim.plan_checks``), so that
+    its verdict is the claim's; a paired plan's decision.md names its part of each claim."""
+    claim = next((c for c in CLAIMS if c.figure == plan.claim), None)
+    if claim is None or plan.paired:
+        return False
+    labels = {ch.label() for ch in plan.checks}
+    return {i for lab, i in claim.plan_checks if lab in labels} == set(range(len(claim.checks)))
+
+
 def pending(d: Decided, plans: Sequence[looks.PlanState]) -> list[str]:
     """The claim's plans that still take seeds for one of its checks."""
     at = dict(d.claim.plan_checks)
@@ -459,7 +469,8 @@ def markdown(decided: Sequence[Decided], results=None, plans: Sequence[looks.Pla
         row = f"| {d.claim.figure}: {d.claim.text} | {d.ran or '—'} | {verdict_cell(d, by_claim.get(d.claim.figure, []))} " \
               f"| {d.why} |"
         if plans:
-            row += f" {'; '.join(plan_tables.claim_cell(s) for s in by_claim.get(d.claim.figure, [])) or '—'} |"
+            cells = [plan_tables.claim_cell(s, covers_claim(s.plan)) for s in by_claim.get(d.claim.figure, [])]
+            row += f" {'; '.join(cells) or '—'} |"
         rows.append(row)
     rows += ["", "| claim | measure | X | Y | expected | P(X > Y) [95 % CI], Holm p | outcome | to decide it |",
              "|---|---|---|---|---|---|---|---|"]

@@ -430,7 +430,9 @@ def write_reports(plan: Plan, data: Path, reports: Path, state: dict[str, Any]) 
     alone: looks.json is only read)."""
     out = reports / plan.name / "decision.md"
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(decision_markdown(plan, state))
+    from .claims import covers_claim  # claims reads plans' states: imported where used, not at load
+
+    out.write_text(decision_markdown(plan, state, covers_claim(plan)))
     for f in write_figure(plan, data, reports, state):
         print(f"wrote: {f}", file=sys.stderr)
     return out

@@ -179,6 +179,14 @@ def test_the_first_record_writes_its_decision_beside_it(tmp_path):
     assert out.read_text() == T.decision_markdown(plan, state) and "Looks done: 0 of at most" in out.read_text()
 
 
+def test_a_plan_of_part_of_a_claim_states_its_part_and_not_the_claims_verdict():
+    covers = {p.stem: C.covers_claim(PF.read_plan(p)) for p in PLANS}
+    assert covers["fig3_handreach"] and covers["fig4_fetchreach"]  # every check of Fig. 3 / Fig. 4
+    assert not covers["fig2a_fetchreach"] and not covers["fig5_fetchreach"]  # 1 of 3, 2 of 6
+    md = (ROOT / "reports/fig5_fetchreach/decision.md").read_text()
+    assert "**Fig. 5 (this plan's part of it): supported.**" in md and "Verdict:" not in md
+
+
 @pytest.mark.parametrize("looks", sorted((ROOT / "reports/data").glob("*/looks.json")), ids=lambda p: p.parent.name)
 def test_committed_decisions_regenerate_from_their_looks(looks):
     """reports/<plan>/decision.md is generated: it is decision_markdown of the committed looks.json, under
@@ -187,7 +195,8 @@ def test_committed_decisions_regenerate_from_their_looks(looks):
     plan = D.load_plan(state["plan"] if Path.cwd() == ROOT else ROOT / state["plan"])
     assert plan.sha256 == state["plan_sha256"], f"{state['plan']} changed after its first look"
     md = ROOT / "reports" / plan.name / "decision.md"
-    assert md.read_text() == T.decision_markdown(plan, state), f"rerun python -m analysis.decide {state['plan']}"
+    assert md.read_text() == T.decision_markdown(plan, state, C.covers_claim(plan)), \
+        f"rerun python -m analysis.decide {state['plan']} --report-only"
     if state["looks"]:  # the figure it links is committed beside it
         assert (md.parent / "curves.png").stat().st_size > 0, f"rerun python -m analysis.decide {state['plan']} --report-only"
 
@@ -217,7 +226,8 @@ def test_report_only_rewrites_the_decision_and_trains_nothing(tmp_path, capsys):
                  "--reports", str(tmp_path), "--storage", str(tmp_path / "none"), "--report-only"])
     assert rc == 0 and not (tmp_path / "none").exists()  # looks.json is only read: the committed one stays as is
     state = D.read_state(plan, ROOT / "reports/data")
-    assert (tmp_path / plan.name / "decision.md").read_text() == T.decision_markdown(plan, state)
+    assert (tmp_path / plan.name / "decision.md").read_text() == T.decision_markdown(plan, state, True)
+    assert "**Verdict: not supported.**" in (tmp_path / plan.name / "decision.md").read_text()  # all of Fig. 4
     assert (tmp_path / plan.name / "curves.png").stat().st_size > 0
     empty = tmp_path / "data"
     assert D.main([str(ROOT / "reports/plans/fig4_fetchreach.yaml"), "--data", str(empty), "--report-only"]) == 2
@@ -283,7 +293,7 @@ def test_a_clear_effect_separates_at_the_first_look(tmp_path):
     assert L.targets(plan, state["looks"])[1] == {}  # nothing left to run
     md = T.decision_markdown(plan, state)
     assert "cher beats her, separated at look 1" in md and "| supported |" in md and "the plan is done" in md
-    assert "**Verdict: supported.**" in md
+    assert "**Fig. 2a (this plan's part of it): supported.**" in md  # one of Fig. 2a's three checks
 
 
 def test_alike_arms_stop_when_a_large_effect_is_ruled_out(tmp_path):
@@ -304,7 +314,7 @@ def test_alike_arms_stop_when_a_large_effect_is_ruled_out(tmp_path):
     md = T.decision_markdown(plan, state)
     # "not supported", saying why: a large gain is ruled out, not a small one (no check was contradicted)
     assert "rules out a large effect: stopped, no large gain" in md
-    assert "**Verdict: not supported: a large gain is ruled out, a small one is not.**" in md
+    assert "**Fig. 2a (this plan's part of it): not supported: a large gain is ruled out, a small one is not.**" in md
 
 
 # ---- the plans' state in reports/README.md (analysis.looks, analysis.plan_tables) ------------------
@@ -357,8 +367,12 @@ def test_the_readme_tables_show_each_stop_reason(tmp_path, xs, ys, n_looks, stop
     # the claims table's cell for the plan: its verdict at the latest look, each check's outcome, the look it
     # stopped at and its seeds
     said = outcome if outcome == "open" else f"{outcome} at look {n_looks}"
-    head = "open" if outcome == "open" else f"**{C.said(C.truth(outcome), [outcome, outcome])}**"
+    verdict = C.said(C.truth(outcome), [outcome, outcome])
+    # t20 covers one of Fig. 2a's three checks: its cell names its part, never the claim's verdict
+    head = "open" if outcome == "open" else f"its part: {verdict}"
     assert T.claim_cell(state) == f"`t20`, look {n_looks} of at most 2: {head}; cher > her {said} ({n} vs {n} seeds)"
+    whole = "open" if outcome == "open" else f"**{verdict}**"
+    assert T.claim_cell(state, whole=True).startswith(f"`t20`, look {n_looks} of at most 2: {whole}; ")
 
 
 @pytest.mark.parametrize("xs, ys, n_looks, want", [
