@@ -18,6 +18,7 @@ and late panels share one projection.
 from __future__ import annotations
 
 import math
+import textwrap
 from pathlib import Path
 from typing import Sequence
 
@@ -108,7 +109,10 @@ def _legend(fig, axes, panel_cols: int = 1) -> None:
                 handles[lab] = h
                 labels.append(lab)
     if labels:
-        ncol = max(1, min(len(labels), 2 * panel_cols if max(map(len, labels)) > 12 else 3 * panel_cols))
+        longest = max(map(len, labels))
+        # one panel of long labels: one column, so that the legend is no wider than the panel it explains
+        per = 1 if longest > 30 and panel_cols == 1 else 2 if longest > 12 else 3
+        ncol = max(1, min(len(labels), per * panel_cols))
         fig.legend([handles[lab] for lab in labels], labels, loc="upper center", ncol=ncol, frameon=False,
                    bbox_to_anchor=(0.5, 0.0), fontsize=9)
 
@@ -116,7 +120,9 @@ def _legend(fig, axes, panel_cols: int = 1) -> None:
 def _finish_panels(fig, axes, title: str):
     """Title, layout and one shared legend below the panels of a curves-style figure."""
     if title:
-        fig.suptitle(title, fontsize=11)
+        # wrapped to the figure's width (≈ 0.55 em a character): a one-line title wider than its panels
+        # would set the image's width and shrink them
+        fig.suptitle(textwrap.fill(title, max(40, int(fig.get_figwidth() * 72 / (11 * 0.55)))), fontsize=11)
     fig.tight_layout()
     _legend(fig, axes, min(len(axes), 3))
     return fig
