@@ -18,6 +18,7 @@ marked exploratory. ``overview`` draws every row's effects as one forest plot (`
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Sequence
@@ -44,6 +45,8 @@ class Row:
     evidence: str
     effects: tuple  # of Effect: the deciding checks'
     figure: str  # a link relative to the README, or ""
+    plotted: tuple = ()  # of Effect: every check's, the sweep's undecided pairs too (the claim's forest plot)
+    slug: str = ""  # the claim's forest plot's name under claims/, or "" (none)
 
     @property
     def effect(self) -> str:
@@ -216,10 +219,10 @@ def arm_values(s: PlanState, data: Path) -> dict[tuple[str, str], dict[int, floa
 
 
 def claim_row(d, plans: dict[str, PlanState], values, steps: float | None, sweep_seeds: str,
-              figure: str) -> Row:
+              figure: str, slug: str = "") -> Row:
     """A claim of ``claims.CLAIMS`` (``d``: its ``claims.Decided`` after ``with_plans``) on its own env."""
     claim = d.claim
-    parts, effect, quiet = [], [], 0
+    parts, effect, quiet, everything = [], [], 0, []
     for i in range(len(claim.checks)):
         words = "spread" if claim.checks[i].expect == "spread" else f"check {i + 1} ({claim.checks[i].expect})"
         if i in d.from_plans:
@@ -234,9 +237,12 @@ def claim_row(d, plans: dict[str, PlanState], values, steps: float | None, sweep
                 n = sorted({_pairs(c) for c in cs})
                 parts.append(f"{words}: plan `{name}` (look {'/'.join(map(str, stops))}, {', '.join(n)})")
                 effect += [e for v in by_check.values() for e in check_effects(name, v, values.get(name, {}))]
+            everything += [e for e in effect if e not in everything]
             continue
         mine = [o for o in d.outcomes if o.check == i]
         told = [o for o in mine if truth(o.result) != OPEN]
+        everything += [Effect(f"{o.x} − {o.y}", o.measure, *o.shift, f"sweep {claim.sweep}", True, o.result)
+                       for o in mine if o.expect != "spread"]
         if not told:
             quiet += bool(mine)
             continue
@@ -255,15 +261,15 @@ def claim_row(d, plans: dict[str, PlanState], values, steps: float | None, sweep
     pending = [name for name, s in plans.items() if s.plan.claim == claim.figure and s.open]
     verdict = verdict_words(d.verdict, results, pending)
     return Row(f"{claim.figure}: {claim.text}", claim.env, budget_cell(claim.env, steps), verdict,
-               "; ".join(parts) or d.why, tuple(effect), figure)
+               "; ".join(parts) or d.why, tuple(effect), figure, tuple(everything), slug)
 
 
 def rows(decided: Sequence, states: Sequence[PlanState], results, data: Path, figures: dict[str, str],
          root: Path = Path("."), reports: Path = Path("reports")) -> list[Row]:
     """The first screen's rows: each claim on its own env (``decided``: ``claims.with_plans``'s), then
-    each claim of a multi-claim paired plan on its env. ``figures``: per claim figure, its plot's link
-    (else its plan's ``decision.md`` under ``reports``, the README's folder); ``root``: where the plans'
-    spec paths start."""
+    each claim of a multi-claim paired plan on its env (linked to its ``decision.md`` under ``reports``,
+    the README's folder). ``figures``: per claim figure, its forest plot's name (``claims/<name>.png``,
+    ``write_claim_plots``); ``root``: where the plans' spec paths start."""
     frame = results.frame
     steps = {str(e): float(v) for e, v in frame.groupby("env")["env_steps"].max().items()}
     plans = {s.plan.name: s for s in states}
@@ -272,10 +278,9 @@ def rows(decided: Sequence, states: Sequence[PlanState], results, data: Path, fi
     for d in decided:
         per = frame[frame["sweep"] == d.claim.sweep].groupby("group_id")["seed"].nunique()
         seeds = "—" if per.empty else str(per.min()) if per.min() == per.max() else f"{per.min()}–{per.max()}"
-        fig = figures.get(d.claim.figure) or next(
-            (f"{n}/decision.md" for n in dict.fromkeys(n for cs in d.from_plans.values() for n, _ in cs)
-             if (reports / n / "decision.md").is_file()), "")
-        out.append(claim_row(d, plans, values, steps.get(d.claim.env), seeds, fig))
+        slug = figures.get(d.claim.figure, "")
+        out.append(claim_row(d, plans, values, steps.get(d.claim.env), seeds, f"claims/{slug}.png" if slug else "",
+                             slug))
     claimed = {d.claim.figure for d in decided}
     for s in states:
         if s.plan.paired and s.plan.claim not in claimed:
@@ -318,3 +323,27 @@ def overview(rows: Sequence[Row], path: Path) -> Path:
                 lines.append((head, f"{e.check}, {e.measure}", e.est, e.lo, e.hi, e.exploratory, e.outcome))
     return plots.plot_effects(lines, path, "Every claim's deciding checks: X − Y in success-rate units "
                               "(filled: a preregistered plan, its repeated CI; hollow: a sweep's exploratory 95 % CI)")
+
+
+def _evidence_words(r: Row) -> str:
+    plans = sorted(set(re.findall(r"plan `([^`]+)`", r.evidence)))
+    sweeps = sorted(set(re.findall(r"sweep `([^`]+)`", r.evidence)))
+    words = [f"plan {', '.join(plans)}"] if plans else []
+    words += [f"sweep {', '.join(sweeps)} (exploratory)"] if sweeps else []
+    return "; ".join(words) or "no runs"
+
+
+def write_claim_plots(rows: Sequence[Row], out_dir: Path) -> list[Path]:
+    """``claims/<slug>.png`` per claim row with effects: every check's X − Y in success-rate units (its
+    plan's with their repeated CIs, the sweep's exploratory), titled with the verdict and what it rests on."""
+    from . import plots
+
+    written = []
+    for r in rows:
+        lines = [(r.claim.split(":")[0], f"{e.check}, {e.measure}", e.est, e.lo, e.hi, e.exploratory, e.outcome)
+                 for e in r.plotted if not math.isnan(e.lo)]
+        if r.slug and lines:
+            verdict = r.verdict.replace("**", "").replace("`", "")
+            written.append(plots.plot_effects(lines, out_dir / f"{r.slug}.png",
+                                              f"{r.claim} ({r.env}) — {verdict}; rests on: {_evidence_words(r)}"))
+    return written

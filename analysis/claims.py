@@ -478,9 +478,10 @@ def markdown(decided: Sequence[Decided], results=None, plans: Sequence[looks.Pla
         for o in d.outcomes:
             rows.append(f"| {d.claim.figure} | {o.measure} | {o.x} | {o.y or '—'} | {o.expect} | {o.numbers} | "
                         f"{o.result} | {o.needs or '—'} |")
-    plotted = [d for d in decided if any(o.expect != "spread" for o in d.outcomes)]
+    plotted = [d for d in decided if d.from_plans or any(o.expect != "spread" for o in d.outcomes)]
     if plotted:
-        rows += ["", "Forest plots (P(X > Y) and its 95 % CI per check and measure): "
+        rows += ["", "Forest plots (X − Y in success-rate units per check and measure: a plan's with its repeated "
+                 "CI, a sweep's exploratory with its 95 % CI): "
                  + ", ".join(f"[{d.claim.figure}]({FOREST_DIR}/{slug(d.claim)}.png)" for d in plotted) + "."]
     if results is not None:
         sweeps = core_hours(results)
@@ -491,20 +492,6 @@ def markdown(decided: Sequence[Decided], results=None, plans: Sequence[looks.Pla
         total_h = sum(h for *_, h in sweeps) + sum(h for *_, h in plan_hours)
         rows.append(f"| **total** | | {total_r} | {total_h:.2f} |")
     return "\n".join(rows) + "\n"
-
-
-def write_forest_plots(decided: Sequence[Decided], out_dir: Path) -> list[Path]:
-    """One PNG per claim with pairwise checks (``plots.plot_forest``) under out_dir."""
-    from . import plots
-
-    written = []
-    for d in decided:
-        rows = [o for o in d.outcomes if o.expect != "spread"]
-        if rows:
-            written.append(plots.plot_forest(
-                [(f"{o.x} vs {o.y} ({o.expect})", o.measure, o.p_improve, o.lo, o.hi, o.result) for o in rows],
-                out_dir / f"{slug(d.claim)}.png", f"{d.claim.figure}: {d.claim.text} — {d.said()}", LARGE))
-    return written
 
 
 def splice(readme: str, block: str, markers: tuple[str, str] = (BEGIN, END)) -> str:
@@ -536,8 +523,7 @@ def readme_blocks(decided: Sequence[Decided], results, states: Sequence[looks.Pl
     """The README's first screen (``answer``) and the claims block, with their markers, and the first
     screen's rows, from the claims decided with their plans (``with_plans``); ``data``: the plans' data
     folder; ``base``: the README's."""
-    figures = {d.claim.figure: f"{FOREST_DIR}/{slug(d.claim)}.png" for d in decided
-               if any(o.expect != "spread" for o in d.outcomes)}
+    figures = {d.claim.figure: slug(d.claim) for d in decided}
     rows = answer.rows(decided, states, results, data, figures, reports=base)
     return [(answer.MARKERS, answer.markdown(rows)),
             ((BEGIN, END), markdown(decided, results, states, answer.plan_hours(states, data)))], rows
@@ -574,7 +560,7 @@ def main(argv: list[str] | None = None) -> int:
         for markers, b in blocks:
             text = splice(text, b, markers)
         path.write_text(text)
-        for f in [*write_forest_plots(decided, path.parent / FOREST_DIR),
+        for f in [*answer.write_claim_plots(rows, path.parent / FOREST_DIR),
                   answer.overview(rows, path.parent / FOREST_DIR / "overview.png")]:
             print(f"wrote: {f}", file=sys.stderr)
     except AnalysisError as e:

@@ -33,7 +33,6 @@ from cher_sweep import metrics as M  # noqa: E402
 
 from .curves import ConfigCurve, _sort_value  # noqa: E402
 from .tables import FLOOR_SHOWN, env_floor  # noqa: E402
-from .verdicts import LARGE  # noqa: E402
 
 METHOD_COLORS = {"ddpg": "#7f7f7f", "her": "#1f77b4", "herebp": "#ff7f0e", "cher": "#d62728"}
 METRIC_LABELS = {M.TEST_SUCCESS: "median test success rate", M.TRAIN_SUCCESS: "median train success rate"}
@@ -239,35 +238,6 @@ OUTCOME_COLORS = {"supported": "#2ca02c", "contradicted": "#d62728", "not suppor
                   "no large gain": "#9467bd", "cannot tell": "#7f7f7f"}
 
 
-def plot_forest(rows: Sequence[tuple[str, str, float, float, float, str]], path: Path, title: str = "",
-                large: float = LARGE) -> Path:
-    """A forest plot of one claim's checks: rows (check, measure, P(X > Y), lo, hi, outcome), each a point
-    and its CI, coloured by outcome (borderline hollow); the 0.5 line and the bands beyond 1 − large and
-    large shaded, so a decided check is one whose CI clears a line. Written as PNG at ``path``."""
-    n = len(rows)
-    fig, ax = plt.subplots(figsize=(8.5, 0.9 + 0.32 * n))
-    ax.axvspan(0, 1 - large, color="#f2d7d5", zorder=0)
-    ax.axvspan(large, 1, color="#d5f2dc", zorder=0)
-    ax.axvline(0.5, color="black", lw=0.8, zorder=1)
-    for i, (name, measure, p, lo, hi, outcome) in enumerate(rows):
-        y = n - 1 - i
-        border = outcome.startswith("borderline")
-        color = OUTCOME_COLORS.get(outcome, "#ff7f0e" if border else "#7f7f7f")
-        ax.plot([lo, hi], [y, y], color=color, lw=2, zorder=2)
-        ax.plot([p], [y], "o", ms=6, zorder=3, color=color, mfc="white" if border else color)
-    ax.set_yticks(range(n))
-    ax.set_yticklabels([f"{name}, {measure}: {outcome}" for name, measure, *_, outcome in reversed(rows)], fontsize=7)
-    ax.set_xlim(0, 1)
-    ax.set_ylim(-0.7, n - 0.3)
-    ax.set_xlabel(f"P(X > Y) with its 95 % CI (shaded: beyond {1 - large:.2f} and {large:.2f}, a large effect)")
-    if title:
-        ax.set_title(title, fontsize=9)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110, bbox_inches="tight")
-    plt.close(fig)
-    return path
-
-
 def plot_effects(rows: Sequence[tuple[str, str, float, float, float, bool, str]], path: Path, title: str = "") -> Path:
     """A forest plot of effects in success-rate units: rows (group, check, X − Y, lo, hi, exploratory,
     outcome), grouped under a bold line per group (a claim and env with its verdict), each a point and its
@@ -305,7 +275,7 @@ def plot_effects(rows: Sequence[tuple[str, str, float, float, float, bool, str]]
     ax.legend(handles=handles, fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
     ax.set_xlabel("X − Y, success rate (per-run AUC, or final success)")
     if title:
-        ax.set_title(title, fontsize=8, wrap=True)
+        ax.set_title(textwrap.fill(title, 120), fontsize=8)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110, bbox_inches="tight")
     plt.close(fig)

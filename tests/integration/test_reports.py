@@ -91,8 +91,8 @@ def test_claims_block_regenerates_exactly(committed):
     block = blocks[1][1]
     assert len(rows) >= len(C.CLAIMS) and (REPORTS / C.FOREST_DIR / "overview.png").stat().st_size > 0
     assert "(claims/overview.png)" in readme
-    for d in decided:  # each claim's forest plot, linked from the block, is committed beside it
-        if any(o.expect != "spread" for o in d.outcomes):
+    for d in C.with_plans(decided, states):  # each claim's forest plot, linked from the block, is committed beside it
+        if d.from_plans or any(o.expect != "spread" for o in d.outcomes):
             assert f"({C.FOREST_DIR}/{C.slug(d.claim)}.png)" in block
             assert (REPORTS / C.FOREST_DIR / f"{C.slug(d.claim)}.png").stat().st_size > 0
 
