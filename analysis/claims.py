@@ -159,6 +159,13 @@ CLAIMS: tuple[Claim, ...] = (
     Claim("B5", "the authors' code and the paper's equations perform alike (each deviation alone, and all)",
           "fetchreach_cher_variants", "FetchReach-v4", (Check(Pick(others_than=AUTHORS), AUTHORS, "≈"),),
           plan_checks=tuple((f"{v} ≈ authors", 0) for v in B5_SWITCHES)),
+    # Not the paper's: what a user of a sweep framework asks after a search (issue 27 part 3). The search's
+    # own seeds picked the winner, so they can't test it: the claim has no sweep, its plan decides it.
+    Claim("Tuning", "Optuna's best suggestion beats the authors' defaults (not a claim of the paper)",
+          "fetchreach_tuned", "FetchReach-v4", (Check(pick(method="cher", lambda0=0.44303752452182665), AUTHORS, ">"),),
+          not_run="the search's seeds 0–2 chose the suggestion, so they cannot test it; "
+                  "reports/plans/tuned_fetchreach.yaml does, on fresh seeds",
+          plan_checks=(("tuned > authors", 0),)),
 )
 
 
