@@ -18,10 +18,10 @@ STORAGE=${STORAGE:-$PWD/results/reports}
 #  four-method figure, reports/fig3_handreach_methods/.)
 declare -A SPEC=([fig2a]=fetchreach [lambda0]=fetchreach_lambda0 [fixed_lambda]=fetchreach_fixed_lambda
                  [eta]=fetchreach_eta [variants]=fetchreach_cher_variants [calibration]=handreach_calibration
-                 [fig3]=handreach [herebp]=handreach_herebp [fig3_methods]=-)
+                 [fig3]=handreach [herebp]=handreach_herebp [fig3_methods]=- [optuna]=optuna)
 declare -A SEEDS=([fig2a]=20 [lambda0]=10 [fixed_lambda]=10 [eta]=10 [variants]=10 [calibration]=5 [fig3]=5
-                  [herebp]=5)
-ORDER=(fig2a lambda0 fixed_lambda variants eta calibration fig3 herebp fig3_methods)
+                  [herebp]=5 [optuna]=3)
+ORDER=(fig2a lambda0 fixed_lambda variants eta calibration fig3 herebp fig3_methods optuna)
 ROWS=("${@:-${ORDER[@]}}")
 
 for row in "${ROWS[@]}"; do
