@@ -260,8 +260,9 @@ def claim_row(d, plans: dict[str, PlanState], values, steps: float | None, sweep
     results = d.combined if d.combined is not None else tuple(o.result for o in d.outcomes)
     pending = [name for name, s in plans.items() if s.plan.claim == claim.figure and s.open]
     verdict = verdict_words(d.verdict, results, pending)
+    plotted = any(not math.isnan(e.lo) for e in everything)  # write_claim_plots draws only these
     return Row(f"{claim.figure}: {claim.text}", claim.env, budget_cell(claim.env, steps), verdict,
-               "; ".join(parts) or d.why, tuple(effect), figure, tuple(everything), slug)
+               "; ".join(parts) or d.why, tuple(effect), figure if plotted else "", tuple(everything), slug)
 
 
 def rows(decided: Sequence, states: Sequence[PlanState], results, data: Path, figures: dict[str, str],
