@@ -436,14 +436,20 @@ def slug(claim: Claim) -> str:
 FOREST_DIR = "claims"
 
 
-def covers_claim(plan) -> bool:
-    """Whether an unpaired plan's checks map every check of its claim (``Claim.plan_checks``), so that
-    its verdict is the claim's; a paired plan's decision.md names its part of each claim."""
-    claim = next((c for c in CLAIMS if c.figure == plan.claim), None)
-    if claim is None or plan.paired:
-        return False
+def claims_covered(plan) -> frozenset[str]:
+    """The claims (``CLAIMS`` figures) a plan covers whole: its checks map every check of the claim
+    (``Claim.plan_checks``), on the claim's env. Only there does its decision.md name the claim's verdict;
+    elsewhere it names its part's."""
+    by = {c.figure: c for c in CLAIMS}
     labels = {ch.label() for ch in plan.checks}
-    return {i for lab, i in claim.plan_checks if lab in labels} == set(range(len(claim.checks)))
+    out = set()
+    for f in plan.the_claims():
+        claim = by.get(f.figure)
+        if claim is None or (plan.paired and answer.plan_env(plan) != claim.env):
+            continue
+        if {i for lab, i in claim.plan_checks if lab in labels} == set(range(len(claim.checks))):
+            out.add(f.figure)
+    return frozenset(out)
 
 
 def pending(d: Decided, plans: Sequence[looks.PlanState]) -> list[str]:
@@ -476,7 +482,8 @@ def markdown(decided: Sequence[Decided], results=None, plans: Sequence[looks.Pla
         row = f"| {d.claim.figure}: {d.claim.text} | {d.ran or '—'} | {verdict_cell(d, by_claim.get(d.claim.figure, []))} " \
               f"| {d.why} |"
         if plans:
-            cells = [plan_tables.claim_cell(s, covers_claim(s.plan)) for s in by_claim.get(d.claim.figure, [])]
+            cells = [plan_tables.claim_cell(s, s.plan.claim in claims_covered(s.plan))
+                     for s in by_claim.get(d.claim.figure, [])]
             row += f" {'; '.join(cells) or '—'} |"
         rows.append(row)
     rows += ["", "| claim | measure | X | Y | expected | P(X > Y) [95 % CI], Holm p | outcome | to decide it |",

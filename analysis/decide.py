@@ -430,9 +430,9 @@ def write_reports(plan: Plan, data: Path, reports: Path, state: dict[str, Any]) 
     alone: looks.json is only read)."""
     out = reports / plan.name / "decision.md"
     out.parent.mkdir(parents=True, exist_ok=True)
-    from .claims import covers_claim  # claims reads plans' states: imported where used, not at load
+    from .claims import claims_covered  # claims reads plans' states: imported where used, not at load
 
-    out.write_text(decision_markdown(plan, state, covers_claim(plan)))
+    out.write_text(decision_markdown(plan, state, claims_covered(plan)))
     for f in write_figure(plan, data, reports, state):
         print(f"wrote: {f}", file=sys.stderr)
     return out

@@ -180,9 +180,13 @@ def test_the_first_record_writes_its_decision_beside_it(tmp_path):
 
 
 def test_a_plan_of_part_of_a_claim_states_its_part_and_not_the_claims_verdict():
-    covers = {p.stem: C.covers_claim(PF.read_plan(p)) for p in PLANS}
-    assert covers["fig3_handreach"] and covers["fig4_fetchreach"]  # every check of Fig. 3 / Fig. 4
+    covers = {p.stem: C.claims_covered(PF.read_plan(p)) for p in PLANS}
+    assert covers["fig3_handreach"] == {"Fig. 3"} and covers["fig4_fetchreach"] == {"Fig. 4"}  # all their checks
     assert not covers["fig2a_fetchreach"] and not covers["fig5_fetchreach"]  # 1 of 3, 2 of 6
+    # paired: B5's one check is all ten switches'; the spread is one of Fig. 5's parts; handreach_ablations
+    # runs on HandReach, where only Fig. 3 is a claim of CLAIMS, and covers one of its two checks
+    assert covers["b5_fetchreach"] == {"B5"} and covers["tuned_fetchreach"] == {"Tuning"}
+    assert not covers["fig5_spread_fetchreach"] and not covers["handreach_ablations"]
     md = (ROOT / "reports/fig5_fetchreach/decision.md").read_text()
     assert "**Fig. 5 (this plan's part of it): supported.**" in md and "Verdict:" not in md
 
@@ -195,7 +199,7 @@ def test_committed_decisions_regenerate_from_their_looks(looks):
     plan = D.load_plan(state["plan"] if Path.cwd() == ROOT else ROOT / state["plan"])
     assert plan.sha256 == state["plan_sha256"], f"{state['plan']} changed after its first look"
     md = ROOT / "reports" / plan.name / "decision.md"
-    assert md.read_text() == T.decision_markdown(plan, state, C.covers_claim(plan)), \
+    assert md.read_text() == T.decision_markdown(plan, state, C.claims_covered(plan)), \
         f"rerun python -m analysis.decide {state['plan']} --report-only"
     if state["looks"]:  # the figure it links is committed beside it
         assert (md.parent / "curves.png").stat().st_size > 0, f"rerun python -m analysis.decide {state['plan']} --report-only"
@@ -226,7 +230,7 @@ def test_report_only_rewrites_the_decision_and_trains_nothing(tmp_path, capsys):
                  "--reports", str(tmp_path), "--storage", str(tmp_path / "none"), "--report-only"])
     assert rc == 0 and not (tmp_path / "none").exists()  # looks.json is only read: the committed one stays as is
     state = D.read_state(plan, ROOT / "reports/data")
-    assert (tmp_path / plan.name / "decision.md").read_text() == T.decision_markdown(plan, state, True)
+    assert (tmp_path / plan.name / "decision.md").read_text() == T.decision_markdown(plan, state, {"Fig. 4"})
     assert "**Verdict: not supported.**" in (tmp_path / plan.name / "decision.md").read_text()  # all of Fig. 4
     assert (tmp_path / plan.name / "curves.png").stat().st_size > 0
     empty = tmp_path / "data"
