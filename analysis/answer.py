@@ -29,7 +29,7 @@ from cher_sweep.config import SCALE_PRESETS, env_family
 
 from . import effects
 from .looks import CheckState, PlanState
-from .plan_file import PlanFile
+from .plan_file import plan_env
 from .verdicts import FAILS, HOLDS, NO_LARGE_GAIN, OPEN, combine, evaluate, rule_checks, truth
 
 MARKERS = ("<!-- answer:begin -->", "<!-- answer:end -->")
@@ -191,14 +191,6 @@ def markdown(rows: Sequence[Row]) -> str:
         fig = f"[{'plot' if r.figure.endswith('.png') else 'decision'}]({r.figure})" if r.figure else "—"
         out.append(f"| {r.claim} | {r.env}: {r.budget} | {r.verdict} | {r.evidence} | {r.effect} | {fig} |")
     return "\n".join(out) + "\n"
-
-
-def plan_env(plan: PlanFile, root: Path = Path(".")) -> str:
-    """The env every arm's spec names (``base.env``), read as plain YAML."""
-    import yaml
-
-    envs = {yaml.safe_load((root / a.spec).read_text()).get("base", {}).get("env") for a in plan.arms}
-    return ", ".join(sorted(str(e) for e in envs))
 
 
 def arm_values(s: PlanState, data: Path) -> dict[tuple[str, str], dict[int, float]]:

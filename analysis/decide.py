@@ -34,6 +34,7 @@ from cher_sweep.metrics import core_hours
 from cher_sweep.schema import ConfigError
 from cher_sweep.sweep.spec import SpecError, load_spec
 
+from .claim_list import claims_covered
 from .load import AnalysisError
 from .looks import PlanChanged, looks_path, read_looks, targets, write_looks
 from .paired_look import paired_look
@@ -430,8 +431,6 @@ def write_reports(plan: Plan, data: Path, reports: Path, state: dict[str, Any]) 
     alone: looks.json is only read)."""
     out = reports / plan.name / "decision.md"
     out.parent.mkdir(parents=True, exist_ok=True)
-    from .claims import claims_covered  # claims reads plans' states: imported where used, not at load
-
     out.write_text(decision_markdown(plan, state, claims_covered(plan)))
     for f in write_figure(plan, data, reports, state):
         print(f"wrote: {f}", file=sys.stderr)

@@ -493,3 +493,11 @@ class Plan(PlanFile):
 
     def arm(self, name: str) -> Arm:
         return next(a for a in self.arms if a.name == name)
+
+
+def plan_env(plan: PlanFile, root: Path = Path(".")) -> str:
+    """The env every arm's spec names (``base.env``), read as plain YAML (safe_load: no code runs)."""
+    import yaml
+
+    envs = {yaml.safe_load((root / a.spec).read_text()).get("base", {}).get("env") for a in plan.arms}
+    return ", ".join(sorted(str(e) for e in envs))
