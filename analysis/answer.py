@@ -53,15 +53,22 @@ class Row:
         return effect_text(self.effects)
 
 
-def verdict_words(verdict: str, outcomes: Sequence[str], pending: Sequence[str] = ()) -> str:
-    """The claim's verdict for the first screen, from its rule's verdict and the outcomes it combined."""
-    if verdict == HOLDS:
-        return "**supported**"
-    if verdict == FAILS:
-        failing = [o for o in outcomes if truth(o) == FAILS]
-        if failing and all(o == NO_LARGE_GAIN for o in failing):
-            return "**a large gain ruled out** (a small one is not)"
-        return "**contradicted**"
+def verdict_words(verdict: str, outcomes: Sequence[str], pending: Sequence[str] = (),
+                  exploratory: bool = False) -> str:
+    """The claim's verdict for the first screen, from its rule's verdict and the outcomes it combined;
+    ``exploratory``: no plan decided any part of it (the sweep's seeds alone), which it says, with the plans
+    that still take seeds."""
+    if verdict in (HOLDS, FAILS):
+        if verdict == HOLDS:
+            words = "**supported**"
+        elif (failing := [o for o in outcomes if truth(o) == FAILS]) and all(o == NO_LARGE_GAIN for o in failing):
+            words = "**a large gain ruled out** (a small one is not)"
+        else:
+            words = "**contradicted**"
+        if exploratory:
+            words += " (exploratory: the sweep's seeds"
+            words += f"; {', '.join(f'`{p}`' for p in pending)} takes seeds)" if pending else ")"
+        return words
     if pending:
         return f"cannot tell yet ({', '.join(f'`{p}`' for p in pending)} takes seeds)"
     return "cannot tell" if verdict == OPEN else verdict
@@ -179,7 +186,9 @@ def short_answer(rows: Sequence[Row]) -> str:
     groups: dict[str, list[str]] = {}
     for r in rows:
         word = r.verdict.strip("*").split("**")[0].split(" (")[0].split(":")[0]
-        groups.setdefault(word, []).append(f"{r.claim.split(':')[0]} ({r.env.removesuffix('-v4').removesuffix('-v3')})")
+        env = r.env.removesuffix("-v4").removesuffix("-v3")
+        groups.setdefault(word, []).append(f"{r.claim.split(':')[0]} ({env}"
+                                           f"{', exploratory' if 'exploratory' in r.verdict else ''})")
     return "**In short:** " + "; ".join(f"{w}: {', '.join(cs)}" for w, cs in groups.items()) + "."
 
 
@@ -251,7 +260,7 @@ def claim_row(d, plans: dict[str, PlanState], values, steps: float | None, sweep
         parts.append(f"{quiet} more check(s) the sweep's {sweep_seeds} seeds cannot tell")
     results = d.combined if d.combined is not None else tuple(o.result for o in d.outcomes)
     pending = [name for name, s in plans.items() if s.plan.claim == claim.figure and s.open]
-    verdict = verdict_words(d.verdict, results, pending)
+    verdict = verdict_words(d.verdict, results, pending, exploratory=not d.from_plans)
     plotted = any(not math.isnan(e.lo) for e in everything)  # write_claim_plots draws only these
     return Row(f"{claim.figure}: {claim.text}", claim.env, budget_cell(claim.env, steps), verdict,
                "; ".join(parts) or d.why, tuple(effect), figure if plotted else "", tuple(everything), slug)

@@ -20,6 +20,13 @@ def test_verdict_words_keep_contradicted_ruled_out_and_cannot_tell_apart(verdict
     assert A.verdict_words(verdict, outcomes, pending) == words
 
 
+def test_a_verdict_no_plan_decided_says_it_is_exploratory():
+    assert A.verdict_words(FAILS, ["not supported"], ["b5_fetchreach"], exploratory=True) == \
+        "**contradicted** (exploratory: the sweep's seeds; `b5_fetchreach` takes seeds)"
+    assert A.verdict_words(HOLDS, ["supported"], [], exploratory=True) == "**supported** (exploratory: the sweep's seeds)"
+    assert A.verdict_words(OPEN, ["cannot tell"], [], exploratory=True) == "cannot tell"
+
+
 def test_the_papers_budget_scales_the_measured_one_by_the_presets():
     # FetchReach: 50 × 50 × 1 worker against 5 × 2 × 1; HandReach: 50 epochs against 10 (same cycles, workers)
     assert A.paper_steps("FetchReach-v4", 1000) == 250_000
