@@ -86,6 +86,12 @@ class DDPG:
             p.requires_grad_(False)
         self.pi_opt = torch.optim.Adam(self.actor.parameters(), lr=cfg.pi_lr, betas=(0.9, 0.999), eps=1e-8, fused=True)
         self.q_opt = torch.optim.Adam(self.critic.parameters(), lr=cfg.q_lr, betas=(0.9, 0.999), eps=1e-8, fused=True)
+        # The parameter lists, walked once: Module.parameters() re-walks the module tree on every call
+        # (4 calls an update, ~5 % of a batch-64 update here). load_state_dict copies into these same
+        # tensors, so the tuples stay valid across a restore.
+        self._q_params, self._pi_params = tuple(self.critic.parameters()), tuple(self.actor.parameters())
+        self._polyak_pairs = tuple(zip((*self._pi_params, *self._q_params),
+                                       (*self.actor_targ.parameters(), *self.critic_targ.parameters())))
 
     # ---- inputs ------------------------------------------------------------------
     def _input(self, o: np.ndarray, g: np.ndarray) -> torch.Tensor:
@@ -158,11 +164,11 @@ class DDPG:
         pi = self.actor(x)
         loss_pi = -self.critic(x, pi).mean() + self.cfg.action_l2 * (pi / self.max_u).pow(2).mean()
         # L_π's gradient goes to the actor only, L_Q's to the critic only (A3).
-        g_q = torch.autograd.grad(loss_q, list(self.critic.parameters()))
-        g_pi = torch.autograd.grad(loss_pi, list(self.actor.parameters()))
-        for p, gr in zip(self.critic.parameters(), g_q):
+        g_q = torch.autograd.grad(loss_q, self._q_params)
+        g_pi = torch.autograd.grad(loss_pi, self._pi_params)
+        for p, gr in zip(self._q_params, g_q):
             p.grad = gr
-        for p, gr in zip(self.actor.parameters(), g_pi):
+        for p, gr in zip(self._pi_params, g_pi):
             p.grad = gr
         adam_step(self.q_opt)
         adam_step(self.pi_opt)
@@ -172,9 +178,8 @@ class DDPG:
     def polyak_update(self) -> None:
         """θ' ← polyak·θ' + (1 − polyak)·θ, once per cycle (A4)."""
         k = self.cfg.polyak
-        for net, targ in ((self.actor, self.actor_targ), (self.critic, self.critic_targ)):
-            for p, pt in zip(net.parameters(), targ.parameters()):
-                pt.mul_(k).add_(p, alpha=1.0 - k)
+        for p, pt in self._polyak_pairs:
+            pt.mul_(k).add_(p, alpha=1.0 - k)
 
     # ---- state -------------------------------------------------------------------
     def state_dict(self) -> dict:
