@@ -5,7 +5,8 @@ Copies what the tables and figures are computed from, and nothing that only resu
 trial stays visible), plus CHER's selection snapshots (``--snapshots``, for Fig. 2b/c). With
 ``--finished-only`` it copies only the trials whose every seed has reached its planned epochs, so a sweep
 still running can be exported and committed a finished trial at a time; with ``--merge`` the earlier
-copy's trials that the sweep lacks stay (a sweep run in parts, each in a fresh storage folder). Tune's
+copy's trials that the sweep lacks stay (a sweep run in parts, each in a fresh storage folder), and its
+``sweep.json`` lists every part under ``parts`` (commit, creation time, versions, seeds). Tune's
 own state, checkpoints and replay chunks stay behind. ``python -m analysis DIR/<sweep>`` reads the
 copy exactly as it reads the original folder.
 
@@ -170,6 +171,7 @@ def export_sweep(src: Path, dest_root: Path, snapshots: bool = False,
     try:
         n = _copy(src, tmp, snapshots, finished_only)
         if merge and dest.is_dir():
+            _merge_records(dest / SWEEP_FILE, tmp / SWEEP_FILE)
             for trial in sorted(p for p in dest.iterdir() if p.is_dir() and not p.name.startswith(".")):
                 if not (tmp / trial.name).exists():
                     shutil.copytree(trial, tmp / trial.name)
@@ -185,6 +187,43 @@ def export_sweep(src: Path, dest_root: Path, snapshots: bool = False,
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     return dest, n
+
+
+PART_KEYS = ("git_commit", "created", "versions")
+
+
+def _part(record: dict) -> dict:
+    spec = record.get("spec")
+    seeds = spec.get("seeds") if isinstance(spec, dict) else None
+    return {k: record[k] for k in PART_KEYS if k in record} | ({"seeds": seeds} if seeds is not None else {})
+
+
+def merged_record(old: dict, new: dict) -> dict:
+    """The sweep.json of a merged copy: ``new`` (the part just exported), with ``parts`` listing every part
+    so far, oldest first, and ``spec.seeds`` their union where every part lists its seeds.
+
+    Without it a merge would keep the earlier parts' trials under the newest part's record alone: its commit,
+    its versions and its seeds, which are not theirs. Re-exporting the same part adds no part."""
+    earlier = old.get("parts") if isinstance(old.get("parts"), list) else [_part(old)]
+    parts = [p for p in earlier if isinstance(p, dict)]
+    if _part(new) not in parts:
+        parts.append(_part(new))
+    out = dict(new, parts=parts)
+    seeds = [p.get("seeds") for p in parts]
+    if isinstance(new.get("spec"), dict) and all(isinstance(s, list) and all(type(x) is int for x in s) for s in seeds):
+        out["spec"] = dict(new["spec"], seeds=sorted({x for s in seeds for x in s}))
+    return out
+
+
+def _merge_records(old_path: Path, new_path: Path) -> None:
+    """Write ``merged_record`` of the earlier copy's sweep.json and the new one over the new one; where either
+    is missing or unreadable (not a JSON object) the new one stays as it is."""
+    try:
+        old, new = json.loads(old_path.read_text()), json.loads(new_path.read_text())
+    except (OSError, ValueError):
+        return
+    if isinstance(old, dict) and isinstance(new, dict):
+        new_path.write_text(json.dumps(merged_record(old, new), indent=2) + "\n")
 
 
 def _left_out(path: Path) -> None:

@@ -249,7 +249,7 @@ def write_report(analyses: Sequence[SweepAnalysis], out: Path, metric: str = M.T
               f"- spec: `{s.meta.get('spec_file', '?')}`; scale: **{scale}**; "
               f"workers: {', '.join(map(str, workers)) or '?'}",
               f"- {s.n_trial_dirs} trials, {n_runs} runs (trial × seed)",
-              f"- versions: {vers}" + (f"; git commit {s.meta['git_commit']}" if s.meta.get("git_commit") else ""), ""]
+              f"- versions: {vers}" + _commits(s.meta), ""]
         if a.warnings:
             L += [f"> **warning:** {w}" + "  " for w in a.warnings] + [""]
         if not a.curves:
@@ -269,3 +269,13 @@ def write_report(analyses: Sequence[SweepAnalysis], out: Path, metric: str = M.T
                 L += [f"### {title}", ""] + [f"![{title} — {p.stem}]({_rel(p, out)})" for p in pngs] + [""]
     path.write_text("\n".join(L) + "\n")
     return path
+
+
+def _commits(meta: dict) -> str:
+    """'; git commit C', or for a sweep exported in parts each part's commit and seeds."""
+    parts = [p for p in meta.get("parts") or [] if isinstance(p, dict) and p.get("git_commit")]
+    if len(parts) > 1:
+        return "; git commits " + ", ".join(
+            f"{p['git_commit'][:12]}" + (f" (seeds {', '.join(map(str, p['seeds']))})" if isinstance(p.get("seeds"), list)
+                                        else "") for p in parts)
+    return f"; git commit {meta['git_commit']}" if meta.get("git_commit") else ""

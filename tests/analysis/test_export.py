@@ -3,6 +3,7 @@ copy only once the new one is whole."""
 
 from __future__ import annotations
 
+import json
 import shutil
 import subprocess
 import sys
@@ -115,6 +116,42 @@ def test_merge_keeps_the_earlier_copys_trials_the_sweep_lacks(tmp_path):
     assert all(after[k] == v for k, v in before.items() if k != "sweep.json")  # a's trials kept as they were
     assert export([str(b), "--to", str(out)]) == 0  # without --merge the copy is b's alone
     assert trials(out / "X") == trials(b)
+
+
+def _record(folder: Path, commit: str, created: str) -> None:
+    r = json.loads((folder / "sweep.json").read_text())
+    (folder / "sweep.json").write_text(json.dumps(dict(r, git_commit=commit, created=created)))
+
+
+def test_a_merged_copy_records_every_part_its_trials_came_from(tmp_path):
+    """The merged sweep.json keeps each part's commit, creation time and seeds, and the seeds' union; the
+    part just exported is the top-level record; exporting the same part again adds nothing."""
+    from analysis.synthetic import TrialSpec
+
+    a = make_sweep(tmp_path / "one", "X", [TrialSpec(method="her", seeds=(100, 101))])
+    b = make_sweep(tmp_path / "two", "X", [TrialSpec(method="her", seeds=(104,))], seed=1)
+    _record(a, "a" * 40, "2026-12-21T23:56:34+0000")
+    _record(b, "b" * 40, "2026-12-23T19:10:59+0000")
+    out = tmp_path / "data"
+    assert export([str(a), "--to", str(out)]) == 0
+    for _ in range(2):
+        assert export([str(b), "--to", str(out), "--merge"]) == 0
+        r = json.loads((out / "X" / "sweep.json").read_text())
+        assert [(p["git_commit"][0], p["created"][:10], p["seeds"]) for p in r["parts"]] == [
+            ("a", "2026-12-21", [100, 101]), ("b", "2026-12-23", [104])]
+        assert r["spec"]["seeds"] == [100, 101, 104] and r["git_commit"] == "b" * 40
+    c = make_sweep(tmp_path / "three", "X", [TrialSpec(method="her", seeds=(105,))], seed=2)
+    _record(c, "c" * 40, "2026-12-24T00:00:00+0000")
+    assert export([str(c), "--to", str(out), "--merge"]) == 0
+    r = json.loads((out / "X" / "sweep.json").read_text())
+    assert [p["git_commit"][0] for p in r["parts"]] == ["a", "b", "c"] and r["spec"]["seeds"] == [100, 101, 104, 105]
+    from analysis.load import load_sweeps
+    from analysis.report import _commits
+    a12, b12, c12 = "a" * 12, "b" * 12, "c" * 12
+    assert _commits(load_sweeps(out / "X").sweeps[0].meta) == (
+        f"; git commits {a12} (seeds 100, 101), {b12} (seeds 104), {c12} (seeds 105)")
+    assert export([str(c), "--to", str(out)]) == 0  # replaced whole: c's record alone
+    assert "parts" not in json.loads((out / "X" / "sweep.json").read_text())
 
 
 @pytest.mark.parametrize("merge", [[], ["--merge"]])
