@@ -44,6 +44,8 @@ from .plan_tables import decision_markdown
 from .sequential import unpaired_look
 from cher_sweep.cli import ArgumentParser
 
+INTERRUPTED = 130  # cher_sweep.run's exit status when a SIGINT stopped its trials where they resume
+
 # --------------------------------------------------------------------------------------
 # the plan: analysis.plan_file reads and validates the file; its specs are loaded here
 
@@ -310,9 +312,14 @@ def _train(plan: Plan, to_train: list[tuple[Arm, list[int]]], k: int, a: argpars
                 p.wait()
             print(f"\ninterrupted in look {k}; continue with: python -m analysis.decide {plan.path}",
                   file=sys.stderr)
-            return 130
+            return INTERRUPTED
         if 2 in rcs:
             return 2
+        if INTERRUPTED in rcs:
+            # An arm stopped by a SIGINT that decide itself did not see (a job started in the background with
+            # `&` ignores SIGINT, the runs catch it anyway): the later groups must not start on its CPUs.
+            print(f"\ninterrupted in look {k}; continue with: python -m analysis.decide {plan.path}", file=sys.stderr)
+            return INTERRUPTED
         rc = rcs[-1]
     return rc
 
@@ -378,7 +385,7 @@ def main(argv: list[str] | None = None) -> int:
             return 0
         if not looks_path(plan, data).exists():
             _record(plan, data, reports, state)  # the plan's hash, before anything of look 1 trains
-        if (rc := _train(plan, [(plan.arm(n), s) for n, s in missing.items() if s], k, a)) in (2, 130):
+        if (rc := _train(plan, [(plan.arm(n), s) for n, s in missing.items() if s], k, a)) in (2, INTERRUPTED):
             return rc
         for arm_name in missing:
             export_look(plan, plan.arm(arm_name), Path(a.storage), data, k)

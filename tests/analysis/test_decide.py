@@ -246,6 +246,25 @@ def test_arms_side_by_side_share_the_cpus(n, cpus, want):
     assert sum(map(len, shares)) == n and all(sum(g) == cpus and min(g) >= 1 for g in shares)
 
 
+def test_an_interrupted_arm_stops_the_look_before_the_next_group_starts(monkeypatch, capsys):
+    """Started with `&`, decide ignores SIGINT while its runs catch it and exit 130: the look stops there, and
+    the arms of the next group (which would take the freed CPUs) never start."""
+    plan = PF.read_plan(ROOT / "reports/plans/handreach_ablations.yaml")
+    started = []
+
+    def command(plan, arm, seeds, k, a, cpus, limit):
+        started.append(arm.name)
+        return [sys.executable, "-c", f"import sys; sys.exit({130 if arm.name == 'her' else 0})"]
+
+    monkeypatch.setattr(D, "_command", command)
+    a = D._parser().parse_args([str(plan.path), "--arms-at-once", "--num-cpus", "2"])
+    to_train = [(arm, [100]) for arm in plan.arms]
+    assert len(to_train) > 2
+    assert D._train(plan, to_train, 1, a) == D.INTERRUPTED
+    assert started == [arm.name for arm in plan.arms[:2]] and "her" in started
+    assert "interrupted in look 1; continue with: python -m analysis.decide" in capsys.readouterr().err
+
+
 def test_arms_at_once_without_cpus_to_split_is_one_line(capsys):
     plan = str(ROOT / "reports/plans/fig4_fetchreach.yaml")
     for extra in ([], ["--num-cpus", "1"]):
