@@ -154,7 +154,7 @@ def _sweep_name(path: Path) -> str | None:
 def export_sweep(src: Path, dest_root: Path, snapshots: bool = False,
                  finished_only: bool = False, merge: bool = False) -> tuple[Path, int]:
     """Copy ``src``'s small data to ``dest_root/<src.name>``, replacing an earlier copy.
-    Returns the copy's folder and its number of trials.
+    Returns the copy's folder and its number of trials; with no trial to copy, nothing is written (0).
 
     ``merge``: the earlier copy's trial folders that ``src`` does not have stay in the new copy (a sweep run
     in parts on several machines, each part a fresh storage folder: a plan's look); a trial folder in both is
@@ -176,6 +176,11 @@ def export_sweep(src: Path, dest_root: Path, snapshots: bool = False,
                 if not (tmp / trial.name).exists():
                     shutil.copytree(trial, tmp / trial.name)
                     n += 1
+        if n == 0:
+            # nothing finished yet: a folder of a sweep.json alone is no sweep a reader (or decide) accepts,
+            # so none is written, and an earlier copy stays as it is
+            shutil.rmtree(tmp)
+            return dest, 0
         if dest.exists():
             old = Path(tempfile.mkdtemp(prefix=f".{src.name}.old-", dir=dest_root))
             dest.rename(old / src.name)
@@ -289,6 +294,10 @@ def main(argv: list[str] | None = None) -> int:
         except OSError as e:
             print(f"error: exporting {d}: {e} (an earlier copy in {a.to} is left as it was)", file=sys.stderr)
             return 1
+        if n == 0:
+            print(f"nothing to export: {d} has no {'finished ' if a.finished_only else ''}trial yet "
+                  f"({a.to} is left as it was)", file=sys.stderr)
+            continue
         size = sum(f.stat().st_size for f in dest.rglob("*") if f.is_file())
         print(f"exported: {d} → {dest} ({n} trials, {size / 1e6:.2f} MB)", file=sys.stderr)
     return 0

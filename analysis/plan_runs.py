@@ -107,6 +107,8 @@ def export_look(plan: Plan, arm: Arm, storage: Path, data: Path, k: int) -> Path
     if not src.is_dir():
         return None
     dest, n = export_sweep(src, look_dir(data, plan, k), merge=True)
+    if n == 0:
+        return None
     print(f"exported: {src} → {dest} ({n} trials)", file=sys.stderr)
     return dest
 

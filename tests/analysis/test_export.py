@@ -220,3 +220,23 @@ def test_finished_only_keeps_diverged_and_errored_trials_with_their_error(tmp_pa
     got = sorted(p.name for p in (tmp_path / "a" / "X").iterdir() if p.is_dir())
     assert got == sorted(by[m].name for m in ("her", "cher", "ddpg"))
     assert (tmp_path / "a" / "X" / by["ddpg"].name / "error.txt").read_text() == "RuntimeError: boom"
+
+
+def test_a_sweep_with_no_finished_trial_writes_nothing(tmp_path, capsys):
+    """A running sweep's first export, before any trial finished, writes no folder of a sweep.json alone (which
+    no reader accepts) and leaves an earlier copy as it was."""
+    from analysis.synthetic import TrialSpec
+
+    src = make_sweep(tmp_path / "s", "X", [TrialSpec(method="her", seeds=(0,))], epochs=3)
+    for t in src.iterdir():
+        if t.is_dir():
+            (t / "curves.csv").write_text((t / "curves.csv").read_text().splitlines()[0] + "\n")  # no epoch yet
+    out = tmp_path / "data"
+    assert export([str(src), "--to", str(out), "--finished-only"]) == 0
+    assert "nothing to export" in capsys.readouterr().err and not (out / "X").exists()
+    done = make_sweep(tmp_path / "d", "X", [TrialSpec(method="cher", seeds=(1,))], epochs=3)
+    assert export([str(done), "--to", str(out)]) == 0
+    before = snapshot(out / "X")
+    assert export([str(src), "--to", str(out), "--finished-only"]) == 0  # without --merge it would replace it
+    assert snapshot(out / "X") == before
+
