@@ -205,7 +205,8 @@ def _part(record: dict) -> dict:
 
 def merged_record(old: dict, new: dict) -> dict:
     """The sweep.json of a merged copy: ``new`` (the part just exported), with ``parts`` listing every part
-    so far, oldest first, and ``spec.seeds`` their union where every part lists its seeds.
+    so far, oldest first, and ``spec.seeds`` their union where every part lists its seeds (``new`` alone while
+    every part is the same one).
 
     Without it a merge would keep the earlier parts' trials under the newest part's record alone: its commit,
     its versions and its seeds, which are not theirs. Re-exporting the same part adds no part."""
@@ -213,6 +214,8 @@ def merged_record(old: dict, new: dict) -> dict:
     parts = [p for p in earlier if isinstance(p, dict)]
     if _part(new) not in parts:
         parts.append(_part(new))
+    if len(parts) == 1:  # one part, exported again: its own record, as a plain export writes it
+        return {k: v for k, v in new.items() if k != "parts"}
     out = dict(new, parts=parts)
     seeds = [p.get("seeds") for p in parts]
     if isinstance(new.get("spec"), dict) and all(isinstance(s, list) and all(type(x) is int for x in s) for s in seeds):

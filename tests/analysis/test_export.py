@@ -133,7 +133,9 @@ def test_a_merged_copy_records_every_part_its_trials_came_from(tmp_path):
     _record(a, "a" * 40, "2026-12-21T23:56:34+0000")
     _record(b, "b" * 40, "2026-12-23T19:10:59+0000")
     out = tmp_path / "data"
-    assert export([str(a), "--to", str(out)]) == 0
+    for _ in range(2):  # one part, merged again: its record as a plain export writes it
+        assert export([str(a), "--to", str(out), "--merge"]) == 0
+        assert json.loads((out / "X" / "sweep.json").read_text()) == json.loads((a / "sweep.json").read_text())
     for _ in range(2):
         assert export([str(b), "--to", str(out), "--merge"]) == 0
         r = json.loads((out / "X" / "sweep.json").read_text())
