@@ -292,6 +292,11 @@ def cpu_shares(n: int, cpus: int) -> list[list[int]]:
     return out
 
 
+def _interrupted(plan: Plan, k: int) -> int:
+    print(f"\ninterrupted in look {k}; continue with: python -m analysis.decide {plan.path}", file=sys.stderr)
+    return INTERRUPTED
+
+
 def _train(plan: Plan, to_train: list[tuple[Arm, list[int]]], k: int, a: argparse.Namespace) -> int:
     """Train the arms' seeds of look ``k``; 2 as soon as a ``cher_sweep.run`` refuses its input, 130 on
     Ctrl-C, else the last exit status. With ``--arms-at-once`` up to ``--num-cpus`` arms train side by side, one
@@ -310,16 +315,13 @@ def _train(plan: Plan, to_train: list[tuple[Arm, list[int]]], k: int, a: argpars
         except KeyboardInterrupt:
             for p in procs:  # the same Ctrl-C reached each run, which stops its trials where they resume
                 p.wait()
-            print(f"\ninterrupted in look {k}; continue with: python -m analysis.decide {plan.path}",
-                  file=sys.stderr)
-            return INTERRUPTED
+            return _interrupted(plan, k)
         if 2 in rcs:
             return 2
         if INTERRUPTED in rcs:
             # An arm stopped by a SIGINT that decide itself did not see (a job started in the background with
             # `&` ignores SIGINT, the runs catch it anyway): the later groups must not start on its CPUs.
-            print(f"\ninterrupted in look {k}; continue with: python -m analysis.decide {plan.path}", file=sys.stderr)
-            return INTERRUPTED
+            return _interrupted(plan, k)
         rc = rcs[-1]
     return rc
 
