@@ -149,6 +149,19 @@ def _pairs(c: CheckState) -> str:
     return f"{c.n_x} pairs" if c.paired or c.check.spread else f"{c.n_x} vs {c.n_y} seeds"
 
 
+def outcome_summary(by_check: dict[str, list[CheckState]]) -> str:
+    """Which of a plan's checks went which way, for a claim check it decides through several (B5's ten
+    switches, each ≈ the authors'): "contradicted: paper, relabel_all; supported: no_quirk, …", each named
+    by its X arm, contradicted first. A check whose measures disagree is listed under each of their outcomes."""
+    by_outcome: dict[str, list[str]] = {}
+    for cs in by_check.values():
+        head = cs[0].check.label() if cs[0].check.spread else cs[0].check.x
+        for o in dict.fromkeys(c.outcome for c in cs):
+            by_outcome.setdefault(o, []).append(head)
+    order = sorted(by_outcome, key=lambda o: (truth(o) != FAILS, truth(o) != HOLDS))
+    return "; ".join(f"{o}: {', '.join(by_outcome[o])}" for o in order)
+
+
 def plan_evidence(name: str, cs: Sequence[CheckState]) -> str:
     c = cs[0]
     if not c.looks:
@@ -236,7 +249,8 @@ def claim_row(d, plans: dict[str, PlanState], values, steps: float | None, sweep
                     by_check.setdefault(c.check.label(), []).append(c)
                 stops = sorted({c.stop_look for c in cs if c.stop_look})
                 n = sorted({_pairs(c) for c in cs})
-                parts.append(f"{words}: plan `{name}` (look {'/'.join(map(str, stops))}, {', '.join(n)})")
+                parts.append(f"{words}: plan `{name}` (look {'/'.join(map(str, stops))}, {', '.join(n)})"
+                             + (f": {outcome_summary(by_check)}" if len(by_check) > 1 else ""))
                 effect += [e for v in by_check.values() for e in check_effects(name, v, values.get(name, {}))]
             everything += [e for e in effect if e not in everything]
             continue

@@ -45,3 +45,20 @@ def test_the_short_answer_groups_claims_by_verdict():
     md = A.markdown(rows).splitlines()
     assert md[0].startswith("**In short:**") and md[2].startswith("| claim | env, budget | verdict |")
     assert len(md) == 4 + len(rows)
+
+
+def _state(x: str, outcome: str, measure: str = "auc") -> "A.CheckState":
+    from analysis.plan_file import PlanCheck
+    return A.CheckState(PlanCheck(x, "authors", "≈", 20, 2, name=f"{x}_vs_authors"), measure, 2, "separated", 2,
+                        outcome)
+
+
+def test_a_plan_deciding_one_claim_check_through_several_says_which_went_which_way():
+    by_check = {"paper ≈ authors": [_state("paper", "contradicted")],
+                "rbf ≈ authors": [_state("rbf", "cannot tell")],
+                "no_quirk ≈ authors": [_state("no_quirk", "supported")],
+                "relabel_all ≈ authors": [_state("relabel_all", "contradicted")],
+                # measures that disagree: listed under each
+                "per_call ≈ authors": [_state("per_call", "supported"), _state("per_call", "cannot tell", "final")]}
+    assert A.outcome_summary(by_check) == ("contradicted: paper, relabel_all; supported: no_quirk, per_call; "
+                                           "cannot tell: rbf, per_call")
