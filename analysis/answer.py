@@ -170,7 +170,22 @@ def plan_evidence(name: str, cs: Sequence[CheckState]) -> str:
     return f"plan `{name}` ({at}, {_pairs(c)})"
 
 
-def plan_claim_rows(s: PlanState, env: str, steps: float | None, values, figure: str) -> list[Row]:
+def look_progress(s: PlanState, data: Path) -> str:
+    """"look 1 under way: 10 of its 25 runs committed": the runs the next look trains (each arm to the most
+    pairs an open check of it needs) that are exported under ``data``; "" once the plan is done."""
+    from .decide import load_plan
+    from .plan_runs import arm_runs
+
+    k, _, per_arm = s.targets()
+    if not per_arm:
+        return ""
+    plan = load_plan(s.plan.path)
+    have = sum(len(set(arm_runs(plan, plan.arm(a), data, s.looks)) & set(plan.seeds[:n])) for a, n in per_arm.items())
+    return f"look {k} under way: {have} of its {sum(per_arm.values())} runs committed"
+
+
+def plan_claim_rows(s: PlanState, env: str, steps: float | None, values, figure: str,
+                    progress: str = "") -> list[Row]:
     """A multi-claim paired plan's rows: each claim it decides, on its own env."""
     rows = []
     for (fig, v), f in zip(s.claim_verdicts(), s.plan.the_claims()):
@@ -189,6 +204,8 @@ def plan_claim_rows(s: PlanState, env: str, steps: float | None, values, figure:
             verdict = verdict_words(evaluate(f.rule, per), [c.outcome for c in mine])
         evidence = f"plan `{s.plan.name}` (fresh seeds {s.plan.seeds[0]}–{s.plan.seeds[-1]}), " + (
             f"look {s.looks} of at most {s.plan.max_looks}" if s.looks else "no look tested yet")
+        if v == "open" and progress:
+            evidence += f"; {progress}"
         effs = tuple(e for cs in tested for e in check_effects(s.plan.name, cs, values))
         rows.append(Row(f"{fig}, fresh seeds: {f.text}", env, budget_cell(env, steps), verdict, evidence, effs, figure))
     return rows
@@ -302,7 +319,8 @@ def rows(decided: Sequence, states: Sequence[PlanState], results, data: Path, fi
         if s.plan.paired and s.plan.claim not in claimed:
             env = plan_env(s.plan, root)
             fig = f"{s.plan.name}/decision.md" if (reports / s.plan.name / "decision.md").is_file() else ""
-            out += plan_claim_rows(s, env, steps.get(env), values.get(s.plan.name, {}), fig)
+            out += plan_claim_rows(s, env, steps.get(env), values.get(s.plan.name, {}), fig,
+                                   look_progress(s, data) if s.open else "")
     return out
 
 

@@ -49,9 +49,13 @@ def open_checks(plan: PlanFile, looks: Sequence[dict[str, Any]]) -> list[int]:
 def targets(plan: PlanFile, looks: Sequence[dict[str, Any]]) -> tuple[int, dict[int, int], dict[str, int]]:
     """The next look k, the cumulative seeds (pairs) per arm each open check uses at it, and per arm the
     most seeds any of them needs: an arm stops training once every check that uses it has stopped."""
-    k = len(looks) + 1
+    return look_targets(plan, len(looks) + 1, open_checks(plan, looks))
+
+
+def look_targets(plan: PlanFile, k: int, open_idx: Sequence[int]) -> tuple[int, dict[int, int], dict[str, int]]:
+    """``targets`` at look k with the checks ``open_idx`` (indices into plan.checks) still open."""
     per_check = {i: min(k * plan.checks[i].seeds_per_look, plan.checks[i].max_seeds)
-                 for i in open_checks(plan, looks) if k <= plan.checks[i].max_looks}
+                 for i in open_idx if k <= plan.checks[i].max_looks}
     per_arm: dict[str, int] = {}
     for i, n in per_check.items():
         for a in plan.checks[i].uses():
@@ -321,6 +325,12 @@ class PlanState:
     @property
     def open(self) -> bool:
         return not self.looks or any(c.stop == "open" for c in self.checks)
+
+    def targets(self) -> tuple[int, dict[int, int], dict[str, int]]:
+        """``targets`` of the look under way, from the checks' states (a check is open while any of its
+        measures is)."""
+        open_idx = sorted({self.plan.checks.index(c.check) for c in self.checks if c.stop == "open"})
+        return look_targets(self.plan, self.looks + 1, open_idx)
 
     def claim_verdicts(self) -> list[tuple[str, str]]:
         """Per claim of the plan, its verdict: its rule (``analysis.verdicts.evaluate``, as

@@ -279,3 +279,18 @@ def test_a_paired_ci_is_printed_at_the_level_its_check_was_decided(tmp_path):
         if r["check"] == 0:
             c = float(Q.obf_boundaries([0.5, 1.0], r["level"])[-1])
             assert r["bound"] == c and (r["lo"], r["hi"]) == P.hl_interval(a - base, P.conf_of_bound(c))
+
+
+def test_a_plan_states_next_look_is_the_one_its_records_give(tmp_path):
+    """PlanState.targets (the README's "look k under way: …") works from the checks' states: the same look,
+    pairs per check and per arm as looks.targets from the records, before any look, after one, and once done."""
+    _, plan = _plan(tmp_path)
+    rng = np.random.default_rng(0)
+    base = rng.uniform(0.2, 0.6, 10)
+    a, b = base + 0.1 + rng.normal(0, 0.01, 10), base
+    runs = _runs(plan, a, b, a + rng.normal(0, 0.005, 10))
+    for n in (0, 1, 2):
+        looks = _looks(plan, runs, n)["looks"]
+        assert L.plan_state(plan, looks).targets() == L.targets(plan, looks)
+    assert L.plan_state(plan, looks).targets()[2] == {}  # every check stopped: no arm trains
+    assert L.plan_state(plan, _looks(plan, runs, 1)["looks"]).targets()[2] == {"a": 10, "b": 10, "c": 10}
