@@ -319,8 +319,7 @@ def rows(decided: Sequence, states: Sequence[PlanState], results, data: Path, fi
         if s.plan.paired and s.plan.claim not in claimed:
             env = plan_env(s.plan, root)
             fig = f"{s.plan.name}/decision.md" if (reports / s.plan.name / "decision.md").is_file() else ""
-            out += plan_claim_rows(s, env, steps.get(env), values.get(s.plan.name, {}), fig,
-                                   look_progress(s, data) if s.open else "")
+            out += plan_claim_rows(s, env, steps.get(env), values.get(s.plan.name, {}), fig, look_progress(s, data))
     return out
 
 

@@ -329,7 +329,8 @@ class PlanState:
     def targets(self) -> tuple[int, dict[int, int], dict[str, int]]:
         """``targets`` of the look under way, from the checks' states (a check is open while any of its
         measures is)."""
-        open_idx = sorted({self.plan.checks.index(c.check) for c in self.checks if c.stop == "open"})
+        # the checks are in plan.hypotheses()' order (plan_state), as open_checks reads the records
+        open_idx = sorted({i for (i, _), c in zip(self.plan.hypotheses(), self.checks) if c.stop == "open"})
         return look_targets(self.plan, self.looks + 1, open_idx)
 
     def claim_verdicts(self) -> list[tuple[str, str]]:
