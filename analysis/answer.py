@@ -29,6 +29,7 @@ from cher_sweep.config import SCALE_PRESETS, env_family
 
 from . import effects
 from .looks import CheckState, PlanState
+from .paired_look import deciding_looks
 from .plan_file import plan_env
 from .verdicts import FAILS, HOLDS, NO_LARGE_GAIN, OPEN, combine, evaluate, rule_checks, truth
 
@@ -188,7 +189,7 @@ def plan_claim_rows(s: PlanState, env: str, steps: float | None, values, figure:
                     progress: str = "") -> list[Row]:
     """A multi-claim paired plan's rows: each claim it decides, on its own env."""
     rows = []
-    for (fig, v), f in zip(s.claim_verdicts(), s.plan.the_claims()):
+    for (fig, v), f, first in zip(s.claim_verdicts(), s.plan.the_claims(), deciding_looks(s.plan)):
         idx = rule_checks(f.rule)
         mine = [c for c in s.checks if c.family == fig and s.plan.checks.index(c.check) in idx]
         by_check: dict[str, list[CheckState]] = {}
@@ -206,6 +207,9 @@ def plan_claim_rows(s: PlanState, env: str, steps: float | None, values, figure:
             f"look {s.looks} of at most {s.plan.max_looks}" if s.looks else "no look tested yet")
         if v == "open" and progress:
             evidence += f"; {progress}"
+        if v == "open" and first and first[0] > s.looks + 1:
+            # the exact tests' smallest p: a reader should not wait on a look that cannot decide
+            evidence += f"; no look before look {first[0]} ({first[1]} pairs) can decide it, whatever the data"
         effs = tuple(e for cs in tested for e in check_effects(s.plan.name, cs, values))
         rows.append(Row(f"{fig}, fresh seeds: {f.text}", env, budget_cell(env, steps), verdict, evidence, effs, figure))
     return rows

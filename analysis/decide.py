@@ -37,7 +37,7 @@ from cher_sweep.sweep.spec import SpecError, load_spec
 from .claim_list import claims_covered
 from .load import AnalysisError
 from .looks import PlanChanged, looks_path, read_looks, targets, write_looks
-from .paired_look import paired_look
+from .paired_look import deciding_looks, family_checks, last_look_gap, paired_look
 from .plan_file import Arm, Plan, PlanError, PlanFile, read_plan, seed_ranges
 from .plan_runs import RunValue, arm_runs, counted_frame, export_look, finished_runs
 from .plan_tables import decision_markdown
@@ -84,6 +84,22 @@ def distinct_arms(plan: Plan) -> None:
             raise PlanError(f"arms.{a.name}.spec", a.spec, f"resolves to arm {same.name}'s configuration (group_id "
                             f"{a.group_id[:12]}…); allowed: one arm per configuration, named in every check that "
                             "compares it", plan.path)
+
+
+def decidable(plan: PlanFile) -> None:
+    """Refuse a paired plan with a claim that no look can decide, whatever its data
+    (``paired_look.deciding_looks``): its exact tests' smallest p at its most pairs is above what its last
+    boundary asks, so every seed it trains would end "cannot tell"."""
+    if not plan.paired:
+        return
+    for f, (claim, first) in enumerate(zip(plan.the_claims(), deciding_looks(plan))):
+        if first is None:
+            n, p, bound = last_look_gap(plan, f)
+            m = plan.families().count(f)
+            raise PlanError(f"claims.{claim.figure}", f"{len(family_checks(plan, f)[0])} check(s), at most {n} pairs",
+                            f"no look can decide it, whatever the data: {n} pairs give p ≥ {p:.2g}, and its last "
+                            f"boundary asks for p ≤ {bound:.2g} (alpha {plan.alpha:g} over {m} hypotheses); allowed: "
+                            "a check of it with more pairs (pairs_per_look × max_looks)", plan.path)
 
 
 def _own_runs(pf: PlanFile) -> None:
@@ -339,6 +355,7 @@ def main(argv: list[str] | None = None) -> int:
         state = read_state(plan, data) or {"plan": plan.path, "plan_sha256": plan.sha256,
                                            "arms": {a.name: a.pin() for a in plan.arms}, "looks": []}
         distinct_arms(plan)
+        decidable(plan)
         if not a.report_only and not a.dry_run:
             _separate(data, Path(a.storage), plan.path)
     except ConfigError as e:
@@ -376,6 +393,9 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{plan.name}: look {k} of at most {plan.max_looks}; open checks: "
                   + "; ".join(f"{plan.checks[i].label()} to {n} {'pairs' if plan.paired else 'seeds per arm'}"
                              for i, n in per_check.items()))
+            if plan.paired:
+                print("  the first look any data could decide each claim at: " + "; ".join(
+                    f"{c.figure}: look {k} ({n} pairs)" for c, (k, n) in zip(plan.the_claims(), deciding_looks(plan))))
             for arm_name, seeds in missing.items():
                 arm = plan.arm(arm_name)
                 have = per_arm[arm_name] - len(seeds)

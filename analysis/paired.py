@@ -16,6 +16,8 @@ functions on d; ``analysis.paired_look`` runs a plan's look with them.
 * ``equivalence_test``: a "≈" check's two one-sided signed-rank tests against ±margin (TOST), as one z.
 * ``friedman_test``: k ≥ 3 arms on the same seeds, the seeds as blocks (``scipy.stats.friedmanchisquare``),
   with Kendall's W and each arm's mean rank.
+* ``signed_rank_min_p``, ``friedman_min_p``: the smallest p either test can give n seeds, whatever the data
+  (a look whose boundary asks for less decides nothing).
 
 Shapes: d is (n,) for one check, (..., n) where a function says it batches; a spread's values are (n, k),
 one row per seed.
@@ -209,6 +211,19 @@ def friedman_test(values: np.ndarray) -> tuple[float, float, np.ndarray]:
         return 0.0, 1.0, mean_ranks
     chi2, p = sps.friedmanchisquare(*v.T)
     return float(min(1.0, chi2 / (n * (k - 1)))), float(p), mean_ranks
+
+
+def signed_rank_min_p(n: int) -> float:
+    """The smallest two-sided p the signed-rank test gives n pairs (n ≥ 1): every difference of one sign
+    and untied, T⁺ at an end of its exact null, 2 · 2⁻ⁿ (5 pairs: 0.0625; 10: 0.00195). Ties or zeros only
+    raise it, and so does a margin: d − margin is tested the same way."""
+    return min(1.0, 2.0 ** (1 - n))
+
+
+def friedman_min_p(n: int, k: int) -> float:
+    """The smallest p Friedman's test gives n seeds of k ≥ 3 arms: every seed ranking the arms alike and
+    untied, χ² = n(k − 1) (its largest, Kendall's W = 1), against χ²(k − 1)."""
+    return float(sps.chi2.sf(n * (k - 1), k - 1))
 
 
 def spread_seeds_needed(values: np.ndarray, alpha: float, power: float = 0.8, n_sim: int = 400,
