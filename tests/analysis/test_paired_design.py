@@ -16,6 +16,7 @@ from analysis import looks as L
 from analysis import paired as P
 from analysis import paired_look as PL
 from analysis import plan_file as PF
+from analysis import plan_tables as T
 
 from test_paired_kinds import PLAN as KINDS
 
@@ -101,3 +102,11 @@ def test_the_dry_run_says_when_each_claim_can_first_be_decided(capsys):
     out = capsys.readouterr().out
     assert ("the first look any data could decide each claim at: Fig. 3: look 2 (10 pairs); "
             "Fig. 4: look 3 (15 pairs); Fig. 5: look 3 (15 pairs)") in out
+
+
+def test_the_decision_page_says_when_each_claim_can_first_be_decided():
+    plan = PF.read_plan(HAND)
+    md = T.decision_markdown(plan, {"plan": str(HAND), "plan_sha256": plan.sha256, "looks": []})
+    assert ("Looks done: 0 of at most 3. The first look any data could decide each claim at (the exact tests' "
+            "smallest p against its family's boundary at α over its hypotheses): Fig. 3: look 2 (10 pairs); "
+            "Fig. 4: look 3 (15 pairs); Fig. 5: look 3 (15 pairs).") in md
