@@ -192,6 +192,21 @@ def deciding_looks(plan: PlanFile) -> list[tuple[int, int] | None]:
     return out
 
 
+def least_seeds(plan: PlanFile) -> dict[str, int]:
+    """Per arm, the seeds it trains whatever the data: a check stops no sooner than the first deciding look
+    of each family that tests it (``deciding_looks``), so its arms train at least that look's pairs (a
+    check no family can decide, to its last). An arm's least is the most of its checks'."""
+    first = deciding_looks(plan)
+    fams = plan.families()
+    out = dict.fromkeys([a.name for a in plan.arms], 0)
+    for i, ch in enumerate(plan.checks):
+        looks = [first[f][0] if first[f] else ch.max_looks for (j, _), f in zip(plan.hypotheses(), fams) if j == i]
+        n = _design(ch)[min(max(looks), ch.max_looks) - 1][0]
+        for a in ch.uses():
+            out[a] = max(out[a], n)
+    return out
+
+
 def last_look_gap(plan: PlanFile, f: int) -> tuple[int, float, float]:
     """For claim f's check with the most pairs: (its pairs, the smallest p they give, the p its last
     look's boundary asks for at α/m): what a plan ``deciding_looks`` finds undecidable lacks."""

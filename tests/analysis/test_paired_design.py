@@ -97,11 +97,13 @@ def test_a_plan_no_look_can_decide_is_refused_before_anything_trains(tmp_path, c
     assert not (tmp_path / "storage").exists() and not (tmp_path / "data").exists()
 
 
-def test_the_dry_run_says_when_each_claim_can_first_be_decided(capsys):
+def test_the_dry_run_says_when_each_claim_can_first_be_decided_and_what_the_plan_trains_at_least(capsys):
     assert D.main([str(HAND.relative_to(ROOT)), "--dry-run"]) == 0
     out = capsys.readouterr().out
     assert ("the first look any data could decide each claim at: Fig. 3: look 2 (10 pairs); "
             "Fig. 4: look 3 (15 pairs); Fig. 5: look 3 (15 pairs)") in out
+    assert ("whatever the data, the plan trains at least 70 runs of at most 75: cher 15, her 10, fixed_0 15, "
+            "lambda0_10 15, fixed_inf 15 seeds") in out
 
 
 def test_the_decision_page_says_when_each_claim_can_first_be_decided():
@@ -110,3 +112,30 @@ def test_the_decision_page_says_when_each_claim_can_first_be_decided():
     assert ("Looks done: 0 of at most 3. The first look any data could decide each claim at (the exact tests' "
             "smallest p against its family's boundary at α over its hypotheses): Fig. 3: look 2 (10 pairs); "
             "Fig. 4: look 3 (15 pairs); Fig. 5: look 3 (15 pairs).") in md
+
+
+def _seeds_trained(plan: PF.PlanFile) -> dict[str, int]:
+    """Per arm, the seeds the looks train on ``_one_sided`` data, the data that stop every check soonest."""
+    runs, looks, most = _one_sided(plan), [], {}
+    while True:
+        k, per_check, per_arm = L.targets(plan, looks)
+        if not per_check:
+            return most
+        most.update({a: max(most.get(a, 0), n) for a, n in per_arm.items()})
+        looks.append({"look": k, "hypotheses": PL.paired_look(plan, looks, k, per_check, runs, adjusted=False)})
+
+
+@pytest.mark.parametrize("text, want", [
+    (HAND.read_text(), {"cher": 15, "her": 10, "fixed_0": 15, "lambda0_10": 15, "fixed_inf": 15}),
+    (HAND.read_text().replace("count: 15", "count: 30").replace("pairs_per_look: 5", "pairs_per_look: 10"),
+     dict.fromkeys(["cher", "her", "fixed_0", "lambda0_10", "fixed_inf"], 20)),
+    (KINDS, None),
+])
+def test_the_least_seeds_are_what_the_looks_train_on_the_most_one_sided_data(tmp_path, text, want):
+    p = tmp_path / "plan.yaml"
+    p.write_text(text)
+    plan = PF.read_plan(p)
+    assert PL.least_seeds(plan) == _seeds_trained(plan)
+    if want is not None:
+        assert PL.least_seeds(plan) == want
+
