@@ -29,7 +29,7 @@ from cher_sweep.config import SCALE_PRESETS, env_family
 
 from . import effects
 from .looks import CheckState, PlanState
-from .paired_look import deciding_looks
+from .paired_design import deciding_looks
 from .plan_file import plan_env
 from .verdicts import FAILS, HOLDS, NO_LARGE_GAIN, OPEN, combine, evaluate, rule_checks, truth
 

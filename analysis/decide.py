@@ -37,7 +37,8 @@ from cher_sweep.sweep.spec import SpecError, load_spec
 from .claim_list import claims_covered
 from .load import AnalysisError
 from .looks import PlanChanged, looks_path, read_looks, targets, write_looks
-from .paired_look import deciding_looks, family_checks, last_look_gap, least_seeds, paired_look
+from .paired_design import deciding_looks, family_checks, last_look_gap, least_seeds
+from .paired_look import paired_look
 from .plan_file import Arm, Plan, PlanError, PlanFile, read_plan, seed_ranges
 from .plan_runs import RunValue, arm_runs, counted_frame, export_look, finished_runs
 from .plan_tables import decision_markdown
@@ -88,7 +89,7 @@ def distinct_arms(plan: Plan) -> None:
 
 def decidable(plan: PlanFile) -> None:
     """Refuse a paired plan with a claim that no look can decide, whatever its data
-    (``paired_look.deciding_looks``): its exact tests' smallest p at its most pairs is above what its last
+    (``paired_design.deciding_looks``): its exact tests' smallest p at its most pairs is above what its last
     boundary asks, so every seed it trains would end "cannot tell"."""
     if not plan.paired:
         return

@@ -10,7 +10,7 @@ from pathlib import Path
 from typing import Any, Callable, Collection, Iterator, Sequence
 
 from .looks import CheckState, PlanState, plan_state
-from .paired_look import deciding_looks
+from .paired_design import deciding_looks
 from .plan_file import PlanCheck, PlanFile, seed_ranges
 from .verdicts import outcome
 

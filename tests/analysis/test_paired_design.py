@@ -1,5 +1,5 @@
 """What a paired plan's design can decide, whatever its data: the exact tests' smallest p against the looks'
-boundaries (``paired.signed_rank_min_p``, ``paired.friedman_min_p``, ``paired_look.deciding_looks``), checked
+boundaries (``paired.signed_rank_min_p``, ``paired.friedman_min_p``, ``paired_design.deciding_looks``), checked
 against the looks themselves run on the most one-sided data there is."""
 
 from __future__ import annotations
@@ -14,6 +14,7 @@ from scipy import stats as sps
 from analysis import decide as D
 from analysis import looks as L
 from analysis import paired as P
+from analysis import paired_design as PD
 from analysis import paired_look as PL
 from analysis import plan_file as PF
 from analysis import plan_tables as T
@@ -76,7 +77,7 @@ def test_the_first_deciding_look_is_where_the_most_one_sided_data_first_decide(t
     p = tmp_path / "plan.yaml"
     p.write_text(text)
     plan = PF.read_plan(p)
-    got = PL.deciding_looks(plan)
+    got = PD.deciding_looks(plan)
     assert got == _first_decisions(plan)
     if want is not None:
         assert got == want
@@ -88,7 +89,7 @@ def test_a_plan_no_look_can_decide_is_refused_before_anything_trains(tmp_path, c
     p.parent.mkdir()
     p.write_text(HAND.read_text().replace("max_looks: 3", "max_looks: 1"))
     plan = PF.read_plan(p)
-    assert PL.deciding_looks(plan) == [None, None, None]
+    assert PD.deciding_looks(plan) == [None, None, None]
     rc = D.main([str(p), "--data", str(tmp_path / "data"), "--storage", str(tmp_path / "storage"), "--dry-run"])
     err = capsys.readouterr().err.strip()
     assert rc == 2 and "\n" not in err, err
@@ -135,7 +136,7 @@ def test_the_least_seeds_are_what_the_looks_train_on_the_most_one_sided_data(tmp
     p = tmp_path / "plan.yaml"
     p.write_text(text)
     plan = PF.read_plan(p)
-    assert PL.least_seeds(plan) == _seeds_trained(plan)
+    assert PD.least_seeds(plan) == _seeds_trained(plan)
     if want is not None:
-        assert PL.least_seeds(plan) == want
+        assert PD.least_seeds(plan) == want
 
