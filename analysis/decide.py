@@ -37,7 +37,7 @@ from cher_sweep.sweep.spec import SpecError, load_spec
 from .claim_list import claims_covered
 from .load import AnalysisError
 from .looks import PlanChanged, looks_path, read_looks, targets, write_looks
-from .paired_design import deciding_looks, family_checks, last_look_gap, least_seeds
+from .paired_design import deciding_looks, family_checks, floor_words, last_look_gap, least_seeds
 from .paired_look import paired_look
 from .plan_file import Arm, Plan, PlanError, PlanFile, read_plan, seed_ranges
 from .plan_runs import RunValue, arm_runs, counted_frame, export_look, finished_runs
@@ -397,10 +397,8 @@ def main(argv: list[str] | None = None) -> int:
             if plan.paired:
                 print("  the first look any data could decide each claim at: " + "; ".join(
                     f"{c.figure}: look {k} ({n} pairs)" for c, (k, n) in zip(plan.the_claims(), deciding_looks(plan))))
-                least = least_seeds(plan)
-                most = sum(max(c.max_seeds for c in plan.checks if arm in c.uses()) for arm in least)
-                print(f"  whatever the data, the plan trains at least {sum(least.values())} runs of at most {most}: "
-                      + ", ".join(f"{arm} {n}" for arm, n in least.items()) + " seeds")
+                print(f"  {floor_words(plan)}: " + ", ".join(f"{arm} {n}" for arm, n in least_seeds(plan).items())
+                      + " seeds")
             for arm_name, seeds in missing.items():
                 arm = plan.arm(arm_name)
                 have = per_arm[arm_name] - len(seeds)

@@ -71,6 +71,18 @@ def least_seeds(plan: PlanFile) -> dict[str, int]:
     return out
 
 
+def most_seeds(plan: PlanFile) -> dict[str, int]:
+    """Per arm, the seeds it trains at most: the most pairs a check of it takes at its last look."""
+    return {a.name: max(c.max_seeds for c in plan.checks if a.name in c.uses()) for a in plan.arms}
+
+
+def floor_words(plan: PlanFile) -> str:
+    """"whatever the data, the plan trains at least 70 runs of at most 75": ``least_seeds`` and ``most_seeds``
+    summed over the arms."""
+    return (f"whatever the data, the plan trains at least {sum(least_seeds(plan).values())} runs of at most "
+            f"{sum(most_seeds(plan).values())}")
+
+
 def last_look_gap(plan: PlanFile, f: int) -> tuple[int, float, float]:
     """For claim f's check with the most pairs: (its pairs, the smallest p they give, the p its last
     look's boundary asks for at α/m): what a plan ``deciding_looks`` finds undecidable lacks."""

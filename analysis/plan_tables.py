@@ -10,7 +10,7 @@ from pathlib import Path
 from typing import Any, Callable, Collection, Iterator, Sequence
 
 from .looks import CheckState, PlanState, plan_state
-from .paired_design import deciding_looks
+from .paired_design import deciding_looks, floor_words
 from .plan_file import PlanCheck, PlanFile, seed_ranges
 from .verdicts import outcome
 
@@ -92,8 +92,10 @@ def _per_check(s: PlanState, word: Callable[[CheckState], str]) -> Iterator[tupl
 
 
 def _standing(s: PlanState, base: Path) -> str:
+    # an open paired plan's floor: what its seeds cost whatever the data (the exact tests' smallest p)
+    floor = f"; {floor_words(s.plan)}" if s.plan.paired and s.open else ""
     if not s.looks:
-        return _first_look(s)
+        return _first_look(s) + floor
     parts = []
     for ch, stop, at in _per_check(s, _stop):
         n = f"{at.n_x} pairs" if at.paired else f"{at.n_x} vs {at.n_y} seeds"
@@ -101,7 +103,7 @@ def _standing(s: PlanState, base: Path) -> str:
         parts.append(f"{ch.label()} {stop} ({seeds})")
     verdict = s.verdict()
     out = f"look {s.looks} of at most {s.plan.max_looks} taken: {'; '.join(parts)}; " + (
-        "verdict so far: open" if verdict == "open" else f"verdict: {verdict}")
+        "verdict so far: open" if verdict == "open" else f"verdict: {verdict}") + floor
     decision = base / s.plan.name / "decision.md"
     if decision.is_file():
         out += f", see [`{s.plan.name}/decision.md`]({_link(decision, base)})"

@@ -140,3 +140,9 @@ def test_the_least_seeds_are_what_the_looks_train_on_the_most_one_sided_data(tmp
     if want is not None:
         assert PD.least_seeds(plan) == want
 
+
+
+def test_an_open_plans_row_says_what_it_trains_whatever_the_data(tmp_path):
+    plan = PF.read_plan(HAND)
+    row = T.plans_markdown([L.plan_state(plan, [])], tmp_path).splitlines()[2]
+    assert row.endswith("seeds 100–104; whatever the data, the plan trains at least 70 runs of at most 75 |"), row
