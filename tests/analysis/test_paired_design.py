@@ -146,3 +146,10 @@ def test_an_open_plans_row_says_what_it_trains_whatever_the_data(tmp_path):
     plan = PF.read_plan(HAND)
     row = T.plans_markdown([L.plan_state(plan, [])], tmp_path).splitlines()[2]
     assert row.endswith("seeds 100–104; whatever the data, the plan trains at least 70 runs of at most 75 |"), row
+
+
+@pytest.mark.parametrize("path", sorted((ROOT / "reports/plans").glob("*.yaml")), ids=lambda p: p.stem)
+def test_every_committed_plan_can_decide_each_of_its_claims(path):
+    plan = PF.read_plan(path)
+    D.decidable(plan)  # raises for a paired plan with a claim no look can decide
+    assert not plan.paired or None not in PD.deciding_looks(plan)
