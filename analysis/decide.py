@@ -22,6 +22,7 @@ import hashlib
 import math
 import subprocess
 import sys
+import time
 from dataclasses import fields
 from pathlib import Path
 from typing import Any, Sequence
@@ -40,7 +41,7 @@ from .looks import PlanChanged, looks_path, read_looks, targets, write_looks
 from .paired_design import deciding_looks, family_checks, floor_words, last_look_gap, least_seeds
 from .paired_look import paired_look
 from .plan_file import Arm, Plan, PlanError, PlanFile, read_plan, seed_ranges
-from .plan_runs import RunValue, arm_runs, counted_frame, export_look, finished_runs
+from .plan_runs import RunValue, arm_runs, counted_frame, export_look, finished_runs, look_dir
 from .plan_tables import decision_markdown
 from .sequential import unpaired_look
 from cher_sweep.cli import ArgumentParser
@@ -235,6 +236,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--num-cpus", type=int, default=None, metavar="N", help="passed to cher_sweep.run")
     p.add_argument("--arms-at-once", action="store_true", help="train a look's arms side by side, one "
                    "cher_sweep.run each, with --num-cpus (required) split between them")
+    p.add_argument("--export-every", type=float, default=300.0, metavar="SECONDS", help="while a look trains, "
+                   "export its finished trials to --data this often (default 300; 0: at the look's end only)")
     return p
 
 
@@ -314,6 +317,39 @@ def _interrupted(plan: Plan, k: int) -> int:
     return INTERRUPTED
 
 
+def _wait(procs: Sequence[subprocess.Popen], every: float, tick) -> list[int]:
+    """Each process's exit status, calling ``tick()`` every ``every`` seconds while any still runs (0: never)."""
+    due = time.monotonic() + every
+    while every > 0 and any(p.poll() is None for p in procs):
+        time.sleep(min(1.0, max(0.0, due - time.monotonic())))
+        if time.monotonic() >= due:
+            tick()
+            due = time.monotonic() + every
+    return [p.wait() for p in procs]
+
+
+def _export_finished(plan: Plan, arms: Sequence[Arm], k: int, a: argparse.Namespace) -> None:
+    """Export the finished trials of the arms training now, so that a session that ends mid-look leaves
+    them in --data (the look's end exports every trial again). A failed export waits for the next tick:
+    the trials stay in their Tune folder."""
+    for arm in arms:
+        before = _exported(plan, arm, Path(a.data), k)
+        try:
+            export_look(plan, arm, Path(a.storage), Path(a.data), k, finished_only=True, quiet=True)
+        except (OSError, ConfigError, AnalysisError) as e:
+            print(f"warning: look {k}, {arm.name}: exporting its finished trials failed this time ({e}); "
+                  "they stay in their Tune folder", file=sys.stderr)
+            continue
+        if (after := _exported(plan, arm, Path(a.data), k)) > before:
+            print(f"look {k}, {arm.name}: {after} finished trial(s) exported to {look_dir(Path(a.data), plan, k)}",
+                  file=sys.stderr)
+
+
+def _exported(plan: Plan, arm: Arm, data: Path, k: int) -> int:
+    dest = look_dir(data, plan, k) / arm.spec_name
+    return sum(1 for p in dest.iterdir() if p.is_dir() and not p.name.startswith(".")) if dest.is_dir() else 0
+
+
 def _train(plan: Plan, to_train: list[tuple[Arm, list[int]]], k: int, a: argparse.Namespace) -> int:
     """Train the arms' seeds of look ``k``; 2 as soon as a ``cher_sweep.run`` refuses its input, 130 on
     Ctrl-C, else the last exit status. With ``--arms-at-once`` up to ``--num-cpus`` arms train side by side, one
@@ -328,7 +364,7 @@ def _train(plan: Plan, to_train: list[tuple[Arm, list[int]]], k: int, a: argpars
         procs = [subprocess.Popen(_command(plan, arm, seeds, k, a, c, lim))
                  for (arm, seeds), c, lim in zip(group, cpus, limits)]
         try:
-            rcs = [p.wait() for p in procs]
+            rcs = _wait(procs, a.export_every, lambda: _export_finished(plan, [arm for arm, _ in group], k, a))
         except KeyboardInterrupt:
             for p in procs:  # the same Ctrl-C reached each run, which stops its trials where they resume
                 p.wait()
@@ -349,6 +385,9 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if a.max_looks_now is not None and a.max_looks_now < 1:
             raise ConfigError("--max-looks-now", a.max_looks_now, "allowed: an integer ≥ 1", "command line")
+        if not (math.isfinite(a.export_every) and a.export_every >= 0):
+            raise ConfigError("--export-every", a.export_every, "allowed: seconds ≥ 0 (0: export at the look's end "
+                              "only)", "command line")
         if a.arms_at_once and (a.num_cpus is None or a.num_cpus < 2):
             raise ConfigError("--num-cpus", a.num_cpus, "allowed with --arms-at-once: an integer ≥ 2, the CPUs "
                               "split between the arms trained side by side", "command line")

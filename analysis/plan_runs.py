@@ -99,17 +99,21 @@ def arm_runs(plan: Plan, arm: Arm, data: Path, looks_done: int, storage: Path | 
     return runs
 
 
-def export_look(plan: Plan, arm: Arm, storage: Path, data: Path, k: int) -> Path | None:
+def export_look(plan: Plan, arm: Arm, storage: Path, data: Path, k: int, finished_only: bool = False,
+                quiet: bool = False) -> Path | None:
     """Export look ``k``'s Tune folder of ``arm`` to ``<data>/<plan>/look<k>/``, keeping the trials an
     earlier part of the look exported there: a session that ends mid-look leaves its finished trials
-    exported, and the next one, on a fresh machine, trains the rest into a fresh storage folder."""
+    exported, and the next one, on a fresh machine, trains the rest into a fresh storage folder.
+    ``finished_only``: only the trials that finished (while the look trains). Returns the export's folder,
+    None where nothing was written."""
     src = look_dir(storage, plan, k) / arm.spec_name
     if not src.is_dir():
         return None
-    dest, n = export_sweep(src, look_dir(data, plan, k), merge=True)
+    dest, n = export_sweep(src, look_dir(data, plan, k), finished_only=finished_only, merge=True)
     if n == 0:
         return None
-    print(f"exported: {src} → {dest} ({n} trials)", file=sys.stderr)
+    if not quiet:
+        print(f"exported: {src} → {dest} ({n} trials)", file=sys.stderr)
     return dest
 
 

@@ -168,6 +168,32 @@ def test_a_look_finished_on_a_second_machine_keeps_what_the_first_exported(tmp_p
     assert (first / later[0] / "error.txt").read_text() == "retried"
 
 
+def test_while_a_look_trains_its_finished_trials_are_exported_and_the_unfinished_are_not(tmp_path, capsys):
+    """decide's wait exports each --export-every seconds (a real process runs meanwhile): a session that
+    ends mid-look leaves what finished in --data, and nothing half-trained."""
+    from analysis.synthetic import TrialSpec, make_sweep
+
+    plan = D.load_plan(_plan(tmp_path))
+    cher = plan.arm("cher")
+    data, storage = tmp_path / "data", tmp_path / "storage"
+    make_sweep(storage / "t20" / "look1", cher.spec_name,
+               [TrialSpec(method="cher", seeds=(0,)), TrialSpec(method="cher", seeds=(1,), epochs_done=2)])
+    a = D._parser().parse_args([str(plan.path), "--data", str(data), "--storage", str(storage),
+                                "--export-every", "0.5"])
+    run = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(2.5)"])
+    assert D._wait([run], a.export_every, lambda: D._export_finished(plan, [cher], 1, a)) == [0]
+    from analysis.export import finished_trials
+
+    src = storage / "t20" / "look1" / cher.spec_name
+    done = finished_trials(src)
+    assert len(done) == 1 and len([p for p in src.iterdir() if p.is_dir()]) == 2
+    [out] = [p for p in (data / "t20" / "look1" / cher.spec_name).iterdir() if p.is_dir()]
+    assert out.name in done and json.loads((out / "provenance.json").read_text())["seeds"] == [0]
+    assert capsys.readouterr().err.count("look 1, cher: 1 finished trial(s) exported") == 1  # said once, not per tick
+    assert D.main([str(plan.path), "--export-every", "-1"]) == 2
+    assert "--export-every: got -1.0; allowed: seconds ≥ 0" in capsys.readouterr().err
+
+
 def test_the_first_record_writes_its_decision_beside_it(tmp_path):
     """The record made before look 1 trains (the plan's hash, no look) comes with its decision.md, so a
     committed looks.json always has its words beside it, at every stage."""
