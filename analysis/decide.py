@@ -320,9 +320,10 @@ def _interrupted(plan: Plan, k: int) -> int:
 def _wait(procs: Sequence[subprocess.Popen], every: float, tick) -> list[int]:
     """Each process's exit status, calling ``tick()`` every ``every`` seconds while any still runs (0: never)."""
     due = time.monotonic() + every
-    while every > 0 and any(p.poll() is None for p in procs):
-        time.sleep(min(1.0, max(0.0, due - time.monotonic())))
-        if time.monotonic() >= due:
+    while every > 0 and (running := [p for p in procs if p.poll() is None]):
+        try:
+            running[0].wait(timeout=max(0.0, due - time.monotonic()))
+        except subprocess.TimeoutExpired:
             tick()
             due = time.monotonic() + every
     return [p.wait() for p in procs]
