@@ -38,7 +38,7 @@ from cher_sweep.sweep.spec import SpecError, load_spec
 from .claim_list import claims_covered
 from .load import AnalysisError
 from .looks import PlanChanged, looks_path, read_looks, targets, write_looks
-from .paired_design import deciding_looks, family_checks, floor_words, last_look_gap, least_seeds
+from .paired_design import deciding_looks, deciding_words, family_checks, floor_words, last_look_gap, least_seeds
 from .paired_look import paired_look
 from .plan_file import Arm, Plan, PlanError, PlanFile, read_plan, seed_ranges
 from .plan_runs import RunValue, arm_runs, counted_frame, export_look, finished_runs, look_dir
@@ -435,8 +435,7 @@ def main(argv: list[str] | None = None) -> int:
                   + "; ".join(f"{plan.checks[i].label()} to {n} {'pairs' if plan.paired else 'seeds per arm'}"
                              for i, n in per_check.items()))
             if plan.paired:
-                print("  the first look any data could decide each claim at: " + "; ".join(
-                    f"{c.figure}: look {k} ({n} pairs)" for c, (k, n) in zip(plan.the_claims(), deciding_looks(plan))))
+                print(f"  the first look any data could decide each claim at: {deciding_words(plan)}")
                 print(f"  {floor_words(plan)}: " + ", ".join(f"{arm} {n}" for arm, n in least_seeds(plan).items())
                       + " seeds")
             for arm_name, seeds in missing.items():

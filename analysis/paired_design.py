@@ -56,6 +56,12 @@ def deciding_looks(plan: PlanFile) -> list[tuple[int, int] | None]:
     return out
 
 
+def deciding_words(plan: PlanFile) -> str:
+    """"Fig. 3: look 2 (10 pairs); Fig. 4: look 3 (15 pairs)": ``deciding_looks`` per claim, as the dry-run and
+    decision.md say it (a plan ``analysis.decide.decidable`` accepts, so every claim has its look)."""
+    return "; ".join(f"{c.figure}: look {k} ({n} pairs)" for c, (k, n) in zip(plan.the_claims(), deciding_looks(plan)))
+
+
 def least_seeds(plan: PlanFile) -> dict[str, int]:
     """Per arm, the seeds it trains whatever the data: a check stops no sooner than the first deciding look
     of each family that tests it (``deciding_looks``), so its arms train at least that look's pairs (a

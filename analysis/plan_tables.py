@@ -10,7 +10,7 @@ from pathlib import Path
 from typing import Any, Callable, Collection, Iterator, Sequence
 
 from .looks import CheckState, PlanState, plan_state
-from .paired_design import deciding_looks, floor_words
+from .paired_design import deciding_words, floor_words
 from .plan_file import PlanCheck, PlanFile, seed_ranges
 from .verdicts import outcome
 
@@ -250,8 +250,7 @@ def _paired_markdown(plan: PlanFile, state: dict[str, Any], whole: Collection[st
              "\"≤\" check's CI lies above 0, or at its last look.", "",
              f"Looks done: {len(looks)} of at most {plan.max_looks}. The first look any data could decide each "
              "claim at (the exact tests' smallest p against its family's boundary at α over its hypotheses): "
-             + "; ".join(f"{c.figure}: look {k} ({n} pairs)" for c, (k, n) in zip(plan.the_claims(), deciding_looks(plan)))
-             + ".", ""]
+             + deciding_words(plan) + ".", ""]
     last = looks[-1]["hypotheses"] if looks else []
     verdicts = dict(plan_state(plan, looks).claim_verdicts())
     fams = plan.families()

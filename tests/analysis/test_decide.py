@@ -171,6 +171,7 @@ def test_a_look_finished_on_a_second_machine_keeps_what_the_first_exported(tmp_p
 def test_while_a_look_trains_its_finished_trials_are_exported_and_the_unfinished_are_not(tmp_path, capsys):
     """decide's wait exports each --export-every seconds (a real process runs meanwhile): a session that
     ends mid-look leaves what finished in --data, and nothing half-trained."""
+    from analysis.export import finished_trials
     from analysis.synthetic import TrialSpec, make_sweep
 
     plan = D.load_plan(_plan(tmp_path))
@@ -182,8 +183,6 @@ def test_while_a_look_trains_its_finished_trials_are_exported_and_the_unfinished
                                 "--export-every", "0.5"])
     run = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(2.5)"])
     assert D._wait([run], a.export_every, lambda: D._export_finished(plan, [cher], 1, a)) == [0]
-    from analysis.export import finished_trials
-
     src = storage / "t20" / "look1" / cher.spec_name
     done = finished_trials(src)
     assert len(done) == 1 and len([p for p in src.iterdir() if p.is_dir()]) == 2
