@@ -442,7 +442,8 @@ def main(argv: list[str] | None = None) -> int:
                 arm = plan.arm(arm_name)
                 have = per_arm[arm_name] - len(seeds)
                 if seeds:
-                    print(f"  {arm_name} ({arm.spec}): {have} finished, train {len(seeds)} seeds ({seed_ranges(seeds)}): "
+                    n = f"{len(seeds)} seed{'s' if len(seeds) > 1 else ''}"
+                    print(f"  {arm_name} ({arm.spec}): {have} finished, train {n} ({seed_ranges(seeds)}): "
                           f"{_cost(plan, arm, seeds, runs[arm_name], data)}")
                 else:
                     print(f"  {arm_name} ({arm.spec}): all {have} seeds finished, nothing to train")
