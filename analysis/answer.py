@@ -172,17 +172,23 @@ def plan_evidence(name: str, cs: Sequence[CheckState]) -> str:
 
 
 def look_progress(s: PlanState, data: Path) -> str:
-    """"look 1 under way: 10 of its 25 runs committed": the runs the next look trains (each arm to the most
-    pairs an open check of it needs) that are exported under ``data``; "" once the plan is done."""
+    """"look 2 under way: 10 of its 25 runs committed": the runs the next look adds (each arm's seeds after
+    those the looks so far counted, to the most pairs an open check of it needs) that are exported under
+    ``data``; "" once the plan is done."""
     from .decide import load_plan
     from .plan_runs import arm_runs
 
     k, _, per_arm = s.targets()
     if not per_arm:
         return ""
+    counted: dict[str, int] = {}  # seeds are taken in the plan's order, so a count is a prefix of plan.seeds
+    for c in s.checks:
+        for a in c.check.uses():
+            counted[a] = max(counted.get(a, 0), len(c.seeds))
     plan = load_plan(s.plan.path)
-    have = sum(len(set(arm_runs(plan, plan.arm(a), data, s.looks)) & set(plan.seeds[:n])) for a, n in per_arm.items())
-    return f"look {k} under way: {have} of its {sum(per_arm.values())} runs committed"
+    new = {a: set(plan.seeds[counted.get(a, 0):n]) for a, n in per_arm.items()}
+    have = sum(len(set(arm_runs(plan, plan.arm(a), data, s.looks)) & seeds) for a, seeds in new.items())
+    return f"look {k} under way: {have} of its {sum(map(len, new.values()))} runs committed"
 
 
 def plan_claim_rows(s: PlanState, env: str, steps: float | None, values, figure: str,

@@ -62,3 +62,24 @@ def test_a_plan_deciding_one_claim_check_through_several_says_which_went_which_w
                 "per_call ≈ authors": [_state("per_call", "supported"), _state("per_call", "cannot tell", "final")]}
     assert A.outcome_summary(by_check) == ("contradicted: paper, relabel_all; supported: no_quirk, per_call; "
                                            "cannot tell: rbf, per_call")
+
+
+def test_a_look_under_way_counts_only_the_runs_it_adds(tmp_path):
+    """The committed handreach_ablations runs of look 1 (seeds 100–104 of five arms), with look 1 recorded:
+    look 2 adds seeds 105–109 of each arm, so its progress counts 25 runs, none committed, not the 50 runs
+    it will test (look 1's 25 among them, which the old count reported as "25 of its 50"). Before look 1
+    is recorded, look 1 is the one under way, and all 25 of its runs are committed."""
+    import json
+    import shutil
+    from pathlib import Path
+
+    from analysis import looks as L
+    from analysis.plan_file import read_plan
+
+    root = Path(__file__).resolve().parents[2]
+    plan = read_plan(root / "reports/plans/handreach_ablations.yaml")
+    data = tmp_path / "data"  # look 1's runs only: later looks' commits leave this test as it is
+    shutil.copytree(root / "reports/data/handreach_ablations/look1", data / "handreach_ablations/look1")
+    look1 = json.loads((root / "reports/data/handreach_ablations/looks.json").read_text())["looks"][:1]
+    assert A.look_progress(L.plan_state(plan, look1), data) == "look 2 under way: 0 of its 25 runs committed"
+    assert A.look_progress(L.plan_state(plan, []), data) == "look 1 under way: 25 of its 25 runs committed"
