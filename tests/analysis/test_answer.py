@@ -2,9 +2,15 @@
 
 from __future__ import annotations
 
+import json
+import shutil
+from pathlib import Path
+
 import pytest
 
 from analysis import answer as A
+from analysis import looks as L
+from analysis.plan_file import read_plan
 from analysis.verdicts import FAILS, HOLDS, OPEN
 
 
@@ -69,13 +75,6 @@ def test_a_look_under_way_counts_only_the_runs_it_adds(tmp_path):
     look 2 adds seeds 105–109 of each arm, so its progress counts 25 runs, none committed, not the 50 runs
     it will test (look 1's 25 among them, which the old count reported as "25 of its 50"). Before look 1
     is recorded, look 1 is the one under way, and all 25 of its runs are committed."""
-    import json
-    import shutil
-    from pathlib import Path
-
-    from analysis import looks as L
-    from analysis.plan_file import read_plan
-
     root = Path(__file__).resolve().parents[2]
     plan = read_plan(root / "reports/plans/handreach_ablations.yaml")
     data = tmp_path / "data"  # look 1's runs only: later looks' commits leave this test as it is
