@@ -181,10 +181,7 @@ def look_progress(s: PlanState, data: Path) -> str:
     k, _, per_arm = s.targets()
     if not per_arm:
         return ""
-    counted: dict[str, int] = {}  # seeds are taken in the plan's order, so a count is a prefix of plan.seeds
-    for c in s.checks:
-        for a in c.check.uses():
-            counted[a] = max(counted.get(a, 0), len(c.seeds))
+    counted = dict(s.counted)
     plan = load_plan(s.plan.path)
     new = {a: set(plan.seeds[counted.get(a, 0):n]) for a, n in per_arm.items()}
     have = sum(len(set(arm_runs(plan, plan.arm(a), data, s.looks)) & seeds) for a, seeds in new.items())
@@ -202,18 +199,22 @@ def plan_claim_rows(s: PlanState, env: str, steps: float | None, values, figure:
         for c in mine:
             by_check.setdefault(c.check.label(), []).append(c)
         tested = [cs for cs in by_check.values() if cs[0].looks]
+        ahead = fig in s.early  # tested at the look under way, before the plan's other claims finished it
+        at = s.looks + ahead
         if v == "open":
-            words = "open: no look yet" if not s.looks else f"open after look {s.looks}"
+            words = "open: no look yet" if not at else f"open after look {at}"
             verdict = f"{words} (`{s.plan.name}` takes seeds)"
         else:
             per = {i: combine("all", [truth(c.outcome) for c in mine if c.check == ch])
                    for i, ch in enumerate(s.plan.checks)}
             verdict = verdict_words(evaluate(f.rule, per), [c.outcome for c in mine])
         evidence = f"plan `{s.plan.name}` (fresh seeds {s.plan.seeds[0]}–{s.plan.seeds[-1]}), " + (
-            f"look {s.looks} of at most {s.plan.max_looks}" if s.looks else "no look tested yet")
-        if v == "open" and progress:
+            f"look {at} of at most {s.plan.max_looks}" if at else "no look tested yet")
+        if ahead:
+            evidence += f", tested as soon as its arms finished it (the plan's other claims still train look {at})"
+        elif v == "open" and progress:
             evidence += f"; {progress}"
-        if v == "open" and first and first[0] > s.looks + 1:
+        if v == "open" and first and first[0] > at + 1:
             # the exact tests' smallest p: a reader should not wait on a look that cannot decide
             evidence += f"; no look before look {first[0]} ({first[1]} pairs) can decide it, whatever the data"
         effs = tuple(e for cs in tested for e in check_effects(s.plan.name, cs, values))

@@ -39,7 +39,7 @@ from .claim_list import claims_covered
 from .load import AnalysisError
 from .looks import PlanChanged, looks_path, read_looks, targets, write_looks
 from .paired_design import deciding_looks, deciding_words, family_checks, floor_words, last_look_gap, least_seeds
-from .paired_look import paired_look
+from .paired_look import early_families, paired_look
 from .plan_file import Arm, Plan, PlanError, PlanFile, read_plan, seed_ranges
 from .plan_runs import RunValue, arm_runs, counted_frame, export_look, finished_runs, look_dir
 from .plan_tables import decision_markdown
@@ -157,12 +157,19 @@ def read_state(plan: Plan, data: Path) -> dict[str, Any] | None:
 
 
 def test_look(plan: PlanFile, looks: Sequence[dict[str, Any]], k: int, per_check: dict[int, int],
-              runs: dict[str, dict[int, RunValue]]) -> dict[str, Any]:
+              runs: dict[str, dict[int, RunValue]], families: Sequence[int] | None = None) -> dict[str, Any]:
     """Look ``k``'s record, after ``looks``: the runs it counts per arm, one record per hypothesis by the
     plan's test (paired by seed, or not), and the runs that diverged (counted at ``DIVERGED_VALUE``;
-    decision.md names them)."""
-    look = {"look": k, "runs": {a: sorted(r) for a, r in runs.items()},
-            "hypotheses": (paired_look if plan.paired else unpaired_look)(plan, looks, k, per_check, runs)}
+    decision.md names them). ``families``: a paired plan's claims tested early (looks.json's ``early``),
+    named in the record; the other claims' hypotheses are carried untested."""
+    if families is None:
+        hyps = (paired_look if plan.paired else unpaired_look)(plan, looks, k, per_check, runs)
+    else:
+        hyps = paired_look(plan, looks, k, per_check, runs, families=families)
+    look = {"look": k, "runs": {a: sorted(r) for a, r in runs.items()}, "hypotheses": hyps}
+    if families is not None:
+        figures = [f.figure for f in plan.the_claims()]
+        look = {"look": k, "families": [figures[f] for f in sorted(families)], **look}
     gone = {a: sorted(s for s, r in rs.items() if r.diverged) for a, rs in runs.items()}
     if gone := {a: s for a, s in gone.items() if s}:
         look["diverged"] = gone
@@ -175,39 +182,43 @@ def _same(a: Any, b: Any) -> bool:
     return a == b
 
 
+def _first_diff(rec: dict[str, Any], want: dict[str, Any]) -> str | None:
+    """The first key (sorted) whose value differs between two hypothesis records; None: they agree."""
+    return next((key for key in sorted(set(rec) | set(want)) if not _same(rec.get(key), want.get(key))), None)
+
+
 def replay(plan: Plan, state: dict[str, Any], data: Path, path: Path) -> None:
     """Each recorded look, tested again from the runs it lists (found where the plan keeps them: its
     sources and its looks' exports): a record that the runs do not give, however consistent in itself (a
     forged "separated"), is refused. The test is deterministic, so decide's own records replay exactly."""
     replayed: dict[str, Any] = {"looks": []}
-    for j, look in enumerate(state["looks"]):
-        k = j + 1
+    early = [state["early"]] if "early" in state else []
+    for j, look in enumerate(state["looks"] + early):
+        k, where = j + 1, f"looks[{j}]" if j < len(state["looks"]) else "early"
         _, per_check, _ = targets(plan, replayed["looks"])
+        figures = [f.figure for f in plan.the_claims()]
+        families = [figures.index(f) for f in look["families"]] if "families" in look else None
         runs = {}
         for arm in plan.arms:
             have = arm_runs(plan, arm, data, k)
             if lacking := [s for s in look["runs"].get(arm.name, []) if s not in have]:
-                raise PlanError("(state)", str(path), f"looks[{j}] counted {arm.name} seeds {seed_ranges(lacking)}, "
+                raise PlanError("(state)", str(path), f"{where} counted {arm.name} seeds {seed_ranges(lacking)}, "
                                 "which no source of the plan holds finished; restore the data, or move it away",
                                 plan.path)
             runs[arm.name] = {s: have[s] for s in look["runs"].get(arm.name, [])}
         try:
-            again = test_look(plan, replayed["looks"], k, per_check, runs)["hypotheses"]
+            again = test_look(plan, replayed["looks"], k, per_check, runs, families)["hypotheses"]
         except ConfigError as e:
-            raise PlanError("(state)", str(path), f"looks[{j}] cannot be tested again from its runs ({e}); move it "
+            raise PlanError("(state)", str(path), f"{where} cannot be tested again from its runs ({e}); move it "
                             "away", plan.path) from None
         for h, (rec, want) in enumerate(zip(look["hypotheses"], again)):
-            if diff := next((key for key in sorted(set(rec) | set(want)) if not _same(rec.get(key), want.get(key))),
-                            None):
-                raise PlanError("(state)", str(path), f"looks[{j}].hypotheses[{h}].{diff} = {rec.get(diff)!r}, but its "
+            if diff := _first_diff(rec, want):
+                raise PlanError("(state)", str(path), f"{where}.hypotheses[{h}].{diff} = {rec.get(diff)!r}, but its "
                                 f"runs give {want.get(diff)!r}: not a record decide wrote; move it away", plan.path)
         replayed["looks"].append(look)
 
 
 # --------------------------------------------------------------------------------------
-# the command
-
-
 # the command
 
 
@@ -238,6 +249,9 @@ def _parser() -> argparse.ArgumentParser:
                    "cher_sweep.run each, with --num-cpus (required) split between them")
     p.add_argument("--export-every", type=float, default=300.0, metavar="SECONDS", help="while a look trains, "
                    "export its finished trials to --data this often (default 300; 0: at the look's end only)")
+    p.add_argument("--no-train", action="store_true", help="test and record what the runs in --data allow (a "
+                   "whole look, or a paired plan's claims whose arms have finished it) and train nothing: for runs "
+                   "trained elsewhere and committed")
     return p
 
 
@@ -346,16 +360,67 @@ def _export_finished(plan: Plan, arms: Sequence[Arm], k: int, a: argparse.Namesp
                   file=sys.stderr)
 
 
+def _test_early(plan: Plan, state: dict[str, Any], data: Path, reports: Path, k: int,
+                per_check: dict[int, int]) -> None:
+    """Test and record (looks.json's ``early``) the claims of a paired plan whose arms have finished look
+    ``k``'s pairs in ``data`` while other arms still train it. Each claim is its own Holm family at its own
+    α and its test reads only its own checks' runs, so its record is the one the whole look gives it: an
+    answer as soon as its runs are in, not when the slowest arm's are. The whole look, recorded at its end,
+    holds the same records (``_record_look`` checks)."""
+    if not plan.paired:
+        return
+    runs = {arm.name: arm_runs(plan, arm, data, len(state["looks"])) for arm in plan.arms}
+    ready = early_families(plan, per_check, runs)
+    figures = [f.figure for f in plan.the_claims()]
+    taking = {f for (i, _), f in zip(plan.hypotheses(), plan.families()) if i in per_check}
+    done = set(state.get("early", {}).get("families", ()))
+    if not ready or set(ready) == taking or {figures[f] for f in ready} <= done:
+        return  # nothing new; or every claim is ready, and the whole look is recorded instead
+    used = {a for (i, _), f in zip(plan.hypotheses(), plan.families()) if f in ready and i in per_check
+            for a in plan.checks[i].uses()}
+    try:
+        state["early"] = test_look(plan, state["looks"], k, per_check,
+                                   {a: r for a, r in runs.items() if a in used}, families=ready)
+    except ConfigError as e:
+        print(f"warning: look {k}: testing {', '.join(figures[f] for f in ready)} early failed ({e}); the whole "
+              "look tests it at its end", file=sys.stderr)
+        return
+    out = _record(plan, data, reports, state)
+    waiting = [figures[f] for f in sorted(taking - set(ready))]
+    print(f"{plan.name}: look {k}: {', '.join(state['early']['families'])} tested (its arms have finished the "
+          f"look; {', '.join(waiting)} still wait for theirs); {out}", file=sys.stderr)
+
+
+def _record_look(plan: Plan, data: Path, reports: Path, state: dict[str, Any], look: dict[str, Any]) -> Path:
+    """Append the whole look, in place of its early record, whose claims' records it must repeat."""
+    early = state.pop("early", None)
+    if early is not None:
+        figures = [f.figure for f in plan.the_claims()]
+        for h, (rec, want, f) in enumerate(zip(early["hypotheses"], look["hypotheses"], plan.families())):
+            if figures[f] in early["families"] and (diff := _first_diff(rec, want)):
+                raise PlanError("(state)", str(looks_path(plan, data)), f"early.hypotheses[{h}].{diff} = "
+                                f"{rec.get(diff)!r}, but the whole look {look['look']} gives {want.get(diff)!r}: the "
+                                "runs its claim counted changed since; restore them, or move looks.json away",
+                                plan.path)
+    state["looks"].append(look)
+    return _record(plan, data, reports, state)
+
+
 def _exported(plan: Plan, arm: Arm, data: Path, k: int) -> int:
     dest = look_dir(data, plan, k) / arm.spec_name
     return sum(1 for p in dest.iterdir() if p.is_dir() and not p.name.startswith(".")) if dest.is_dir() else 0
 
 
-def _train(plan: Plan, to_train: list[tuple[Arm, list[int]]], k: int, a: argparse.Namespace) -> int:
+def _train(plan: Plan, to_train: list[tuple[Arm, list[int]]], k: int, a: argparse.Namespace,
+           exported=None) -> int:
     """Train the arms' seeds of look ``k``; 2 as soon as a ``cher_sweep.run`` refuses its input, 130 on
     Ctrl-C, else the last exit status. With ``--arms-at-once`` up to ``--num-cpus`` arms train side by side, one
     ``cher_sweep.run`` (and one local Ray) each, the CPUs split between them: one after another, each arm's
-    last seeds would leave cores idle while the next arm waits."""
+    last seeds would leave cores idle while the next arm waits. ``exported(arms)``, called every
+    ``--export-every`` seconds and once each group of arms ends, exports their finished trials (default
+    ``_export_finished``) and may test what they complete (``_test_early``)."""
+    if exported is None:
+        exported = lambda arms: _export_finished(plan, arms, k, a)  # noqa: E731
     shares = cpu_shares(len(to_train), a.num_cpus) if a.arms_at_once else [[a.num_cpus]] * len(to_train)
     rc, g = 0, 0
     for cpus in shares:
@@ -365,7 +430,7 @@ def _train(plan: Plan, to_train: list[tuple[Arm, list[int]]], k: int, a: argpars
         procs = [subprocess.Popen(_command(plan, arm, seeds, k, a, c, lim))
                  for (arm, seeds), c, lim in zip(group, cpus, limits)]
         try:
-            rcs = _wait(procs, a.export_every, lambda: _export_finished(plan, [arm for arm, _ in group], k, a))
+            rcs = _wait(procs, a.export_every, lambda: exported([arm for arm, _ in group]))
         except KeyboardInterrupt:
             for p in procs:  # the same Ctrl-C reached each run, which stops its trials where they resume
                 p.wait()
@@ -376,6 +441,7 @@ def _train(plan: Plan, to_train: list[tuple[Arm, list[int]]], k: int, a: argpars
             # An arm stopped by a SIGINT that decide itself did not see (a job started in the background with
             # `&` ignores SIGINT, the runs catch it anyway): the later groups must not start on its CPUs.
             return _interrupted(plan, k)
+        exported([arm for arm, _ in group])
         rc = rcs[-1]
     return rc
 
@@ -450,7 +516,26 @@ def main(argv: list[str] | None = None) -> int:
             return 0
         if not looks_path(plan, data).exists():
             _record(plan, data, reports, state)  # the plan's hash, before anything of look 1 trains
-        if (rc := _train(plan, [(plan.arm(n), s) for n, s in missing.items() if s], k, a)) in (2, INTERRUPTED):
+        try:
+            _test_early(plan, state, data, reports, k, per_check)
+        except ConfigError as e:
+            print(f"error: {e}", file=sys.stderr)
+            return 2
+        if a.no_train and (left := {n: s for n, s in missing.items() if s}):
+            print(f"{plan.name}: look {k} still needs "
+                  + "; ".join(f"{n} {seed_ranges(s)}" for n, s in left.items())
+                  + f"; nothing trained (--no-train): {reports / plan.name / 'decision.md'}", file=sys.stderr)
+            return 0
+
+        def exported(arms: Sequence[Arm]) -> None:
+            _export_finished(plan, arms, k, a)
+            try:
+                _test_early(plan, state, data, reports, k, per_check)
+            except ConfigError as e:  # the look's end tests it again, and says so
+                print(f"warning: look {k}: {e}", file=sys.stderr)
+
+        to_train = [(plan.arm(n), s) for n, s in missing.items() if s]
+        if (rc := _train(plan, to_train, k, a, exported)) in (2, INTERRUPTED):
             return rc
         for arm_name in missing:
             export_look(plan, plan.arm(arm_name), Path(a.storage), data, k)
@@ -470,8 +555,11 @@ def main(argv: list[str] | None = None) -> int:
         except ConfigError as e:
             print(f"error: {e}", file=sys.stderr)
             return 1
-        state["looks"].append(look)
-        out = _record(plan, data, reports, state)
+        try:
+            out = _record_look(plan, data, reports, state, look)
+        except ConfigError as e:
+            print(f"error: {e}", file=sys.stderr)
+            return 1
         taken += 1
         print(f"{plan.name}: look {k} recorded; {out}", file=sys.stderr)
 

@@ -234,21 +234,51 @@ def read_looks(path: str | Path, plan: PlanFile) -> dict[str, Any]:
         raise PlanChanged(path, plan, state["plan_sha256"])
     if isinstance(plan, Plan):
         _check_pins(plan, state.get("arms"), path)
-    arms = {a.name for a in plan.arms}
-    H = len(plan.hypotheses())
     for j, look in enumerate(state["looks"]):
-        k = j + 1
-        runs = look.get("runs")
-        if not isinstance(runs, dict) or not set(runs) <= arms or not all(
-                isinstance(v, list) and all(s in plan.seeds for s in v) for v in runs.values()):
-            raise _not_decides(path, f"looks[{j}].runs: allowed: per arm of the plan, seeds of its seed list", for_plan)
-        hyps = look.get("hypotheses")
-        if not isinstance(hyps, list) or len(hyps) != H:
-            raise _not_decides(path, f"looks[{j}].hypotheses: allowed: one record per check × measure ({H})", for_plan)
-        for h, rec in enumerate(hyps):
-            if why := _check_record(plan, k, h, rec):
-                raise _not_decides(path, f"looks[{j}].hypotheses[{h}]: {why}", for_plan)
+        if why := _check_look(plan, j + 1, look):
+            raise _not_decides(path, f"looks[{j}].{why}", for_plan)
+    if "early" in state:
+        if why := _check_early(plan, len(state["looks"]) + 1, state["early"]):
+            raise _not_decides(path, f"early{why}", for_plan)
     return state
+
+
+def _check_look(plan: PlanFile, k: int, look: dict[str, Any]) -> str | None:
+    """Why look k's record is not one the runner writes (its runs, then each hypothesis's record)."""
+    arms = {a.name for a in plan.arms}
+    runs = look.get("runs")
+    if not isinstance(runs, dict) or not set(runs) <= arms or not all(
+            isinstance(v, list) and all(s in plan.seeds for s in v) for v in runs.values()):
+        return "runs: allowed: per arm of the plan, seeds of its seed list"
+    hyps, H = look.get("hypotheses"), len(plan.hypotheses())
+    if not isinstance(hyps, list) or len(hyps) != H:
+        return f"hypotheses: allowed: one record per check × measure ({H})"
+    for h, rec in enumerate(hyps):
+        if why := _check_record(plan, k, h, rec):
+            return f"hypotheses[{h}]: {why}"
+    return None
+
+
+def _check_early(plan: PlanFile, k: int, early: Any) -> str | None:
+    """Why ``early`` (look k's claims tested before the rest of the look finished) is not one the runner
+    writes: a paired plan's, at the look under way, naming some of its claims, the others' hypotheses
+    carried untested."""
+    figures = [f.figure for f in plan.the_claims()]
+    if not plan.paired:
+        return ": allowed only in a paired plan's looks.json (its claims are tested one by one)"
+    if not isinstance(early, dict) or early.get("look") != k:
+        got = early.get("look") if isinstance(early, dict) else early
+        return f".look = {got!r}; allowed: {k}, the look under way"
+    fams = early.get("families")
+    if not isinstance(fams, list) or not fams or len(set(map(str, fams))) != len(fams) \
+            or not set(fams) <= set(figures):
+        return f".families = {fams!r}; allowed: distinct claims of the plan ({', '.join(figures)})"
+    if why := _check_look(plan, k, early):
+        return f".{why}"
+    for h, (rec, f) in enumerate(zip(early["hypotheses"], plan.families())):
+        if figures[f] not in fams and rec["tested"]:
+            return f".hypotheses[{h}]: tested, yet its claim {figures[f]!r} is not among the families tested early"
+    return None
 
 
 def _check_pins(plan: Plan, pinned: Any, path: Path) -> None:
@@ -300,6 +330,7 @@ class CheckState:
     n_x: int = 0
     n_y: int = 0
     seeds: tuple[int, ...] = ()
+    tested_look: int = 0  # the look it was last tested at (0: none)
     p_improve: float = math.nan  # P(X > Y); paired: the share of seeds at which X beats Y
     lo: float = math.nan  # the repeated CI at the level in force when it was last tested: of P(X > Y); paired,
     hi: float = math.nan  # of the median difference X − Y (``diff``)
@@ -319,8 +350,10 @@ class CheckState:
 @dataclass(frozen=True)
 class PlanState:
     plan: PlanFile
-    looks: int
+    looks: int  # the looks recorded whole
     checks: tuple[CheckState, ...]
+    early: tuple[str, ...] = ()  # the claims the look under way has tested already (looks.json's ``early``)
+    counted: tuple[tuple[str, int], ...] = ()  # per arm, the most seeds a hypothesis counted at the whole looks
 
     @property
     def open(self) -> bool:
@@ -328,10 +361,12 @@ class PlanState:
 
     def targets(self) -> tuple[int, dict[int, int], dict[str, int]]:
         """``targets`` of the look under way, from the checks' states (a check is open while any of its
-        measures is)."""
+        measures is; one its claim's early test stopped was open when the look began)."""
         # the checks are in plan.hypotheses()' order (plan_state), as open_checks reads the records
-        open_idx = sorted({i for (i, _), c in zip(self.plan.hypotheses(), self.checks) if c.stop == "open"})
-        return look_targets(self.plan, self.looks + 1, open_idx)
+        k = self.looks + 1
+        open_idx = sorted({i for (i, _), c in zip(self.plan.hypotheses(), self.checks)
+                           if c.stop == "open" or c.stop_look == k})
+        return look_targets(self.plan, k, open_idx)
 
     def claim_verdicts(self) -> list[tuple[str, str]]:
         """Per claim of the plan, its verdict: its rule (``analysis.verdicts.evaluate``, as
@@ -359,23 +394,32 @@ class PlanState:
         return "; ".join(f"{f}: {v}" for f, v in verdicts)
 
 
-def plan_state(plan: PlanFile, looks: Sequence[dict[str, Any]]) -> PlanState:
+def plan_state(plan: PlanFile, looks: Sequence[dict[str, Any]], early: dict[str, Any] | None = None) -> PlanState:
+    """Each check × measure at its latest test: the looks recorded, and for the claims ``early`` names
+    (looks.json's record of the look under way's claims tested before its other arms finished) that look."""
     out = []
     figures = [f.figure for f in plan.the_claims()]
+    ahead = set(early["families"]) if early else set()
     for h, ((i, m), f) in enumerate(zip(plan.hypotheses(), plan.families())):
         ch = plan.checks[i]
         family = figures[f] if plan.paired else ""
-        tested = [lk["hypotheses"][h] for lk in looks if lk["hypotheses"][h]["tested"]]
+        recs = [lk["hypotheses"][h] for lk in looks] + ([early["hypotheses"][h]] if family in ahead else [])
+        tested = [r for r in recs if r["tested"]]
         if not tested:
             out.append(CheckState(ch, m, 0, "open", None, "open", family=family))
             continue
-        at, now = tested[-1], looks[-1]["hypotheses"][h]
+        at, now = tested[-1], recs[-1]
         nan = math.nan
         out.append(CheckState(ch, m, len(tested), now["stop"], now.get("stop_look"), outcome(ch.expect, now),
-                              at["n_x"], at["n_y"], tuple(at["seeds"]), at.get("p_improve", nan), at.get("lo", nan),
-                              at.get("hi", nan), now["p_adjusted"], family, at.get("diff", nan),
+                              at["n_x"], at["n_y"], tuple(at["seeds"]), at["look"], at.get("p_improve", nan),
+                              at.get("lo", nan), at.get("hi", nan), now["p_adjusted"], family, at.get("diff", nan),
                               at.get("bound", nan), at.get("median_x", nan), at.get("median_y", nan)))
-    return PlanState(plan, len(looks), tuple(out))
+    counted: dict[str, int] = {}  # seeds are taken in the plan's order, so a count is a prefix of plan.seeds
+    for lk in looks:
+        for (i, _), r in zip(plan.hypotheses(), lk["hypotheses"]):
+            for a in plan.checks[i].uses():
+                counted[a] = max(counted.get(a, 0), len(r.get("seeds", ())))
+    return PlanState(plan, len(looks), tuple(out), tuple(f for f in figures if f in ahead), tuple(counted.items()))
 
 
 def load_plans(plans_dir: str | Path, data: Sequence[str | Path]) -> list[PlanState]:
@@ -391,5 +435,6 @@ def load_plans(plans_dir: str | Path, data: Sequence[str | Path]) -> list[PlanSt
     out = []
     for plan in plans:
         found = [Path(d) / plan.name / LOOKS_FILE for d in data if (Path(d) / plan.name / LOOKS_FILE).is_file()]
-        out.append(plan_state(plan, read_looks(found[0], plan)["looks"] if found else []))
+        state = read_looks(found[0], plan) if found else {"looks": []}
+        out.append(plan_state(plan, state["looks"], state.get("early")))
     return out

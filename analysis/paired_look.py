@@ -20,7 +20,7 @@ check whose repeated CI of d lies above 0), "last look", else "open". No futilit
 
 from __future__ import annotations
 
-from typing import Any, Mapping, Sequence
+from typing import Any, Collection, Mapping, Sequence
 
 import numpy as np
 
@@ -29,6 +29,23 @@ from . import sequential as Q
 from .looks import history, targets
 from .plan_file import PlanCheck, PlanError, PlanFile, seed_ranges
 from .verdicts import outcome
+
+
+# a hypothesis no look has tested yet, as _decide_family records it
+UNTESTED = {"stop": "open", "rejected": False, "p_adjusted": 1.0}
+
+
+def early_families(plan: PlanFile, per_check: Mapping[int, int], runs: Mapping[str, Mapping[int, Any]]) -> list[int]:
+    """The claims (indices into ``plan.the_claims()``) that look's pairs ``per_check`` can test now: each
+    of their open checks has its pairs finished for every arm it uses, and at least one check is open."""
+    need = {i: set(plan.seeds[:n]) for i, n in per_check.items()}
+    ready = {i: all(need[i] <= set(runs.get(a, {})) for a in plan.checks[i].uses()) for i in need}
+    out = []
+    for f in range(len(plan.the_claims())):
+        mine = {i for (i, _), g in zip(plan.hypotheses(), plan.families()) if g == f and i in need}
+        if mine and all(ready[i] for i in mine):
+            out.append(f)
+    return out
 
 
 def _pairs(plan: PlanFile, i: int, n: int, measure: str, runs: Mapping[str, Mapping[int, Any]],
@@ -56,12 +73,17 @@ def _spread_record(ch: PlanCheck, v: np.ndarray) -> dict[str, Any]:
 
 
 def paired_look(plan: PlanFile, looks: Sequence[dict[str, Any]], k: int, per_check: Mapping[int, int],
-                runs: Mapping[str, Mapping[int, Any]], adjusted: bool = True) -> list[dict[str, Any]]:
+                runs: Mapping[str, Mapping[int, Any]], adjusted: bool = True,
+                families: Collection[int] | None = None) -> list[dict[str, Any]]:
     """Look ``k``'s hypothesis records (``looks.json``'s ``hypotheses``, in ``plan.hypotheses()``' order).
     ``per_check``: the pairs each open check takes at this look; ``runs``: arm → seed → a run with the
     plan's measures as attributes (``analysis.plan_runs.RunValue``). Raises PlanError for a pair one arm
     lacks, or a look with no more pairs than the one before. ``adjusted=False`` leaves every adjusted p at
-    1 (``simulate``: the decisions do not depend on it, and its bisection is most of a look's cost)."""
+    1 (``simulate``: the decisions do not depend on it, and its bisection is most of a look's cost).
+    ``families`` (indices into ``plan.the_claims()``): test only these claims' families, and carry every
+    other hypothesis as it stood before the look (``early_families``: a claim whose arms have finished the
+    look is tested before the rest; each family is its own Holm family at its own α, so its records are
+    the ones the whole look gives it)."""
     hyps, fams = plan.hypotheses(), plan.families()
     figures = [f.figure for f in plan.the_claims()]
     H = len(hyps)
@@ -71,6 +93,9 @@ def paired_look(plan: PlanFile, looks: Sequence[dict[str, Any]], k: int, per_che
     diffs: dict[int, np.ndarray] = {}
     for h, ((i, m), f) in enumerate(zip(hyps, fams)):
         ch = plan.checks[i]
+        if families is not None and f not in families:
+            recs.append({**(prev[h] or UNTESTED), "tested": False})
+            continue
         if i not in per_check or stop[h] != "open":
             recs.append({**(prev[h] or {}), "tested": False})
             continue
@@ -98,7 +123,7 @@ def paired_look(plan: PlanFile, looks: Sequence[dict[str, Any]], k: int, per_che
         z[h].append(rec["z"])
         t[h].append(tk)
         recs.append(rec)
-    for f in range(len(figures)):
+    for f in range(len(figures)) if families is None else sorted(families):
         _decide_family(plan, [h for h in range(H) if fams[h] == f], z, t, stop, recs, diffs, k, adjusted)
     return recs
 

@@ -251,9 +251,20 @@ def _paired_markdown(plan: PlanFile, state: dict[str, Any], whole: Collection[st
              f"Looks done: {len(looks)} of at most {plan.max_looks}. The first look any data could decide each "
              "claim at (the exact tests' smallest p against its family's boundary at α over its hypotheses): "
              + deciding_words(plan) + ".", ""]
-    last = looks[-1]["hypotheses"] if looks else []
-    verdicts = dict(plan_state(plan, looks).claim_verdicts())
+    early = state.get("early")
+    figures = [f.figure for f in plan.the_claims()]
+    if early:
+        waiting = [f for f in figures if f not in early["families"]]
+        lines += [f"Look {early['look']} under way: {', '.join(early['families'])} tested at it already (every arm "
+                  f"of its open checks has finished the look's pairs; each claim is its own family, so that test is "
+                  f"the one the whole look gives it); {', '.join(waiting)} wait for their arms' runs.", ""]
     fams = plan.families()
+    # per hypothesis its records: the looks', then the look under way's where its claim was tested early
+    recs = [[lk["hypotheses"][h] for lk in looks]
+            + ([early["hypotheses"][h]] if early and figures[fams[h]] in early["families"] else [])
+            for h in range(len(plan.hypotheses()))]
+    last = [r[-1] for r in recs if r]
+    verdicts = dict(plan_state(plan, looks, early).claim_verdicts())
     for j, claim in enumerate(plan.the_claims()):
         lines += [f"## {claim.figure}: {claim.text}", "",
                   "| check | measure | looks | pairs | stop | X − Y [repeated CI] | X better at | z / bound | exact p "
@@ -262,13 +273,13 @@ def _paired_markdown(plan: PlanFile, state: dict[str, Any], whole: Collection[st
             if fams[h] != j:
                 continue
             ch = plan.checks[i]
-            tested = [lk["hypotheses"][h] for lk in looks if lk["hypotheses"][h].get("tested")]
+            tested = [r for r in recs[h] if r.get("tested")]
             label = ch.label() + (f" (margin ±{ch.margin_of(m):g})" if ch.expect == "≈" else
                                   f" (margin {ch.margin_of(m):g})" if ch.margin else "")
             if not tested:
                 lines.append(f"| {label} | {m} | 0 | — | open | — | — | — | — | — | open |")
                 continue
-            at, now = tested[-1], last[h]
+            at, now = tested[-1], recs[h][-1]
             stop = now["stop"] + (f" at look {now['stop_look']}" if now.get("stop_look") else "")
             lines.append(f"| {label} | {m} | {len(tested)} | {at['n_pairs']} (seeds {seed_ranges(at['seeds'])}) | "
                          f"{stop} | {_paired_effect(at)} | "

@@ -9,6 +9,7 @@ import shutil
 import subprocess
 import sys
 from pathlib import Path
+from typing import Sequence
 
 import numpy as np
 import pytest
@@ -818,3 +819,105 @@ def test_two_arms_of_one_configuration_are_refused(tmp_path):
     assert "arms.her2.spec" in msg and "resolves to arm her's configuration" in msg and "\n" not in msg, msg
     rc = D.main([str(tmp_path / "plan.yaml"), "--dry-run", "--data", str(tmp_path / "d")])
     assert rc == 2 and not (tmp_path / "d").exists()
+
+
+EARLY = """\
+name: early
+pairing: seed
+alpha: 0.05
+measures: [auc, final]
+seeds: {start: 100, count: 8}
+arms:
+  cher: {spec: search_spaces/handreach_cher.yaml}
+  her: {spec: search_spaces/handreach_her.yaml}
+  fixed_0: {spec: search_spaces/handreach_cher_fixed_0.yaml}
+checks:   # looks 1 and 2 of 4 take seeds 100–103, which the committed look 1 of handreach_ablations holds
+  cher_vs_her: {x: cher, y: her, expect: ">", pairs_per_look: 2, max_looks: 4}
+  cher_vs_fixed_0: {x: cher, y: fixed_0, expect: ">", pairs_per_look: 2, max_looks: 4}
+claims:
+  Fig. 3: {text: "CHER > HER", rule: cher_vs_her}
+  Fig. 4: {text: "λ0 = 0 degrades performance", rule: cher_vs_fixed_0}
+"""
+
+
+def _copy_runs(dest: Path, arm_dir: str, seeds: Sequence[int]) -> None:
+    """The committed HandReach look-1 trials of these seeds (real runs, their real group ids) into ``dest``."""
+    src = ROOT / "reports/data/handreach_ablations/look1" / arm_dir
+    for t in src.iterdir():
+        if t.is_dir() and json.loads((t / "provenance.json").read_text())["seeds"][0] in seeds:
+            shutil.copytree(t, dest / arm_dir / t.name)
+    shutil.copy(src / "sweep.json", dest / arm_dir / "sweep.json")
+
+
+def test_a_claim_is_recorded_once_its_arms_finish_a_look_and_the_whole_look_repeats_it(tmp_path, capsys):
+    """Look 2 with cher's and her's pairs in and fixed_0's not: decide --no-train records look 1, then
+    Fig. 3 at look 2 (looks.json's ``early``), and trains nothing; run again it changes nothing. Once
+    fixed_0's runs arrive the whole look 2 is recorded, the early record gone and Fig. 3's records kept."""
+    plans, data = tmp_path / "plans", tmp_path / "data"
+    plans.mkdir()
+    path = plans / "early.yaml"
+    path.write_text(EARLY)
+    for arm in ("handreach_cher", "handreach_her", "handreach_cher_fixed_0"):
+        _copy_runs(data / "early" / "look1", arm, (100, 101))
+    for arm in ("handreach_cher", "handreach_her"):
+        _copy_runs(data / "early" / "look2", arm, (102, 103))
+    argv = [str(path), "--data", str(data), "--reports", str(tmp_path / "reports"),
+            "--storage", str(tmp_path / "st"), "--no-train"]
+    assert D.main(argv) == 0
+    err = capsys.readouterr().err
+    assert "early: look 1 recorded" in err and "look 2: Fig. 3 tested (its arms have finished the look; Fig. 4" in err
+    assert "look 2 still needs fixed_0 102–103; nothing trained (--no-train)" in err
+    assert not (tmp_path / "st").exists()
+    state = json.loads((data / "early" / "looks.json").read_text())
+    assert len(state["looks"]) == 1 and state["early"]["families"] == ["Fig. 3"]
+    assert state["early"]["runs"] == {"cher": [100, 101, 102, 103], "her": [100, 101, 102, 103]}
+    plan = D.load_plan(path)
+    fams = [plan.the_claims()[f].figure for f in plan.families()]
+    early = state["early"]["hypotheses"]
+    assert [r["tested"] for r in early] == [f == "Fig. 3" for f in fams]
+    assert all(r["n_pairs"] == 4 and r["look"] == 2 for r, f in zip(early, fams) if f == "Fig. 3")
+    md = (tmp_path / "reports" / "early" / "decision.md").read_text()
+    assert "Look 2 under way: Fig. 3 tested at it already" in md
+    [st] = L.load_plans(plans, [data])
+    assert st.early == ("Fig. 3",) and st.targets() == L.targets(plan, state["looks"])
+    from analysis import answer as A
+    assert A.look_progress(st, data) == "look 2 under way: 4 of its 6 runs committed"
+    fig3, fig4 = A.plan_claim_rows(st, "HandReach-v3", 1e6, {}, "", A.look_progress(st, data))
+    assert "look 2 of at most 4, tested as soon as its arms finished it" in fig3.evidence, fig3.evidence
+    assert "under way" not in fig3.evidence and fig3.verdict != fig4.verdict
+    assert fig4.verdict.startswith("open after look 1") and "look 2 under way: 4 of its 6" in fig4.evidence
+
+    before = (data / "early" / "looks.json").read_text()
+    assert D.main(argv) == 0 and (data / "early" / "looks.json").read_text() == before
+    assert "tested (its arms" not in capsys.readouterr().err
+
+    _copy_runs(data / "early" / "look2", "handreach_cher_fixed_0", (102, 103))
+    assert D.main(argv) == 0
+    assert "early: look 2 recorded" in capsys.readouterr().err
+    whole = json.loads((data / "early" / "looks.json").read_text())
+    assert "early" not in whole and len(whole["looks"]) == 2
+    assert [r for r, f in zip(whole["looks"][1]["hypotheses"], fams) if f == "Fig. 3"] == \
+        [r for r, f in zip(early, fams) if f == "Fig. 3"]
+    assert "under way" not in (tmp_path / "reports" / "early" / "decision.md").read_text()
+
+
+def test_an_early_record_its_runs_do_not_give_is_refused(tmp_path, capsys):
+    """A forged early record (Fig. 3's z edited) is refused on replay, in one line, before anything trains."""
+    plans, data = tmp_path / "plans", tmp_path / "data"
+    plans.mkdir()
+    path = plans / "early.yaml"
+    path.write_text(EARLY)
+    for arm in ("handreach_cher", "handreach_her", "handreach_cher_fixed_0"):
+        _copy_runs(data / "early" / "look1", arm, (100, 101))
+    for arm in ("handreach_cher", "handreach_her"):
+        _copy_runs(data / "early" / "look2", arm, (102, 103))
+    argv = [str(path), "--data", str(data), "--reports", str(tmp_path / "reports"), "--no-train"]
+    assert D.main(argv) == 0
+    capsys.readouterr()
+    p = data / "early" / "looks.json"
+    state = json.loads(p.read_text())
+    state["early"]["hypotheses"][0]["z"] += 1.0
+    p.write_text(json.dumps(state))
+    assert D.main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "early.hypotheses[0].z" in err and "not a record decide wrote" in err, err

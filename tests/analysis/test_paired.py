@@ -294,3 +294,60 @@ def test_a_plan_states_next_look_is_the_one_its_records_give(tmp_path):
         assert L.plan_state(plan, looks).targets() == L.targets(plan, looks)
     assert L.plan_state(plan, looks).targets()[2] == {}  # every check stopped: no arm trains
     assert L.plan_state(plan, _looks(plan, runs, 1)["looks"]).targets()[2] == {"a": 10, "b": 10, "c": 10}
+
+
+def test_a_claim_whose_arms_finished_the_look_is_tested_before_the_others(tmp_path):
+    """Look 2 with c's pairs unfinished: Fig. 3 (a > b alone) can be tested, Fig. 4 (a > b and c ≤ a)
+    cannot. Fig. 3's early records are the ones the whole look gives it (its own Holm family, its own
+    runs), Fig. 4's stand as look 1 left them, and the plan's next look is still look 2 for every check."""
+    path, plan = _plan(tmp_path)
+    rng = np.random.default_rng(0)
+    base = rng.uniform(0.2, 0.6, 10)
+    a, b = base + 0.1 + rng.normal(0, 0.01, 10), base
+    runs = _runs(plan, a, b, a + rng.normal(0, 0.005, 10))
+    state = _looks(plan, runs, 1)
+    k, per_check, _ = L.targets(plan, state["looks"])
+    part = {**runs, "c": {s: r for s, r in runs["c"].items() if s < 105}}
+    assert PL.early_families(plan, per_check, part) == [0]
+    assert PL.early_families(plan, per_check, runs) == [0, 1]
+    whole = PL.paired_look(plan, state["looks"], k, per_check, runs)
+    early = PL.paired_look(plan, state["looks"], k, per_check, part, families=[0])
+    fams = plan.families()
+    for h, f in enumerate(fams):
+        if f == 0:
+            assert early[h] == whole[h] and early[h]["tested"] and early[h]["stop"] == "separated"
+        else:
+            assert early[h] == {**state["looks"][0]["hypotheses"][h], "tested": False}
+    state["early"] = {"look": 2, "families": ["Fig. 3"], "runs": {a_: sorted(r) for a_, r in part.items()},
+                      "hypotheses": early}
+    L.write_looks(plan, tmp_path / "data", state)
+    [st] = L.load_plans(path.parent, [tmp_path / "data"])
+    assert st.looks == 1 and st.early == ("Fig. 3",)
+    assert st.claim_verdicts() == [("Fig. 3", "supported"), ("Fig. 4", "open")]
+    assert st.targets() == L.targets(plan, state["looks"])  # Fig. 3's stop at look 2 does not shrink look 2
+    assert dict(st.counted) == {"a": 5, "b": 5, "c": 5}
+    md = T.decision_markdown(plan, state)
+    assert "Look 2 under way: Fig. 3 tested at it already" in md and "Fig. 4 wait for their arms' runs" in md
+    assert "| a > b | auc | 2 | 10 (seeds 100–109) | separated at look 2 |" in md
+
+
+@pytest.mark.parametrize("edit, says", [
+    (lambda e: e.update(look=3), "early.look = 3; allowed: 2"),
+    (lambda e: e.update(families=["Fig. 9"]), "early.families = ['Fig. 9']"),
+    (lambda e: e.update(families=["Fig. 4"]), "tested, yet its claim 'Fig. 3' is not among"),
+])
+def test_an_early_record_decide_could_not_have_written_is_refused(tmp_path, edit, says):
+    path, plan = _plan(tmp_path)
+    rng = np.random.default_rng(3)
+    base = rng.uniform(0.2, 0.6, 10)
+    runs = _runs(plan, base + 0.1, base, base)
+    state = _looks(plan, runs, 1)
+    k, per_check, _ = L.targets(plan, state["looks"])
+    state["early"] = {"look": k, "families": ["Fig. 3"], "runs": {},
+                      "hypotheses": PL.paired_look(plan, state["looks"], k, per_check, runs, families=[0])}
+    edit(state["early"])
+    (tmp_path / "data" / "p").mkdir(parents=True)
+    (tmp_path / "data" / "p" / "looks.json").write_text(json.dumps(state))
+    with pytest.raises(L.AnalysisError) as e:
+        L.load_plans(path.parent, [tmp_path / "data"])
+    assert says in str(e.value) and "not a looks.json analysis.decide wrote" in str(e.value), str(e.value)
