@@ -849,10 +849,9 @@ def _copy_runs(dest: Path, arm_dir: str, seeds: Sequence[int]) -> None:
     shutil.copy(src / "sweep.json", dest / arm_dir / "sweep.json")
 
 
-def test_a_claim_is_recorded_once_its_arms_finish_a_look_and_the_whole_look_repeats_it(tmp_path, capsys):
-    """Look 2 with cher's and her's pairs in and fixed_0's not: decide --no-train records look 1, then
-    Fig. 3 at look 2 (looks.json's ``early``), and trains nothing; run again it changes nothing. Once
-    fixed_0's runs arrive the whole look 2 is recorded, the early record gone and Fig. 3's records kept."""
+def _early_data(tmp_path: Path) -> tuple[Path, Path, Path]:
+    """The EARLY plan in tmp/plans and its data: look 1's seeds of every arm, look 2's of cher and her only
+    → (plan file, plans folder, data folder)."""
     plans, data = tmp_path / "plans", tmp_path / "data"
     plans.mkdir()
     path = plans / "early.yaml"
@@ -861,6 +860,14 @@ def test_a_claim_is_recorded_once_its_arms_finish_a_look_and_the_whole_look_repe
         _copy_runs(data / "early" / "look1", arm, (100, 101))
     for arm in ("handreach_cher", "handreach_her"):
         _copy_runs(data / "early" / "look2", arm, (102, 103))
+    return path, plans, data
+
+
+def test_a_claim_is_recorded_once_its_arms_finish_a_look_and_the_whole_look_repeats_it(tmp_path, capsys):
+    """Look 2 with cher's and her's pairs in and fixed_0's not: decide --no-train records look 1, then
+    Fig. 3 at look 2 (looks.json's ``early``), and trains nothing; run again it changes nothing. Once
+    fixed_0's runs arrive the whole look 2 is recorded, the early record gone and Fig. 3's records kept."""
+    path, plans, data = _early_data(tmp_path)
     argv = [str(path), "--data", str(data), "--reports", str(tmp_path / "reports"),
             "--storage", str(tmp_path / "st"), "--no-train"]
     assert D.main(argv) == 0
@@ -903,14 +910,7 @@ def test_a_claim_is_recorded_once_its_arms_finish_a_look_and_the_whole_look_repe
 
 def test_an_early_record_its_runs_do_not_give_is_refused(tmp_path, capsys):
     """A forged early record (Fig. 3's z edited) is refused on replay, in one line, before anything trains."""
-    plans, data = tmp_path / "plans", tmp_path / "data"
-    plans.mkdir()
-    path = plans / "early.yaml"
-    path.write_text(EARLY)
-    for arm in ("handreach_cher", "handreach_her", "handreach_cher_fixed_0"):
-        _copy_runs(data / "early" / "look1", arm, (100, 101))
-    for arm in ("handreach_cher", "handreach_her"):
-        _copy_runs(data / "early" / "look2", arm, (102, 103))
+    path, plans, data = _early_data(tmp_path)
     argv = [str(path), "--data", str(data), "--reports", str(tmp_path / "reports"), "--no-train"]
     assert D.main(argv) == 0
     capsys.readouterr()
