@@ -391,6 +391,23 @@ def _test_early(plan: Plan, state: dict[str, Any], data: Path, reports: Path, k:
           f"look; {', '.join(waiting)} still wait for theirs); {out}", file=sys.stderr)
 
 
+def _early_words(plan: PlanFile, per_check: dict[int, int], missing: dict[str, list[int]]) -> str:
+    """"each claim is tested once its arms finish the look (``_test_early``): Fig. 3 after cher, her (10 of
+    the look's 25 runs to train); …", for a look that tests more than one claim; "" otherwise."""
+    claims = plan.the_claims()
+    arms: dict[int, set[str]] = {}
+    for (i, _), f in zip(plan.hypotheses(), plan.families()):
+        if i in per_check:
+            arms.setdefault(f, set()).update(plan.checks[i].uses())
+    if len(arms) < 2:
+        return ""
+    total = sum(map(len, missing.values()))
+    order = [a.name for a in plan.arms]
+    return "each claim is tested once its arms finish the look: " + "; ".join(
+        f"{claims[f].figure} after {', '.join(sorted(u, key=order.index))} "
+        f"({sum(len(missing.get(a, ())) for a in u)} of the look's {total} runs to train)" for f, u in sorted(arms.items()))
+
+
 def _record_look(plan: Plan, data: Path, reports: Path, state: dict[str, Any], look: dict[str, Any]) -> Path:
     """Append the whole look, in place of its early record, whose claims' records it must repeat."""
     early = state.pop("early", None)
@@ -504,6 +521,8 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"  the first look any data could decide each claim at: {deciding_words(plan)}")
                 print(f"  {floor_words(plan)}: " + ", ".join(f"{arm} {n}" for arm, n in least_seeds(plan).items())
                       + " seeds")
+                if words := _early_words(plan, per_check, missing):
+                    print(f"  {words}")
             for arm_name, seeds in missing.items():
                 arm = plan.arm(arm_name)
                 have = per_arm[arm_name] - len(seeds)

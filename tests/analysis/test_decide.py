@@ -921,3 +921,14 @@ def test_an_early_record_its_runs_do_not_give_is_refused(tmp_path, capsys):
     assert D.main(argv) == 2
     err = capsys.readouterr().err.strip()
     assert "\n" not in err and "early.hypotheses[0].z" in err and "not a record decide wrote" in err, err
+
+
+def test_the_dry_run_says_after_which_arms_each_claim_is_tested(tmp_path):
+    path, _, _ = _early_data(tmp_path)
+    plan = D.load_plan(path)
+    _, per_check, _ = L.targets(plan, [])
+    missing = {"cher": [102, 103], "her": [102, 103], "fixed_0": [102, 103]}
+    assert D._early_words(plan, per_check, missing) == (
+        "each claim is tested once its arms finish the look: Fig. 3 after cher, her (4 of the look's 6 runs to "
+        "train); Fig. 4 after cher, fixed_0 (4 of the look's 6 runs to train)")
+    assert D._early_words(plan, {0: 4}, missing) == ""  # one claim's checks alone: nothing earlier to say
