@@ -109,19 +109,29 @@ class Effect:
     exploratory: bool = False  # a sweep's test, not a preregistered plan's
     outcome: str = ""
 
+    @property
+    def unbounded(self) -> bool:
+        """Its CI is every difference success rates can have: the exact test at the level in force excludes
+        no value with so few pairs (5 pairs at O'Brien–Fleming's strict first bound)."""
+        return self.lo <= -1 and self.hi >= 1
+
     def text(self) -> str:
         if math.isnan(self.lo):
             return f"{self.measure}: medians range {self.est:.3f}"
+        if self.unbounded:
+            return f"{self.measure} {self.est:+.3f}"  # effect_text says why there is no CI
         return f"{self.measure} {self.est:+.3f} {_ci(self.lo, self.hi)}"
 
 
 def effect_text(effs: Sequence[Effect]) -> str:
-    """"cher − her: AUC +0.098 [+0.030, +0.180], final …; …", a sweep's marked exploratory."""
+    """"cher − her: AUC +0.098 [+0.030, +0.180], final …; …", a sweep's marked exploratory; a check whose
+    CIs bound nothing yet: "cher − her: AUC +0.049, final +0.058 (no CI yet: too few pairs to bound it)"."""
     by: dict[tuple[str, bool], list[Effect]] = {}
     for e in effs:
         by.setdefault((e.check, e.exploratory), []).append(e)
-    return "; ".join(f"{c}: " + ", ".join(e.text() for e in es) + (" (exploratory)" if x else "")
-                     for (c, x), es in by.items()) or "—"
+    return "; ".join(f"{c}: " + ", ".join(e.text() for e in es)
+                     + (" (no CI yet: too few pairs to bound it)" if any(e.unbounded for e in es) else "")
+                     + (" (exploratory)" if x else "") for (c, x), es in by.items()) or "—"
 
 
 def _effect(name: str, c: CheckState, values: dict[tuple[str, str], dict[int, float]]) -> Effect:

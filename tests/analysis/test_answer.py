@@ -82,3 +82,14 @@ def test_a_look_under_way_counts_only_the_runs_it_adds(tmp_path):
     look1 = json.loads((root / "reports/data/handreach_ablations/looks.json").read_text())["looks"][:1]
     assert A.look_progress(L.plan_state(plan, look1), data) == "look 2 under way: 0 of its 25 runs committed"
     assert A.look_progress(L.plan_state(plan, []), data) == "look 1 under way: 25 of its 25 runs committed"
+
+
+def test_an_unbounded_paired_ci_is_said_not_printed_as_the_whole_range():
+    """At look 1 of handreach_ablations (5 pairs, O'Brien–Fleming's strict first bound) every repeated CI
+    is [−1, 1]: the README says there is no CI yet rather than print a range a reader takes for a bug."""
+    early = [A.Effect("cher − her", "AUC", 0.049, -1.0, 1.0, "plan p, look 1"),
+             A.Effect("cher − her", "final", 0.058, -1.0, 1.0, "plan p, look 1")]
+    later = A.Effect("cher − fixed_0", "AUC", 0.098, 0.030, 0.180)
+    assert A.effect_text([*early, later]) == ("cher − her: AUC +0.049, final +0.058 (no CI yet: too few pairs to "
+                                              "bound it); cher − fixed_0: AUC +0.098 [+0.030, +0.180]")
+    assert A.Effect("cher − her", "final", 0.2, -1.0, 0.4).text() == "final +0.200 [-1.000, +0.400]"
