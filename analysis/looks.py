@@ -270,8 +270,8 @@ def _check_early(plan: PlanFile, k: int, early: Any) -> str | None:
         got = early.get("look") if isinstance(early, dict) else early
         return f".look = {got!r}; allowed: {k}, the look under way"
     fams = early.get("families")
-    if not isinstance(fams, list) or not fams or len(set(map(str, fams))) != len(fams) \
-            or not set(fams) <= set(figures):
+    if not isinstance(fams, list) or not fams or not all(isinstance(f, str) for f in fams) \
+            or len(set(fams)) != len(fams) or not set(fams) <= set(figures):
         return f".families = {fams!r}; allowed: distinct claims of the plan ({', '.join(figures)})"
     if why := _check_look(plan, k, early):
         return f".{why}"
@@ -330,7 +330,6 @@ class CheckState:
     n_x: int = 0
     n_y: int = 0
     seeds: tuple[int, ...] = ()
-    tested_look: int = 0  # the look it was last tested at (0: none)
     p_improve: float = math.nan  # P(X > Y); paired: the share of seeds at which X beats Y
     lo: float = math.nan  # the repeated CI at the level in force when it was last tested: of P(X > Y); paired,
     hi: float = math.nan  # of the median difference X − Y (``diff``)
@@ -411,7 +410,7 @@ def plan_state(plan: PlanFile, looks: Sequence[dict[str, Any]], early: dict[str,
         at, now = tested[-1], recs[-1]
         nan = math.nan
         out.append(CheckState(ch, m, len(tested), now["stop"], now.get("stop_look"), outcome(ch.expect, now),
-                              at["n_x"], at["n_y"], tuple(at["seeds"]), at["look"], at.get("p_improve", nan),
+                              at["n_x"], at["n_y"], tuple(at["seeds"]), at.get("p_improve", nan),
                               at.get("lo", nan), at.get("hi", nan), now["p_adjusted"], family, at.get("diff", nan),
                               at.get("bound", nan), at.get("median_x", nan), at.get("median_y", nan)))
     counted: dict[str, int] = {}  # seeds are taken in the plan's order, so a count is a prefix of plan.seeds

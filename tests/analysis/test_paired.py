@@ -334,6 +334,8 @@ def test_a_claim_whose_arms_finished_the_look_is_tested_before_the_others(tmp_pa
 @pytest.mark.parametrize("edit, says", [
     (lambda e: e.update(look=3), "early.look = 3; allowed: 2"),
     (lambda e: e.update(families=["Fig. 9"]), "early.families = ['Fig. 9']"),
+    (lambda e: e.update(families=[["Fig. 3"]]), "early.families = [['Fig. 3']]"),
+    (lambda e: e.update(families=["Fig. 3", "Fig. 3"]), "allowed: distinct claims of the plan"),
     (lambda e: e.update(families=["Fig. 4"]), "tested, yet its claim 'Fig. 3' is not among"),
 ])
 def test_an_early_record_decide_could_not_have_written_is_refused(tmp_path, edit, says):
