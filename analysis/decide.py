@@ -39,7 +39,7 @@ from .claim_list import claims_covered
 from .load import AnalysisError
 from .looks import PlanChanged, looks_path, read_looks, targets, write_looks
 from .paired_design import deciding_looks, deciding_words, family_checks, floor_words, last_look_gap, least_seeds
-from .paired_look import early_families, paired_look
+from .paired_look import early_families, look_claims, paired_look
 from .plan_file import Arm, Plan, PlanError, PlanFile, read_plan, seed_ranges
 from .plan_runs import RunValue, arm_runs, counted_frame, export_look, finished_runs, look_dir
 from .plan_tables import decision_markdown
@@ -193,10 +193,10 @@ def replay(plan: Plan, state: dict[str, Any], data: Path, path: Path) -> None:
     forged "separated"), is refused. The test is deterministic, so decide's own records replay exactly."""
     replayed: dict[str, Any] = {"looks": []}
     early = [state["early"]] if "early" in state else []
+    figures = [f.figure for f in plan.the_claims()]
     for j, look in enumerate(state["looks"] + early):
         k, where = j + 1, f"looks[{j}]" if j < len(state["looks"]) else "early"
         _, per_check, _ = targets(plan, replayed["looks"])
-        figures = [f.figure for f in plan.the_claims()]
         families = [figures.index(f) for f in look["families"]] if "families" in look else None
         runs = {}
         for arm in plan.arms:
@@ -372,12 +372,11 @@ def _test_early(plan: Plan, state: dict[str, Any], data: Path, reports: Path, k:
     runs = {arm.name: arm_runs(plan, arm, data, len(state["looks"])) for arm in plan.arms}
     ready = early_families(plan, per_check, runs)
     figures = [f.figure for f in plan.the_claims()]
-    taking = {f for (i, _), f in zip(plan.hypotheses(), plan.families()) if i in per_check}
+    taking = look_claims(plan, per_check)
     done = set(state.get("early", {}).get("families", ()))
-    if not ready or set(ready) == taking or {figures[f] for f in ready} <= done:
+    if not ready or set(ready) == set(taking) or {figures[f] for f in ready} <= done:
         return  # nothing new; or every claim is ready, and the whole look is recorded instead
-    used = {a for (i, _), f in zip(plan.hypotheses(), plan.families()) if f in ready and i in per_check
-            for a in plan.checks[i].uses()}
+    used = {a for f in ready for i in taking[f] for a in plan.checks[i].uses()}
     try:
         state["early"] = test_look(plan, state["looks"], k, per_check,
                                    {a: r for a, r in runs.items() if a in used}, families=ready)
@@ -386,7 +385,7 @@ def _test_early(plan: Plan, state: dict[str, Any], data: Path, reports: Path, k:
               "look tests it at its end", file=sys.stderr)
         return
     out = _record(plan, data, reports, state)
-    waiting = [figures[f] for f in sorted(taking - set(ready))]
+    waiting = [figures[f] for f in taking if f not in ready]
     print(f"{plan.name}: look {k}: {', '.join(state['early']['families'])} tested (its arms have finished the "
           f"look; {', '.join(waiting)} still wait for theirs); {out}", file=sys.stderr)
 
@@ -395,10 +394,7 @@ def _early_words(plan: PlanFile, per_check: dict[int, int], missing: dict[str, l
     """"each claim is tested once its arms finish the look (``_test_early``): Fig. 3 after cher, her (10 of
     the look's 25 runs to train); …", for a look that tests more than one claim; "" otherwise."""
     claims = plan.the_claims()
-    arms: dict[int, set[str]] = {}
-    for (i, _), f in zip(plan.hypotheses(), plan.families()):
-        if i in per_check:
-            arms.setdefault(f, set()).update(plan.checks[i].uses())
+    arms = {f: {a for i in cs for a in plan.checks[i].uses()} for f, cs in look_claims(plan, per_check).items()}
     if len(arms) < 2:
         return ""
     total = sum(map(len, missing.values()))

@@ -27,6 +27,7 @@ import numpy as np
 from . import paired as P
 from . import sequential as Q
 from .looks import history, targets
+from .paired_design import family_checks
 from .plan_file import PlanCheck, PlanError, PlanFile, seed_ranges
 from .verdicts import outcome
 
@@ -35,17 +36,20 @@ from .verdicts import outcome
 UNTESTED = {"stop": "open", "rejected": False, "p_adjusted": 1.0}
 
 
+def look_claims(plan: PlanFile, per_check: Mapping[int, int]) -> dict[int, list[int]]:
+    """Per claim (index into ``plan.the_claims()``) with a check that takes pairs at this look
+    (``per_check``): those checks, of its ``family_checks``."""
+    mine = {f: [i for i in family_checks(plan, f)[0] if i in per_check] for f in range(len(plan.the_claims()))}
+    return {f: cs for f, cs in mine.items() if cs}
+
+
 def early_families(plan: PlanFile, per_check: Mapping[int, int], runs: Mapping[str, Mapping[int, Any]]) -> list[int]:
     """The claims (indices into ``plan.the_claims()``) that look's pairs ``per_check`` can test now: each
     of their open checks has its pairs finished for every arm it uses, and at least one check is open."""
-    need = {i: set(plan.seeds[:n]) for i, n in per_check.items()}
-    ready = {i: all(need[i] <= set(runs.get(a, {})) for a in plan.checks[i].uses()) for i in need}
-    out = []
-    for f in range(len(plan.the_claims())):
-        mine = {i for (i, _), g in zip(plan.hypotheses(), plan.families()) if g == f and i in need}
-        if mine and all(ready[i] for i in mine):
-            out.append(f)
-    return out
+    def ready(i: int) -> bool:
+        return all(set(plan.seeds[:per_check[i]]) <= set(runs.get(a, {})) for a in plan.checks[i].uses())
+
+    return [f for f, cs in look_claims(plan, per_check).items() if all(map(ready, cs))]
 
 
 def _pairs(plan: PlanFile, i: int, n: int, measure: str, runs: Mapping[str, Mapping[int, Any]],
