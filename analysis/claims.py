@@ -405,6 +405,14 @@ def splice(readme: str, block: str, markers: tuple[str, str] = (BEGIN, END)) -> 
     return pat.sub(lambda _: f"{begin}\n{block}{end}", readme)
 
 
+def _splice_into(path: Path, text: str, block: str, markers: tuple[str, str]) -> str:
+    """``splice``, its error naming the README."""
+    try:
+        return splice(text, block, markers)
+    except AnalysisError as e:
+        raise AnalysisError(f"--readme {path}: {e}") from None
+
+
 def plan_states(plans_dir: Path | None, data: Sequence[str]) -> list[looks.PlanState]:
     """Every plan in ``plans_dir`` with its looks, in the claims' order; none when there is no plans folder."""
     if plans_dir is None or not plans_dir.is_dir():
@@ -444,23 +452,30 @@ def main(argv: list[str] | None = None) -> int:
     if a.bootstrap < 100:
         print(f"error: --bootstrap: got {a.bootstrap}; allowed: an integer ≥ 100", file=sys.stderr)
         return 2
+    path = Path(a.readme) if a.readme is not None else None
     try:
-        base = Path(a.readme).parent if a.readme is not None else Path(".")
+        # read first: a README that is not there fails in one line before minutes of bootstrap, not after
+        text = path.read_text() if path is not None else ""
+    except OSError as e:
+        print(f"error: --readme {path}: {e.strerror or e}; allowed: an existing file with the answer and claims "
+              "markers (reports/README.md), or no --readme to print the blocks", file=sys.stderr)
+        return 2
+    try:
+        base = path.parent if path is not None else Path(".")
         plans_dir = Path(a.plans) if a.plans is not None else base / "plans" if a.readme else Path("reports/plans")
         states = plan_states(plans_dir, a.data)  # first: a bad looks.json is refused before the long part
         blocks = plan_blocks(states, base)
+        if path is not None:
+            for markers in [answer.MARKERS, (BEGIN, END), *(m for m, _ in blocks)]:
+                _splice_into(path, text, "", markers)  # each marker pair there, before the long part
         results = load_sweeps(a.data)
         decided = with_plans(decide_results(results, a.bootstrap, seed=a.seed), states)
         mine, rows = readme_blocks(decided, results, states, Path(a.data[0]), base)
-        if a.readme is None:
+        if path is None:
             print("\n".join(b for _, b in [*mine, *blocks]), end="")
             return 0
-        path = Path(a.readme)
-        text = path.read_text()
-        for markers, b in mine:
-            text = splice(text, b, markers)
-        for markers, b in blocks:
-            text = splice(text, b, markers)
+        for markers, b in [*mine, *blocks]:
+            text = _splice_into(path, text, b, markers)
         path.write_text(text)
         for f in [*answer.write_claim_plots(rows, path.parent / FOREST_DIR),
                   answer.overview(rows, path.parent / FOREST_DIR / "overview.png")]:

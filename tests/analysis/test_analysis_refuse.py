@@ -4,6 +4,7 @@ value, exit status 2 from both CLIs."""
 
 import csv
 import json
+import re
 import shutil
 import subprocess
 import sys
@@ -157,3 +158,22 @@ def test_the_claims_cli_in_its_own_process_prints_no_traceback(sweep):
     p = subprocess.run([sys.executable, "-m", "analysis.claims", str(sweep)], cwd=ROOT, capture_output=True, text=True)
     assert p.returncode == 2 and p.stdout == ""
     assert p.stderr.count("\n") == 1 and "Traceback" not in p.stderr and "is not a number" in p.stderr
+
+
+@pytest.mark.parametrize("readme, want", [
+    ("missing.md", r"^error: --readme \S+missing\.md: No such file or directory; allowed: an existing file with the answer"),
+    ("no_markers.md", r"^error: --readme \S+no_markers\.md: no <!-- answer:begin --> … <!-- answer:end --> markers to "
+                      r"write between$")])
+def test_a_readme_the_claims_cli_cannot_write_is_one_line_and_left_as_it_was(sweep, capsys, readme, want):
+    """A --readme that is not there, or has no markers, is refused before the sweeps load (the broken cell
+    below is not what it reports), in one line, and a README without markers is not written."""
+    edit_cell(trials(sweep)[0], M.TEST_SUCCESS, "oops")
+    path = sweep.parent / readme
+    if readme == "no_markers.md":
+        path.write_text("# my notes\n")
+    assert claims_main([str(sweep), "--readme", str(path)]) == 2
+    captured = capsys.readouterr()
+    assert captured.out == "" and len(captured.err.splitlines()) == 1, captured.err
+    assert re.match(want, captured.err.strip()), captured.err
+    assert path.read_text() == "# my notes\n" if path.exists() else readme == "missing.md"
+    assert not (sweep.parent / "claims").exists()
