@@ -21,16 +21,19 @@ import math
 import re
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Sequence
+from typing import Mapping, Sequence
 
 import numpy as np
 
 from cher_sweep.config import SCALE_PRESETS, env_family
+from cher_sweep.metrics import core_hours
 
 from . import effects
 from .looks import CheckState, PlanState
 from .paired_design import deciding_looks
-from .plan_file import plan_env
+from .paired_look import look_claims
+from .plan_file import plan_env, seed_ranges
+from .plan_runs import arm_runs, mean_trial_s
 from .verdicts import FAILS, HOLDS, NO_LARGE_GAIN, OPEN, combine, evaluate, rule_checks, truth
 
 MARKERS = ("<!-- answer:begin -->", "<!-- answer:end -->")
@@ -186,7 +189,6 @@ def look_progress(s: PlanState, data: Path) -> str:
     those the looks so far counted, to the most pairs an open check of it needs) that are exported under
     ``data``; "" once the plan is done."""
     from .decide import load_plan
-    from .plan_runs import arm_runs
 
     k, _, per_arm = s.targets()
     if not per_arm:
@@ -198,9 +200,43 @@ def look_progress(s: PlanState, data: Path) -> str:
     return f"look {k} under way: {have} of its {sum(map(len, new.values()))} runs committed"
 
 
+def claim_waits(s: PlanState, data: Path) -> dict[str, str]:
+    """Per claim tested at the look under way and not yet at it: the runs its test there still waits for,
+    and their cost: "tested at it once cher 108–109, her 108–109 are in (≈ 1.3 core-hours)". A reader of a
+    multi-claim plan learns when *this* claim is answered, not only how far the whole look is (its other
+    claims' arms may train for hours more). The cost is each arm's mean trial core-time over its finished
+    runs (``plan_runs.mean_trial_s``); a trial in flight counts whole, so it is an upper estimate."""
+    from .decide import load_plan
+
+    _, per_check, _ = s.targets()
+    plan = load_plan(s.plan.path)
+    figures = [f.figure for f in plan.the_claims()]
+    runs = {a.name: arm_runs(plan, a, data, s.looks) for a in plan.arms}
+    out = {}
+    for f, checks in look_claims(plan, per_check).items():
+        if figures[f] in s.early:
+            continue
+        need: dict[str, set[int]] = {}
+        for i in checks:
+            for a in plan.checks[i].uses():
+                need.setdefault(a, set()).update(plan.seeds[:per_check[i]])
+        left = {a.name: sorted(need[a.name] - set(runs[a.name])) for a in plan.arms if a.name in need}
+        left = {a: seeds for a, seeds in left.items() if seeds}
+        if not left:
+            out[figures[f]] = "its runs for it are all committed: the next `decide` tests it"
+            continue
+        costs = [mean_trial_s(runs[a]) for a in left]
+        cost = ("" if None in costs else
+                f" (≈ {core_hours(sum(c * len(v) for c, v in zip(costs, left.values()))):.1f} core-hours)")
+        out[figures[f]] = ("tested at it once " + ", ".join(f"{a} {seed_ranges(v)}" for a, v in left.items())
+                           + f" are in{cost}")
+    return out
+
+
 def plan_claim_rows(s: PlanState, env: str, steps: float | None, values, figure: str,
-                    progress: str = "") -> list[Row]:
-    """A multi-claim paired plan's rows: each claim it decides, on its own env."""
+                    progress: str = "", waits: Mapping[str, str] | None = None) -> list[Row]:
+    """A multi-claim paired plan's rows: each claim it decides, on its own env; an open one with the look
+    under way's ``progress`` and what its own test there ``waits`` for (``claim_waits``)."""
     rows = []
     for (fig, v), f, first in zip(s.claim_verdicts(), s.plan.the_claims(), deciding_looks(s.plan)):
         idx = rule_checks(f.rule)
@@ -223,7 +259,7 @@ def plan_claim_rows(s: PlanState, env: str, steps: float | None, values, figure:
         if ahead:
             evidence += f", tested as soon as its arms finished it (the plan's other claims still train look {at})"
         elif v == "open" and progress:
-            evidence += f"; {progress}"
+            evidence += f"; {progress}" + (f"; {waits[fig]}" if waits and fig in waits else "")
         if v == "open" and first and first[0] > at + 1:
             # the exact tests' smallest p: a reader should not wait on a look that cannot decide
             evidence += f"; no look before look {first[0]} ({first[1]} pairs) can decide it, whatever the data"
@@ -340,17 +376,15 @@ def rows(decided: Sequence, states: Sequence[PlanState], results, data: Path, fi
         if s.plan.paired and s.plan.claim not in claimed:
             env = plan_env(s.plan, root)
             fig = f"{s.plan.name}/decision.md" if (reports / s.plan.name / "decision.md").is_file() else ""
-            out += plan_claim_rows(s, env, steps.get(env), values.get(s.plan.name, {}), fig, look_progress(s, data))
+            out += plan_claim_rows(s, env, steps.get(env), values.get(s.plan.name, {}), fig, look_progress(s, data),
+                                claim_waits(s, data))
     return out
 
 
 def plan_hours(states: Sequence[PlanState], data: Path) -> list[tuple[str, int, float]]:
     """Per plan with runs: the runs its own looks trained (exported under ``<data>/<plan>/``; runs it
     adopts from a sweep are that sweep's) and their core-hours (``RunValue.time_s``: CPU time, else wall)."""
-    from cher_sweep.metrics import core_hours
-
     from .decide import load_plan
-    from .plan_runs import arm_runs
 
     out = []
     for s in states:

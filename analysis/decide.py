@@ -27,8 +27,6 @@ from dataclasses import fields
 from pathlib import Path
 from typing import Any, Sequence
 
-import numpy as np
-
 from cher_sweep.config import group_id, group_ids
 from cher_sweep.layout import LOCK_FILE, LOOKS_FILE, SWEEP_FILE, TUNER_FILE
 from cher_sweep.metrics import core_hours
@@ -41,7 +39,7 @@ from .looks import PlanChanged, looks_path, read_looks, targets, write_looks
 from .paired_design import deciding_looks, deciding_words, family_checks, floor_words, last_look_gap, least_seeds
 from .paired_look import early_families, look_claims, paired_look
 from .plan_file import Arm, Plan, PlanError, PlanFile, read_plan, seed_ranges
-from .plan_runs import RunValue, arm_runs, counted_frame, export_look, finished_runs, look_dir
+from .plan_runs import RunValue, arm_runs, counted_frame, export_look, finished_runs, look_dir, mean_trial_s
 from .plan_tables import decision_markdown
 from .sequential import unpaired_look
 from cher_sweep.cli import ArgumentParser
@@ -275,13 +273,13 @@ def _cost(plan: Plan, arm: Arm, seeds: list[int], runs: dict[int, RunValue], dat
         for d in sorted(data.iterdir()) if data.is_dir() else []:
             if (d / SWEEP_FILE).exists():
                 runs = {**runs, **{f"{d.name}/{k}": v for k, v in finished_runs(d, arm.ids, tolerant=True).items()}}
-    if runs:
-        cpu = [r for r in runs.values() if r.cpu_measured]
-        used, what = (cpu, "CPU time") if cpu else (list(runs.values()), "wall time")
-        left = f"; {len(runs) - len(cpu)} with wall time only left out" if cpu and len(cpu) < len(runs) else ""
-        per = core_hours(float(np.mean([r.time_s for r in used])))
+    if (mean := mean_trial_s(runs)) is not None:
+        cpu = sum(r.cpu_measured for r in runs.values())
+        what, used = ("CPU time", cpu) if cpu else ("wall time", len(runs))
+        left = f"; {len(runs) - cpu} with wall time only left out" if cpu and cpu < len(runs) else ""
+        per = core_hours(mean)
         return (f"≈ {per * len(seeds):.2f} core-hours ({per * 60:.1f} core-min a trial: the mean {what} of "
-                f"{len(used)} finished run(s) of this configuration, {where}{left})")
+                f"{used} finished run(s) of this configuration, {where}{left})")
     cmd = [sys.executable, "-m", "cher_sweep.run", arm.spec, "--seeds", _seeds_arg(seeds),
            "--dry-run"] + (["--scale", plan.scale] if plan.scale else [])
     r = subprocess.run(cmd, capture_output=True, text=True, check=False)

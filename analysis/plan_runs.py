@@ -10,7 +10,7 @@ from __future__ import annotations
 import sys
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Mapping
 
 from cher_sweep.metrics import CPU_TIME_S
 
@@ -29,6 +29,14 @@ class RunValue:
     where: str
     cpu_measured: bool = False  # time_s is its CPU time (runs begun before cpu_time_s have wall time only)
     diverged: bool = False  # it diverged (provenance.json lists it): counted at DIVERGED_VALUE on every measure
+
+
+def mean_trial_s(runs: Mapping[Any, RunValue]) -> float | None:
+    """The mean core seconds of a trial over ``runs``: of those that measured their CPU time alone when
+    there are any (a wall time taken beside other trials overstates the cost); None without runs."""
+    cpu = [r.time_s for r in runs.values() if r.cpu_measured]
+    times = cpu or [r.time_s for r in runs.values()]
+    return sum(times) / len(times) if times else None
 
 
 # What a diverged run counts as, on AUC and final success alike: the lowest a success rate can be, so it

@@ -82,6 +82,13 @@ def test_a_look_under_way_counts_only_the_runs_it_adds(tmp_path):
     look1 = json.loads((root / "reports/data/handreach_ablations/looks.json").read_text())["looks"][:1]
     assert A.look_progress(L.plan_state(plan, look1), data) == "look 2 under way: 0 of its 25 runs committed"
     assert A.look_progress(L.plan_state(plan, []), data) == "look 1 under way: 25 of its 25 runs committed"
+    waits = A.claim_waits(L.plan_state(plan, look1), data)
+    assert list(waits) == ["Fig. 3", "Fig. 4", "Fig. 5"]
+    assert waits["Fig. 3"].startswith("tested at it once cher 105–109, her 105–109 are in (≈ ")
+    assert waits["Fig. 4"].startswith("tested at it once cher 105–109, fixed_0 105–109, lambda0_10 105–109 are in")
+    assert waits["Fig. 5"].startswith("tested at it once cher 105–109, fixed_0 105–109, fixed_inf 105–109 are in")
+    assert A.claim_waits(L.plan_state(plan, []), data) == dict.fromkeys(
+        ["Fig. 3", "Fig. 4", "Fig. 5"], "its runs for it are all committed: the next `decide` tests it")
 
 
 def test_an_unbounded_paired_ci_is_said_not_printed_as_the_whole_range():

@@ -893,6 +893,15 @@ def test_a_claim_is_recorded_once_its_arms_finish_a_look_and_the_whole_look_repe
     assert "look 2 of at most 4, tested as soon as its arms finished it" in fig3.evidence, fig3.evidence
     assert "under way" not in fig3.evidence and fig3.verdict != fig4.verdict
     assert fig4.verdict.startswith("open after look 1") and "look 2 under way: 4 of its 6" in fig4.evidence
+    # what Fig. 4's own test waits for: fixed_0's two seeds, at its finished runs' mean CPU time (the last
+    # curves.csv row of each), not the whole look's; Fig. 3, tested already, waits for nothing
+    import pandas as pd
+    cpu = [pd.read_csv(t / "curves.csv")["cpu_time_s"].iloc[-1]
+           for t in (data / "early/look1/handreach_cher_fixed_0").iterdir() if t.is_dir()]
+    assert A.claim_waits(st, data) == {
+        "Fig. 4": f"tested at it once fixed_0 102–103 are in (≈ {2 * sum(cpu) / len(cpu) / 3600:.1f} core-hours)"}
+    [_, fig4] = A.plan_claim_rows(st, "HandReach-v3", 1e6, {}, "", A.look_progress(st, data), A.claim_waits(st, data))
+    assert "6 runs committed; tested at it once fixed_0 102–103 are in (≈" in fig4.evidence
 
     before = (data / "early" / "looks.json").read_text()
     assert D.main(argv) == 0 and (data / "early" / "looks.json").read_text() == before
