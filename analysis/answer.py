@@ -34,6 +34,7 @@ from .paired_design import deciding_looks
 from .paired_look import look_claims
 from .plan_file import plan_env, seed_ranges
 from .plan_runs import arm_runs, mean_trial_s
+from .plan_specs import load_plan
 from .verdicts import FAILS, HOLDS, NO_LARGE_GAIN, OPEN, combine, evaluate, rule_checks, truth
 
 MARKERS = ("<!-- answer:begin -->", "<!-- answer:end -->")
@@ -188,8 +189,6 @@ def look_progress(s: PlanState, data: Path) -> str:
     """"look 2 under way: 10 of its 25 runs committed": the runs the next look adds (each arm's seeds after
     those the looks so far counted, to the most pairs an open check of it needs) that are exported under
     ``data``; "" once the plan is done."""
-    from .decide import load_plan
-
     k, _, per_arm = s.targets()
     if not per_arm:
         return ""
@@ -206,8 +205,6 @@ def claim_waits(s: PlanState, data: Path) -> dict[str, str]:
     multi-claim plan learns when *this* claim is answered, not only how far the whole look is (its other
     claims' arms may train for hours more). The cost is each arm's mean trial core-time over its finished
     runs (``plan_runs.mean_trial_s``); a trial in flight counts whole, so it is an upper estimate."""
-    from .decide import load_plan
-
     _, per_check, _ = s.targets()
     plan = load_plan(s.plan.path)
     figures = [f.figure for f in plan.the_claims()]
@@ -292,7 +289,6 @@ def markdown(rows: Sequence[Row]) -> str:
 def arm_values(s: PlanState, data: Path) -> dict[tuple[str, str], dict[int, float]]:
     """Per (arm, measure), each counted run's value by seed: an unpaired plan's effects are computed from
     them (``_effect``). Only for plans with a tested look."""
-    from .decide import load_plan
     from .plan_runs import arm_runs
 
     if not s.looks:
@@ -384,8 +380,6 @@ def rows(decided: Sequence, states: Sequence[PlanState], results, data: Path, fi
 def plan_hours(states: Sequence[PlanState], data: Path) -> list[tuple[str, int, float]]:
     """Per plan with runs: the runs its own looks trained (exported under ``<data>/<plan>/``; runs it
     adopts from a sweep are that sweep's) and their core-hours (``RunValue.time_s``: CPU time, else wall)."""
-    from .decide import load_plan
-
     out = []
     for s in states:
         plan = load_plan(s.plan.path)

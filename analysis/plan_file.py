@@ -110,7 +110,7 @@ class PlanClaim:
 
 @dataclass(frozen=True)
 class PlanFile:
-    """A plan file, validated (``read_plan``); ``analysis.decide.Plan`` adds what its specs say.
+    """A plan file, validated (``read_plan``); ``Plan`` adds what its specs say (``analysis.plan_specs.load_plan``).
 
     Two formats. Unpaired (``claim:``, a list of checks): one claim, one Holm family of every check ×
     measure, Mann–Whitney per look. Paired (``pairing: seed``, ``claims:``, checks by name): each claim is
@@ -313,7 +313,7 @@ def _read(cls, raw: Any, src: str):
 
 
 def read_plan(path: str | Path) -> PlanFile:
-    """Read and validate a plan file: everything but its specs, which ``analysis.decide.load_plan``
+    """Read and validate a plan file: everything but its specs, which ``analysis.plan_specs.load_plan``
     loads on top (one configuration per arm, one sweep name per arm). Bounded like a spec (bytes, YAML
     values and depth, seed count and range). Every mistake is one ``PlanError`` naming the file and the
     dotted key."""
@@ -472,7 +472,7 @@ def _paired(plan: PairedPlanIn, src: str, sha: str) -> PlanFile:
 
 @dataclass(frozen=True)
 class Arm(PlanArm):
-    """An arm with what its spec resolves to (``analysis.decide.load_plan``)."""
+    """An arm with what its spec resolves to (``analysis.plan_specs.load_plan``)."""
 
     group_id: str  # the configuration's id (``cher_sweep.config.group_id``): which runs are this arm's
     spec_name: str  # the sweep's folder name under <storage>/<plan>/look<k>/
@@ -487,7 +487,7 @@ class Arm(PlanArm):
 
 @dataclass(frozen=True)
 class Plan(PlanFile):
-    """A plan whose arms' specs are loaded (``analysis.decide.load_plan``)."""
+    """A plan whose arms' specs are loaded (``analysis.plan_specs.load_plan``)."""
 
     arms: tuple[Arm, ...]
 

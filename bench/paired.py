@@ -32,6 +32,7 @@ from analysis import plan_runs as R
 from analysis import paired as P  # noqa: E402
 from analysis import sequential as S  # noqa: E402
 from analysis import decide as D  # noqa: E402
+from analysis import plan_specs as PS  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 CHECKS = (("fig4_fetchreach", "lambda0_1", "lambda0_0"), ("fig5_fetchreach", "curriculum", "fixed_0"),
@@ -43,7 +44,7 @@ Z_FIXED = 1.959963984540054
 
 def committed_pairs(plan_name: str, x: str, y: str) -> np.ndarray:
     """(n, 2) AUCs of X and Y at the seeds both ran, from the plan's sources and looks' exports."""
-    plan = D.load_plan(ROOT / f"reports/plans/{plan_name}.yaml")
+    plan = PS.load_plan(ROOT / f"reports/plans/{plan_name}.yaml")
     state = D.read_state(plan, ROOT / "reports/data")
     runs = {a: R.arm_runs(plan, plan.arm(a), ROOT / "reports/data", len(state["looks"])) for a in (x, y)}
     seeds = sorted(set(runs[x]) & set(runs[y]))

@@ -72,8 +72,8 @@ def test_the_spec_layer_needs_neither_ray_nor_torch():
     assert not {m for m in loaded if m.split(".")[0] in ("ray", "torch")}, loaded
 
 
-# decide trains through the `cher_sweep.run` command, and reads a plan's specs with the sweep's spec reader
-# (no Ray, no torch): the one door from analysis into the sweep layer.
+# decide trains through the `cher_sweep.run` command (analysis.plan_train), and a plan's specs are read with
+# the sweep's spec reader (analysis.plan_specs; no Ray, no torch): the one door from analysis into the sweep layer.
 SPEC_READER = "cher_sweep.sweep.spec"
 
 
@@ -81,7 +81,7 @@ SPEC_READER = "cher_sweep.sweep.spec"
 def test_analysis_reads_only_the_contract_of_cher_sweep(path):
     used = {m for m in _imported(path) if m.startswith("cher_sweep")}
     allowed = {"cher_sweep", *CONTRACT} | {f"{c}.{n}" for c in CONTRACT for n in dir(__import__(c, fromlist=["x"]))}
-    if path.name == "decide.py":
+    if path.name == "plan_specs.py":
         allowed |= {SPEC_READER, "cher_sweep.sweep"} | {f"{SPEC_READER}.{n}" for n in ("SpecError", "load_spec")}
     assert used <= allowed, f"{path.name} imports {sorted(used - allowed)}"
 

@@ -1,5 +1,6 @@
-"""analysis.decide: the plan's validation, the hash refusal, which seeds a look trains (on the committed
-data), one look's test and its words; and, marked ray, a smoke-scale plan run in two sessions."""
+"""analysis.decide with analysis.plan_specs and analysis.plan_train: the plan's validation, the hash refusal,
+which seeds a look trains (on the committed data) and how, one look's test and its words; and, marked ray,
+a smoke-scale plan run in two sessions."""
 
 from __future__ import annotations
 
@@ -22,6 +23,8 @@ from analysis import plan_tables as T
 from analysis.load import AnalysisError
 from analysis import decide as D
 from analysis import plan_runs as R
+from analysis import plan_specs as PS
+from analysis import plan_train as TR
 
 ROOT = Path(__file__).resolve().parents[2]
 PLANS = sorted((ROOT / "reports/plans").glob("*.yaml"))
@@ -49,9 +52,9 @@ def _plan(tmp_path: Path, text: str = GOOD) -> Path:
 def test_committed_plans_are_valid():
     assert {p.stem for p in PLANS} >= {"fig3_handreach", "fig2a_fetchreach", "fig4_fetchreach", "fig5_fetchreach"}
     for p in PLANS:
-        plan = D.load_plan(p.relative_to(ROOT) if Path.cwd() == ROOT else p)
+        plan = PS.load_plan(p.relative_to(ROOT) if Path.cwd() == ROOT else p)
         assert plan.name == p.stem and plan.seeds
-    fig3 = D.load_plan(ROOT / "reports/plans/fig3_handreach.yaml")
+    fig3 = PS.load_plan(ROOT / "reports/plans/fig3_handreach.yaml")
     assert fig3.seeds[0] == 0 and [(c.seeds_per_look, c.max_looks) for c in fig3.checks] == [(5, 4), (5, 1)]
     # the arms' configurations are the committed runs' (so existing runs count): HER's is the calibration's
     assert fig3.arm("her").group_id == json.loads(next((ROOT / "reports/data/handreach_calibration").glob(
@@ -75,7 +78,7 @@ def test_committed_plans_are_valid():
 def test_plan_mistakes_are_one_line_naming_the_key(tmp_path, edit, key, words):
     p = _plan(tmp_path, GOOD.replace(*edit))
     with pytest.raises(PF.PlanError) as e:
-        D.load_plan(p)
+        PS.load_plan(p)
     msg = str(e.value)
     assert msg.startswith(f"{p}: {key}: ") and words in msg and "\n" not in msg
     if not key.endswith(".spec"):
@@ -99,7 +102,7 @@ def test_cli_plan_error_exits_2_without_traceback(tmp_path):
 def test_an_edited_plan_is_refused_after_its_first_look(tmp_path, capsys):
     p = _plan(tmp_path)
     data = tmp_path / "data"
-    plan = D.load_plan(p)
+    plan = PS.load_plan(p)
     L.write_looks(plan, data, {"plan": str(p), "plan_sha256": plan.sha256, "looks": []})
     assert D.read_state(plan, data)["plan_sha256"] == plan.sha256  # unchanged: accepted
     p.write_text(GOOD.replace("max_looks: 2", "max_looks: 1"))
@@ -114,7 +117,7 @@ def test_look_one_of_fig3_trains_only_what_no_source_holds_finished():
     reports/partial stopped at epoch 5 of 10, so it does not. Look 1 trains the seeds 0–4 that neither a
     source the plan lists nor look 1's export (as far as it has got) holds finished. HEREBP is not in
     the claim, so not in the plan."""
-    plan = D.load_plan(ROOT / "reports/plans/fig3_handreach.yaml")
+    plan = PS.load_plan(ROOT / "reports/plans/fig3_handreach.yaml")
     state = {"looks": []}
     k, per_check, per_arm = L.targets(plan, state["looks"])
     assert k == 1 and per_check == {0: 5, 1: 5} and per_arm == {"cher": 5, "her": 5, "ddpg": 5}
@@ -143,7 +146,7 @@ def test_a_look_finished_on_a_second_machine_keeps_what_the_first_exported(tmp_p
     is whole; a trial in both is the new copy."""
     from analysis.synthetic import TrialSpec, make_sweep
 
-    plan = D.load_plan(_plan(tmp_path))
+    plan = PS.load_plan(_plan(tmp_path))
     cher = plan.arm("cher")
     data, storage = tmp_path / "data", tmp_path / "storage"
     from analysis.export import export_sweep
@@ -175,7 +178,7 @@ def test_while_a_look_trains_its_finished_trials_are_exported_and_the_unfinished
     from analysis.export import finished_trials
     from analysis.synthetic import TrialSpec, make_sweep
 
-    plan = D.load_plan(_plan(tmp_path))
+    plan = PS.load_plan(_plan(tmp_path))
     cher = plan.arm("cher")
     data, storage = tmp_path / "data", tmp_path / "storage"
     make_sweep(storage / "t20" / "look1", cher.spec_name,
@@ -183,7 +186,7 @@ def test_while_a_look_trains_its_finished_trials_are_exported_and_the_unfinished
     a = D._parser().parse_args([str(plan.path), "--data", str(data), "--storage", str(storage),
                                 "--export-every", "0.5"])
     run = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(2.5)"])
-    assert D._wait([run], a.export_every, lambda: D._export_finished(plan, [cher], 1, a)) == [0]
+    assert TR.wait_all([run], a.export_every, lambda: TR.export_finished(plan, [cher], 1, a)) == [0]
     src = storage / "t20" / "look1" / cher.spec_name
     done = finished_trials(src)
     assert len(done) == 1 and len([p for p in src.iterdir() if p.is_dir()]) == 2
@@ -197,7 +200,7 @@ def test_while_a_look_trains_its_finished_trials_are_exported_and_the_unfinished
 def test_the_first_record_writes_its_decision_beside_it(tmp_path):
     """The record made before look 1 trains (the plan's hash, no look) comes with its decision.md, so a
     committed looks.json always has its words beside it, at every stage."""
-    plan = D.load_plan(_plan(tmp_path))
+    plan = PS.load_plan(_plan(tmp_path))
     state = {"plan": str(plan.path), "plan_sha256": plan.sha256, "looks": []}
     out = D._record(plan, tmp_path / "data", tmp_path / "reports", state)
     assert out == tmp_path / "reports" / plan.name / "decision.md"
@@ -222,7 +225,7 @@ def test_committed_decisions_regenerate_from_their_looks(looks):
     """reports/<plan>/decision.md is generated: it is decision_markdown of the committed looks.json, under
     the plan whose SHA-256 that file records."""
     state = json.loads(looks.read_text())
-    plan = D.load_plan(state["plan"] if Path.cwd() == ROOT else ROOT / state["plan"])
+    plan = PS.load_plan(state["plan"] if Path.cwd() == ROOT else ROOT / state["plan"])
     assert plan.sha256 == state["plan_sha256"], f"{state['plan']} changed after its first look"
     md = ROOT / "reports" / plan.name / "decision.md"
     assert md.read_text() == T.decision_markdown(plan, state, C.claims_covered(plan)), \
@@ -234,7 +237,7 @@ def test_committed_decisions_regenerate_from_their_looks(looks):
 def test_the_plans_figure_draws_exactly_the_runs_its_latest_look_counted(tmp_path):
     """On the committed data of fig4_fetchreach: per arm, the figure's runs are the seeds look.json's
     latest look counted, read from its export, each arm one configuration."""
-    plan = D.load_plan(ROOT / "reports/plans/fig4_fetchreach.yaml")
+    plan = PS.load_plan(ROOT / "reports/plans/fig4_fetchreach.yaml")
     data = ROOT / "reports/data"
     state = D.read_state(plan, data)
     assert state["looks"], "fig4_fetchreach has a look committed"
@@ -251,7 +254,7 @@ def test_the_plans_figure_draws_exactly_the_runs_its_latest_look_counted(tmp_pat
 
 
 def test_report_only_rewrites_the_decision_and_trains_nothing(tmp_path, capsys):
-    plan = D.load_plan(ROOT / "reports/plans/fig4_fetchreach.yaml")
+    plan = PS.load_plan(ROOT / "reports/plans/fig4_fetchreach.yaml")
     rc = D.main([str(ROOT / "reports/plans/fig4_fetchreach.yaml"), "--data", str(ROOT / "reports/data"),
                  "--reports", str(tmp_path), "--storage", str(tmp_path / "none"), "--report-only"])
     assert rc == 0 and not (tmp_path / "none").exists()  # looks.json is only read: the committed one stays as is
@@ -267,7 +270,7 @@ def test_report_only_rewrites_the_decision_and_trains_nothing(tmp_path, capsys):
 @pytest.mark.parametrize("n, cpus, want", [(2, 2, [[1, 1]]), (3, 2, [[1, 1], [2]]), (2, 5, [[3, 2]]),
                                             (1, 4, [[4]]), (0, 2, [])])
 def test_arms_side_by_side_share_the_cpus(n, cpus, want):
-    shares = D.cpu_shares(n, cpus)
+    shares = TR.cpu_shares(n, cpus)
     assert shares == want
     assert sum(map(len, shares)) == n and all(sum(g) == cpus and min(g) >= 1 for g in shares)
 
@@ -282,11 +285,11 @@ def test_an_interrupted_arm_stops_the_look_before_the_next_group_starts(monkeypa
         started.append(arm.name)
         return [sys.executable, "-c", f"import sys; sys.exit({130 if arm.name == 'her' else 0})"]
 
-    monkeypatch.setattr(D, "_command", command)
+    monkeypatch.setattr(TR, "train_command", command)
     a = D._parser().parse_args([str(plan.path), "--arms-at-once", "--num-cpus", "2"])
     to_train = [(arm, [100]) for arm in plan.arms]
     assert len(to_train) > 2
-    assert D._train(plan, to_train, 1, a) == D.INTERRUPTED
+    assert TR.train_look(plan, to_train, 1, a) == TR.INTERRUPTED
     assert started == [arm.name for arm in plan.arms[:2]] and "her" in started
     assert "interrupted in look 1; continue with: python -m analysis.decide" in capsys.readouterr().err
 
@@ -308,7 +311,7 @@ def test_the_cost_estimate_counts_measured_cpu_time_over_wall_time(tmp_path):
     from analysis.load import load_sweeps
 
     # The lead's CHER seeds 1-4 ran before cpu_time_s (wall time only); HEREBP's seeds recorded it.
-    plan = D.load_plan(ROOT / "reports/plans/fig3_handreach.yaml")
+    plan = PS.load_plan(ROOT / "reports/plans/fig3_handreach.yaml")
     cher = next(a for a in plan.arms if a.name == "cher")
     old = R.finished_runs(ROOT / "reports/data/handreach_cher", cher.group_id)
     herebp = ROOT / "reports/data/handreach_herebp"
@@ -317,10 +320,10 @@ def test_the_cost_estimate_counts_measured_cpu_time_over_wall_time(tmp_path):
     assert new and all(r.cpu_measured for r in new.values())
 
     wall, cpu = R.RunValue(0, .5, .5, 7200.0, "a"), R.RunValue(1, .5, .5, 1800.0, "b", cpu_measured=True)
-    mixed = D._cost(plan, cher, [10, 11], {0: wall, 1: cpu, 2: R.RunValue(2, .5, .5, 3000.0, "c", True)}, tmp_path)
+    mixed = TR.cost_words(plan, cher, [10, 11], {0: wall, 1: cpu, 2: R.RunValue(2, .5, .5, 3000.0, "c", True)}, tmp_path)
     assert mixed.startswith("≈ 1.33 core-hours (40.0 core-min a trial: the mean CPU time of 2 finished run(s)")
     assert mixed.endswith("1 with wall time only left out)"), mixed
-    only_wall = D._cost(plan, cher, [10], {0: wall, 1: R.RunValue(1, .5, .5, 3600.0, "b")}, tmp_path)
+    only_wall = TR.cost_words(plan, cher, [10], {0: wall, 1: R.RunValue(1, .5, .5, 3600.0, "b")}, tmp_path)
     assert only_wall.startswith("≈ 1.50 core-hours (90.0 core-min a trial: the mean wall time of 2"), only_wall
     assert "left out" not in only_wall
 
@@ -331,7 +334,7 @@ def _runs(xs, ys, seeds):
 
 
 def test_a_clear_effect_separates_at_the_first_look(tmp_path):
-    plan = D.load_plan(_plan(tmp_path))
+    plan = PS.load_plan(_plan(tmp_path))
     state = {"looks": []}
     k, per_check, _ = L.targets(plan, state["looks"])
     seeds = plan.seeds[:20]
@@ -348,7 +351,7 @@ def test_a_clear_effect_separates_at_the_first_look(tmp_path):
 def test_alike_arms_stop_when_a_large_effect_is_ruled_out(tmp_path):
     """Interleaved values (P(X > Y) ≈ 0.5): at look 1 the repeated CI still reaches 0.71, so the check
     goes on; by look 2 it cannot: stopped, 'no large gain' (a claim's 'not supported')."""
-    plan = D.load_plan(_plan(tmp_path))
+    plan = PS.load_plan(_plan(tmp_path))
     state = {"looks": []}
     vals = np.arange(80) / 80
     xs, ys = vals[0::2], vals[1::2]
@@ -378,7 +381,7 @@ def _looked(tmp_path: Path, xs, ys, n_looks: int) -> tuple[Path, Path, Path]:
     plans.mkdir()
     path = plans / "t20.yaml"
     path.write_text(GOOD)
-    plan = D.load_plan(path)
+    plan = PS.load_plan(path)
     state = {"plan": str(path), "plan_sha256": plan.sha256, "looks": []}
     for _ in range(n_looks):
         k, per_check, _ = L.targets(plan, state["looks"])
@@ -644,7 +647,7 @@ def test_an_arm_is_pinned_at_the_plans_first_record(tmp_path, capsys, edit, says
     HER with HER. The arms' spec hashes and group_ids are recorded with the plan's hash; a change is refused."""
     p = _own_arms(tmp_path)
     data = tmp_path / "data"
-    plan = D.load_plan(p)
+    plan = PS.load_plan(p)
     L.write_looks(plan, data, {"plan": str(p), "plan_sha256": plan.sha256,
                                "arms": {a.name: a.pin() for a in plan.arms}, "looks": []})
     assert D.read_state(plan, data)["arms"]["cher"]["group_id"] == plan.arm("cher").group_id
@@ -711,22 +714,22 @@ def test_a_look_stopped_before_tune_began_starts_anew_not_resumed(tmp_path):
     folder without Tune's tuner.pkl is started anew with its seeds, and cher_sweep.run takes it."""
     from cher_sweep.sweep import storage as S
 
-    plan = D.load_plan(_plan(tmp_path))
+    plan = PS.load_plan(_plan(tmp_path))
     arm = plan.arm("cher")
     a = D._parser().parse_args([plan.path, "--storage", str(tmp_path / "st")])
     exp = tmp_path / "st" / plan.name / "look1" / arm.spec_name
     exp.mkdir(parents=True)
     (exp / ".driver.lock").write_text('{"host": "h", "pid": 1, "since": "x"}')
-    cmd = D._command(plan, arm, [100, 101], 1, a, 1, 1)
+    cmd = TR.train_command(plan, arm, [100, 101], 1, a, 1, 1)
     assert "--resume" not in cmd and "--overwrite" not in cmd and cmd[cmd.index("--seeds") + 1] == "100,101"
     assert "--max-concurrent=1" in cmd and "--num-cpus=1" in cmd
     S.check_new(str(exp), overwrite=False)  # the lock alone: the run takes the folder
     (exp / "sweep.json").write_text("{}")  # stopped after sweep.json, before Tune: a sweep that never trained
-    cmd = D._command(plan, arm, [100, 101], 1, a, None, None)
+    cmd = TR.train_command(plan, arm, [100, 101], 1, a, None, None)
     assert "--resume" not in cmd and "--overwrite" in cmd and "--seeds" in cmd
     S.check_new(str(exp), overwrite=True)
     (exp / "tuner.pkl").write_text("")  # Tune began: continued, never overwritten
-    cmd = D._command(plan, arm, [100, 101], 1, a, None, None)
+    cmd = TR.train_command(plan, arm, [100, 101], 1, a, None, None)
     assert "--resume" in cmd and "--overwrite" not in cmd
 
 
@@ -736,7 +739,7 @@ def test_a_diverged_run_counts_as_the_lowest_value_and_ends_its_look(tmp_path):
     at 0 on every measure, so the look completes and the run ranks last."""
     from analysis.synthetic import TrialSpec, make_sweep
 
-    plan = D.load_plan(_plan(tmp_path))
+    plan = PS.load_plan(_plan(tmp_path))
     cher = plan.arm("cher")
     sw = make_sweep(tmp_path / "st" / "t20" / "look1", cher.spec_name,
                     [TrialSpec(method="cher", seeds=(100,)), TrialSpec(method="cher", seeds=(101,), epochs_done=2),
@@ -774,11 +777,11 @@ def test_a_plan_counts_no_other_plans_runs(tmp_path, capsys):
     (plans / "b.yaml").write_text(GOOD.replace("name: t20", "name: b").replace("start: 100, count: 40",
                                                                                "start: 130, count: 40"))
     with pytest.raises(PF.PlanError) as e:
-        D.load_plan(plans / "b.yaml")
+        PS.load_plan(plans / "b.yaml")
     assert "seeds: got '130–139'" in str(e.value) and "plan a" in str(e.value)
     (plans / "b.yaml").write_text(GOOD.replace("name: t20", "name: b").replace("start: 100, count: 40",
                                                                                "start: 140, count: 40"))
-    assert D.load_plan(plans / "b.yaml").seeds[0] == 140
+    assert PS.load_plan(plans / "b.yaml").seeds[0] == 140
 
 
 def test_a_forged_but_consistent_record_is_refused(tmp_path, capsys):
@@ -788,7 +791,7 @@ def test_a_forged_but_consistent_record_is_refused(tmp_path, capsys):
     data = tmp_path / "data"
     shutil.copytree(ROOT / "reports/data/fig2a_fetchreach", data / "fig2a_fetchreach")
     plan_path = ROOT / "reports/plans/fig2a_fetchreach.yaml"
-    plan = D.load_plan(plan_path)
+    plan = PS.load_plan(plan_path)
     assert D.read_state(plan, data)["looks"]  # as committed: accepted
     looks = data / "fig2a_fetchreach" / "looks.json"
     st = json.loads(looks.read_text())
@@ -814,7 +817,7 @@ def test_two_arms_of_one_configuration_are_refused(tmp_path):
         '  - {x: cher, y: her, expect: ">", seeds_per_look: 20, max_looks: 2}\n'
         '  - {x: cher, y: her2, expect: ">", seeds_per_look: 20, max_looks: 2}\n')
     with pytest.raises(PF.PlanError) as e:
-        D.distinct_arms(D.load_plan(_plan(tmp_path, text)))
+        PS.distinct_arms(PS.load_plan(_plan(tmp_path, text)))
     msg = str(e.value)
     assert "arms.her2.spec" in msg and "resolves to arm her's configuration" in msg and "\n" not in msg, msg
     rc = D.main([str(tmp_path / "plan.yaml"), "--dry-run", "--data", str(tmp_path / "d")])
@@ -878,7 +881,7 @@ def test_a_claim_is_recorded_once_its_arms_finish_a_look_and_the_whole_look_repe
     state = json.loads((data / "early" / "looks.json").read_text())
     assert len(state["looks"]) == 1 and state["early"]["families"] == ["Fig. 3"]
     assert state["early"]["runs"] == {"cher": [100, 101, 102, 103], "her": [100, 101, 102, 103]}
-    plan = D.load_plan(path)
+    plan = PS.load_plan(path)
     fams = [plan.the_claims()[f].figure for f in plan.families()]
     early = state["early"]["hypotheses"]
     assert [r["tested"] for r in early] == [f == "Fig. 3" for f in fams]
@@ -934,7 +937,7 @@ def test_an_early_record_its_runs_do_not_give_is_refused(tmp_path, capsys):
 
 def test_the_dry_run_says_after_which_arms_each_claim_is_tested(tmp_path):
     path, _, _ = _early_data(tmp_path)
-    plan = D.load_plan(path)
+    plan = PS.load_plan(path)
     _, per_check, _ = L.targets(plan, [])
     missing = {"cher": [102, 103], "her": [102, 103], "fixed_0": [102, 103]}
     assert D._early_words(plan, per_check, missing) == (

@@ -18,7 +18,7 @@ from analysis import looks as L
 from analysis import paired as P
 from analysis import paired_look as PL
 from analysis import plan_tables as T
-from analysis import decide as D
+from analysis import plan_specs as PS
 
 from test_plan_files import PAIRED
 
@@ -139,7 +139,7 @@ def _plan(tmp_path: Path) -> tuple[Path, PF.Plan]:
     p = tmp_path / "plans" / "p.yaml"
     p.parent.mkdir(exist_ok=True)
     p.write_text(PAIRED)
-    return p, D.load_plan(p)
+    return p, PS.load_plan(p)
 
 
 def _runs(plan, a, b, c):

@@ -18,6 +18,7 @@ from analysis import paired_design as PD
 from analysis import paired_look as PL
 from analysis import plan_file as PF
 from analysis import plan_tables as T
+from analysis import plan_specs as PS
 
 from test_paired_kinds import PLAN as KINDS
 
@@ -151,5 +152,5 @@ def test_an_open_plans_row_says_what_it_trains_whatever_the_data(tmp_path):
 @pytest.mark.parametrize("path", sorted((ROOT / "reports/plans").glob("*.yaml")), ids=lambda p: p.stem)
 def test_every_committed_plan_can_decide_each_of_its_claims(path):
     plan = PF.read_plan(path)
-    D.decidable(plan)  # raises for a paired plan with a claim no look can decide
+    PS.decidable(plan)  # raises for a paired plan with a claim no look can decide
     assert not plan.paired or None not in PD.deciding_looks(plan)

@@ -15,7 +15,7 @@ import pytest
 from analysis import plan_runs as R
 from analysis import plan_file as PF
 from analysis import paired_look as PL
-from analysis import decide as D
+from analysis import plan_specs as PS
 
 ROOT = Path(__file__).resolve().parents[2]
 PLAN = PF.read_plan(ROOT / "reports/plans/handreach_ablations.yaml")
@@ -71,7 +71,7 @@ def test_the_family_wise_error_with_arm_labels_flipped_within_the_committed_pair
     """The committed Fig. 3 pairs (CHER and HER at seeds 0–14 on HandReach, ties and all): each simulated
     seed is a committed seed drawn again, and each arm takes its CHER or its HER run at random, so every arm
     is the same distribution at a seed, with the pairs' own correlation."""
-    fig3 = D.load_plan(ROOT / "reports/plans/fig3_handreach.yaml")
+    fig3 = PS.load_plan(ROOT / "reports/plans/fig3_handreach.yaml")
     runs = {a: R.arm_runs(fig3, fig3.arm(a), ROOT / "reports/data", 3) for a in ("cher", "her")}
     seeds = sorted(set(runs["cher"]) & set(runs["her"]))
     assert len(seeds) == 15
