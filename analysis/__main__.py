@@ -11,6 +11,8 @@ Errors about the input folders are one line and exit status 2.
 
 from __future__ import annotations
 
+import argparse
+import os
 import sys
 from pathlib import Path
 
@@ -51,6 +53,10 @@ def main(argv: list[str] | None = None) -> int:
               file=sys.stderr)
         return 2
 
+    if why := _unwritable(Path(a.out)):
+        print(f"error: --out {a.out}: {why}; allowed: a folder this user can create or write", file=sys.stderr)
+        return 2
+
     from .load import AnalysisError, load_sweeps  # after argparse: --help stays instant
     from . import report
     from .pool import check_name, pool
@@ -65,6 +71,29 @@ def main(argv: list[str] | None = None) -> int:
     except AnalysisError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
+
+    try:
+        _write(a, analyses, formats)
+    except OSError as e:  # a disk that fills, or a folder taken away while the figures are drawn
+        print(f"error: --out {a.out}: writing failed ({e}); what was written before stays", file=sys.stderr)
+        return 1
+    return 0
+
+
+def _unwritable(out: Path) -> str | None:
+    """Why ``out`` cannot take the tables (checked before the sweeps are read, and without creating it, so a
+    refused sweep leaves no empty folder); None: it can."""
+    if out.exists():
+        return None if out.is_dir() and os.access(out, os.W_OK | os.X_OK) else (
+            "not a folder" if not out.is_dir() else "not writable")
+    parent = next(p for p in out.absolute().parents if p.exists())
+    if not parent.is_dir():
+        return f"{parent} is not a folder"
+    return None if os.access(parent, os.W_OK | os.X_OK) else f"cannot create it ({parent} is not writable)"
+
+
+def _write(a: argparse.Namespace, analyses, formats: list[str]) -> None:
+    from . import report
 
     out = Path(a.out)
     do_tables = not a.figures_only
@@ -84,7 +113,6 @@ def main(argv: list[str] | None = None) -> int:
     written = sorted({str(report.sweep_dir(out, an.name)) for an in analyses if an.files})
     if written:
         print(f"wrote: {', '.join(written)}", file=sys.stderr)
-    return 0
 
 
 if __name__ == "__main__":

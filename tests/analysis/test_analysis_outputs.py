@@ -1,6 +1,9 @@
 """Tables, figures, the report and the CLI, on synthetic sweeps written to tmp_path."""
 
 
+import re
+from pathlib import Path
+
 import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
@@ -87,6 +90,24 @@ def test_cli_bad_metric_and_format(fetch, tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert err[0].startswith("error: --metric: 'test/nope' is not in the results; have: ")
     assert err[1].startswith("error: --format:")
+
+
+@pytest.mark.parametrize("where, says", [
+    ("a_file", r"--out \S+a_file: not a folder; allowed: a folder this user can create or write$"),
+    ("a_file/sub", r"--out \S+a_file/sub: \S+a_file is not a folder; allowed: a folder"),
+    ("/proc/cher_sweep_out", r"--out /proc/cher_sweep_out: writing failed \(.*\); what was written before stays$")])
+def test_an_out_folder_that_cannot_be_written_is_one_line(fetch, tmp_path, capsys, where, says):
+    """A --out that is a file (or under one) is refused before the sweeps are read (exit 2); one whose
+    writing fails later (mkdir in /proc fails, even for root) ends in one line too (exit 1), no traceback."""
+    if where.startswith("/proc") and not Path("/proc/self").is_dir():
+        pytest.skip("needs Linux's /proc")
+    (tmp_path / "a_file").write_text("mine")
+    out = where if where.startswith("/") else str(tmp_path / where)
+    rc = main([str(fetch), "--out", out, "--quiet"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == (1 if where.startswith("/proc") else 2) and len(err) == 1, err
+    assert re.search(says, err[0]) and err[0].startswith("error: "), err
+    assert (tmp_path / "a_file").read_text() == "mine"
 
 
 def test_figures_have_one_axes_per_env(tmp_path):
