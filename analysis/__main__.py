@@ -12,12 +12,11 @@ Errors about the input folders are one line and exit status 2.
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 from pathlib import Path
 
 from cher_sweep import metrics as M
-from cher_sweep.cli import ArgumentParser
+from cher_sweep.cli import ArgumentParser, unwritable
 
 FORMATS = ("md", "csv", "tex")
 
@@ -53,7 +52,7 @@ def main(argv: list[str] | None = None) -> int:
               file=sys.stderr)
         return 2
 
-    if why := _unwritable(Path(a.out)):
+    if why := unwritable(a.out):
         print(f"error: --out {a.out}: {why}; allowed: a folder this user can create or write", file=sys.stderr)
         return 2
 
@@ -78,18 +77,6 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: --out {a.out}: writing failed ({e}); what was written before stays", file=sys.stderr)
         return 1
     return 0
-
-
-def _unwritable(out: Path) -> str | None:
-    """Why ``out`` cannot take the tables (checked before the sweeps are read, and without creating it, so a
-    refused sweep leaves no empty folder); None: it can."""
-    if out.exists():
-        return None if out.is_dir() and os.access(out, os.W_OK | os.X_OK) else (
-            "not a folder" if not out.is_dir() else "not writable")
-    parent = next(p for p in out.absolute().parents if p.exists())
-    if not parent.is_dir():
-        return f"{parent} is not a folder"
-    return None if os.access(parent, os.W_OK | os.X_OK) else f"cannot create it ({parent} is not writable)"
 
 
 def _write(a: argparse.Namespace, analyses, formats: list[str]) -> None:

@@ -23,7 +23,7 @@ import sys
 from pathlib import Path
 from typing import Any, Sequence
 
-from cher_sweep.cli import ArgumentParser
+from cher_sweep.cli import ArgumentParser, unwritable
 from cher_sweep.schema import ConfigError
 
 from .claim_list import claims_covered
@@ -234,6 +234,13 @@ def main(argv: list[str] | None = None) -> int:
         if a.arms_at_once and (a.num_cpus is None or a.num_cpus < 2):
             raise ConfigError("--num-cpus", a.num_cpus, "allowed with --arms-at-once: an integer ≥ 2, the CPUs "
                               "split between the arms trained side by side", "command line")
+        if not a.dry_run:  # before anything trains: a look trained for a --data it cannot export to is lost
+            outs = [("--reports", a.reports)] + ([] if a.report_only else [("--data", a.data)] + (
+                [] if a.no_train else [("--storage", a.storage)]))
+            for flag, folder in outs:
+                if why := unwritable(folder):
+                    raise ConfigError(flag, folder, f"{why}; allowed: a folder this user can create or write",
+                                      "command line")
         plan = load_plan(a.plan)
         state = read_state(plan, data) or {"plan": plan.path, "plan_sha256": plan.sha256,
                                            "arms": {a.name: a.pin() for a in plan.arms}, "looks": []}

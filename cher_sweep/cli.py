@@ -10,8 +10,10 @@ from __future__ import annotations
 
 import argparse
 import difflib
+import os
 import re
 import sys
+from pathlib import Path
 from typing import NoReturn
 
 
@@ -35,3 +37,18 @@ class ArgumentParser(argparse.ArgumentParser):
             if close:
                 return f"; did you mean --{close[0]}?"
         return ""
+
+
+def unwritable(folder: str | os.PathLike) -> str | None:
+    """Why an output ``folder`` cannot be made or written ("not a folder", "… is not a folder", "… is not
+    writable"), checked without creating anything, so that a command refused later leaves no empty folder;
+    None: it can. A command checks it before its long part, and names the flag."""
+    out = Path(folder)
+    if out.exists():
+        if not out.is_dir():
+            return "not a folder"
+        return None if os.access(out, os.W_OK | os.X_OK) else "not writable"
+    parent = next(p for p in out.absolute().parents if p.exists())
+    if not parent.is_dir():
+        return f"{parent} is not a folder"
+    return None if os.access(parent, os.W_OK | os.X_OK) else f"cannot create it ({parent} is not writable)"

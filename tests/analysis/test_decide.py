@@ -660,6 +660,24 @@ def test_an_arm_is_pinned_at_the_plans_first_record(tmp_path, capsys, edit, says
     assert not (tmp_path / "storage").exists()  # refused before anything trained
 
 
+@pytest.mark.parametrize("flags, flag", [(["--report-only", "--reports", "{f}"], "--reports"),
+                                         (["--no-train", "--data", "{f}/sub"], "--data"),
+                                         (["--storage", "{f}"], "--storage")])
+def test_an_output_folder_that_is_a_file_is_refused_before_anything_runs(tmp_path, capsys, flags, flag):
+    """The reported case: --report-only with --reports naming a file was a NotADirectoryError traceback.
+    Each folder decide writes is checked first (one line, exit 2), so no look trains for a --data it could
+    not export to; nothing is written anywhere."""
+    f = tmp_path / "a_file"
+    f.write_text("mine")
+    plan = str(ROOT / "reports/plans/handreach_ablations.yaml")
+    argv = [plan, "--data", str(tmp_path / "data"), "--reports", str(tmp_path / "rep"), "--storage", str(tmp_path / "st")]
+    assert D.main(argv + [x.format(f=f) for x in flags]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(f"error: command line: {flag}: got "), err
+    assert "not a folder; allowed: a folder this user can create or write" in err[0]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a_file"] and f.read_text() == "mine"
+
+
 def test_data_and_storage_in_one_folder_are_refused_before_training(tmp_path, capsys):
     p = _plan(tmp_path)
     for data, storage in ((tmp_path / "x", tmp_path / "x"), (tmp_path / "x", tmp_path / "x" / "runs")):
