@@ -289,8 +289,6 @@ def markdown(rows: Sequence[Row]) -> str:
 def arm_values(s: PlanState, data: Path) -> dict[tuple[str, str], dict[int, float]]:
     """Per (arm, measure), each counted run's value by seed: an unpaired plan's effects are computed from
     them (``_effect``). Only for plans with a tested look."""
-    from .plan_runs import arm_runs
-
     if not s.looks:
         return {}
     plan = load_plan(s.plan.path)
