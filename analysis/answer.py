@@ -389,6 +389,15 @@ def plan_hours(states: Sequence[PlanState], data: Path) -> list[tuple[str, int, 
     return out
 
 
+def forest_line(group: str, e: Effect) -> tuple[str, str, float, float, float, bool, str]:
+    """``plots.plot_effects``' row for an effect with a CI. An unbounded one (``Effect.unbounded``) is its
+    point alone, labelled "no CI yet": drawn from −1 to 1, it would set the axis for every claim and
+    squeeze the decided effects into its middle tenth."""
+    if e.unbounded:
+        return group, f"{e.check}, {e.measure} (no CI yet)", e.est, math.nan, math.nan, e.exploratory, e.outcome
+    return group, f"{e.check}, {e.measure}", e.est, e.lo, e.hi, e.exploratory, e.outcome
+
+
 def overview(rows: Sequence[Row], path: Path) -> Path:
     """``claims/overview.png``: every row's deciding effects, plans' with their repeated CIs, sweeps'
     exploratory ones hollow, grouped by claim and env, beside its verdict."""
@@ -398,9 +407,7 @@ def overview(rows: Sequence[Row], path: Path) -> Path:
     for r in rows:
         env = r.env.removesuffix("-v4").removesuffix("-v3")
         head = f"{r.claim.split(':')[0]} ({env}): {r.verdict.replace('**', '').replace('`', '')}"
-        for e in r.effects:
-            if not math.isnan(e.lo):
-                lines.append((head, f"{e.check}, {e.measure}", e.est, e.lo, e.hi, e.exploratory, e.outcome))
+        lines += [forest_line(head, e) for e in r.effects if not math.isnan(e.lo)]
     return plots.plot_effects(lines, path, "Every claim's deciding checks: X − Y in success-rate units "
                               "(filled: a preregistered plan, its repeated CI; hollow: a sweep's exploratory 95 % CI)")
 
@@ -420,8 +427,7 @@ def write_claim_plots(rows: Sequence[Row], out_dir: Path) -> list[Path]:
 
     written = []
     for r in rows:
-        lines = [(r.claim.split(":")[0], f"{e.check}, {e.measure}", e.est, e.lo, e.hi, e.exploratory, e.outcome)
-                 for e in r.plotted if not math.isnan(e.lo)]
+        lines = [forest_line(r.claim.split(":")[0], e) for e in r.plotted if not math.isnan(e.lo)]
         if r.slug and lines:
             verdict = r.verdict.replace("**", "").replace("`", "")
             written.append(plots.plot_effects(lines, out_dir / f"{r.slug}.png",

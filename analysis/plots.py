@@ -235,14 +235,14 @@ def fig_selection(snaps: Sequence[dict[str, np.ndarray]], title: str = ""):
 
 
 OUTCOME_COLORS = {"supported": "#2ca02c", "contradicted": "#d62728", "not supported": "#d62728",
-                  "no large gain": "#9467bd", "cannot tell": "#7f7f7f"}
+                  "no large gain": "#9467bd", "cannot tell": "#7f7f7f", "open": "#b0b0b0"}
 
 
 def plot_effects(rows: Sequence[tuple[str, str, float, float, float, bool, str]], path: Path, title: str = "") -> Path:
     """A forest plot of effects in success-rate units: rows (group, check, X − Y, lo, hi, exploratory,
     outcome), grouped under a bold line per group (a claim and env with its verdict), each a point and its
-    CI coloured by outcome; an exploratory one (a sweep's test) hollow and dashed. The 0 line is no
-    difference. Written as PNG at ``path``."""
+    CI coloured by outcome; an exploratory one (a sweep's test) hollow and dashed; a NaN lo and hi, the
+    point alone. The 0 line is no difference. Written as PNG at ``path``."""
     items: list[tuple[str, tuple | None]] = []
     for g in dict.fromkeys(r[0] for r in rows):
         items.append((g, None))

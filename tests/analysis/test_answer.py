@@ -6,6 +6,7 @@ import json
 import shutil
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from analysis import answer as A
@@ -100,3 +101,21 @@ def test_an_unbounded_paired_ci_is_said_not_printed_as_the_whole_range():
     assert A.effect_text([*early, later]) == ("cher − her: AUC +0.049, final +0.058 (no CI yet: too few pairs to "
                                               "bound it); cher − fixed_0: AUC +0.098 [+0.030, +0.180]")
     assert A.Effect("cher − her", "final", 0.2, -1.0, 0.4).text() == "final +0.200 [-1.000, +0.400]"
+
+
+def test_an_unbounded_ci_is_a_point_alone_in_the_forest_plots(tmp_path):
+    """Drawn from −1 to 1, look 1's CIs set the overview's axis for every claim and squeezed the decided
+    effects (±0.3) into its middle; an unbounded one is its point alone, labelled "no CI yet"."""
+    import matplotlib.image as mpimg
+
+    from analysis import plots
+
+    unbounded = A.Effect("cher − her", "AUC", 0.049, -1.0, 1.0, outcome="open")
+    group, label, est, lo, hi, _, outcome = A.forest_line("Fig. 3", unbounded)
+    assert label == "cher − her, AUC (no CI yet)" and est == 0.049 and np.isnan(lo) and np.isnan(hi)
+    bounded = A.Effect("cher − fixed_0", "AUC", 0.098, 0.030, 0.180, outcome="supported")
+    assert A.forest_line("Fig. 4", bounded) == ("Fig. 4", "cher − fixed_0, AUC", 0.098, 0.030, 0.180, False,
+                                                "supported")
+    out = plots.plot_effects([A.forest_line("Fig. 3", unbounded), A.forest_line("Fig. 4", bounded)],
+                             tmp_path / "f.png")
+    assert mpimg.imread(out).shape[0] > 0
