@@ -12,7 +12,6 @@ from pathlib import Path
 from cher_sweep.config import group_id, group_ids
 from cher_sweep.layout import LOOKS_FILE
 from cher_sweep.schema import ConfigError
-from cher_sweep.sweep.spec import SpecError, load_spec
 
 from .paired_design import deciding_looks, family_checks, last_look_gap
 from .plan_file import Arm, Plan, PlanError, PlanFile, read_plan, seed_ranges
@@ -21,6 +20,10 @@ from .plan_file import Arm, Plan, PlanError, PlanFile, read_plan, seed_ranges
 def load_plan(path: str | Path) -> Plan:
     """``analysis.plan_file.read_plan``, and each arm's spec loaded: a spec of one configuration, one sweep
     name per arm. Every mistake is one ``PlanError`` naming the file and the dotted key."""
+    # the sweep layer's spec reader only once specs are loaded: importing analysis (its tables, the claims)
+    # stays on cher_sweep's contract (tests/analysis/test_analysis_load.py)
+    from cher_sweep.sweep.spec import SpecError, load_spec  # noqa: PLC0415
+
     pf = read_plan(path)
     _own_runs(pf)
     arms, spec_names = [], {}
