@@ -65,6 +65,8 @@ class Learner:
 
     def __init__(self, cfg: TrainConfig):
         self.cfg = cfg
+        if cfg.device == "cuda" and not torch.cuda.is_available():  # before the envs are built
+            raise ConfigError("device", "cuda", "allowed: cpu (no CUDA device is visible)")
         torch.set_num_threads(1)  # one CPU per trial; parallelism comes from Tune
         envs = [make_env(cfg.env) for _ in range(cfg.n_envs)]
         test_envs = [make_env(cfg.env) for _ in range(cfg.n_envs)]
@@ -76,8 +78,6 @@ class Learner:
         self.envs, self.test_envs = envs, test_envs
         self.T = T = spec.T
         gamma = 1.0 - 1.0 / T if cfg.ddpg.gamma == "auto" else cfg.ddpg.gamma
-        if cfg.device == "cuda" and not torch.cuda.is_available():
-            raise ConfigError("device", "cuda", "allowed: cpu (no CUDA device is visible)")
         tgen = torch.Generator().manual_seed(int_seeds(cfg.seed, "torch", 1)[0])
         self.agent = DDPG(spec.obs_dim, spec.goal_dim, spec.act_dim, cfg.ddpg, gamma, tgen, cfg.device,
                           cfg.workers)
@@ -346,6 +346,9 @@ def main(argv: list[str] | None = None) -> int:
 
     try:
         run_training(cfg, report)
+    except ConfigError as e:  # what only this machine can refuse (--device cuda without a CUDA device)
+        print(f"error: command line: {e}", file=sys.stderr)
+        return 2
     except TrainingError as e:
         print(f"error: {e}", file=sys.stderr)
         return 1

@@ -7,6 +7,9 @@ import math
 import subprocess
 import sys
 
+import pytest
+import torch
+
 from cher_sweep import metrics as M
 
 # Constants of metrics.py that name provenance (recorded by the sweep layer, not per epoch by
@@ -62,3 +65,14 @@ def test_json_is_strict_with_lambda_infinite():
                          capture_output=True, text=True, check=True).stdout
     rows = [json.loads(line, parse_constant=_refuse) for line in out.strip().splitlines()]
     assert len(rows) == 1 and rows[0][M.LAMBDA] == "inf"
+
+
+def test_a_device_this_machine_lacks_is_one_line_without_traceback():
+    """--device cuda passes the config's check (cuda is a device) but this machine may have none: refused
+    in one line before any env is built, exit 2, not a ConfigError traceback."""
+    if torch.cuda.is_available():
+        pytest.skip("this machine has a CUDA device")
+    p = subprocess.run([sys.executable, "-m", "cher_sweep.train", "--device", "cuda", "--scale", "smoke", "--epochs", "1"],
+                       capture_output=True, text=True)
+    assert p.returncode == 2 and "Traceback" not in p.stderr and p.stdout == ""
+    assert p.stderr.strip() == "error: command line: device: got 'cuda'; allowed: cpu (no CUDA device is visible)"
