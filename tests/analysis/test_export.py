@@ -39,7 +39,8 @@ def test_the_reported_case_exporting_a_sweep_into_its_own_folder_keeps_it(tmp_pa
 
 
 @pytest.mark.parametrize("case", ["to-the-source", "to-inside-the-source", "copy-holds-the-source",
-                                  "through-a-symlink", "two-sweeps-one-name", "copy-is-another-source"])
+                                  "through-a-symlink", "two-sweeps-one-name", "copy-is-another-source",
+                                  "a-file", "under-a-file"])
 def test_destinations_that_would_delete_or_write_into_a_source_are_refused(tmp_path, capsys, case):
     if case == "copy-holds-the-source":  # DIR/X/X exported to DIR: its copy DIR/X is the folder holding it
         sources = [sweep(tmp_path / "X")]
@@ -48,7 +49,10 @@ def test_destinations_that_would_delete_or_write_into_a_source_are_refused(tmp_p
         sources = [sweep(tmp_path / "a")]
         to = {"to-the-source": sources[0], "to-inside-the-source": sources[0] / "copies",
               "through-a-symlink": tmp_path / "link", "two-sweeps-one-name": tmp_path / "out",
-              "copy-is-another-source": tmp_path / "b"}[case]
+              "copy-is-another-source": tmp_path / "b", "a-file": tmp_path / "f",
+              "under-a-file": tmp_path / "f" / "sub"}[case]
+        if case in ("a-file", "under-a-file"):  # was "[Errno 17] File exists", exit 1, after the checks
+            (tmp_path / "f").write_text("mine")
         if case == "through-a-symlink":
             to.symlink_to(tmp_path / "a")
         if case in ("two-sweeps-one-name", "copy-is-another-source"):
@@ -59,6 +63,10 @@ def test_destinations_that_would_delete_or_write_into_a_source_are_refused(tmp_p
     assert "\n" not in err and err.startswith(f"error: --to {to}: "), err
     assert {s: snapshot(s) for s in sources} == before
     assert not (tmp_path / "out").exists() and not (sources[0] / "copies").exists()
+    if case in ("a-file", "under-a-file"):
+        why = "not a folder" if case == "a-file" else f"{tmp_path / 'f'} is not a folder"
+        assert err == f"error: --to {to}: {why}; allowed: a folder this user can create or write", err
+        assert (tmp_path / "f").read_text() == "mine"
 
 
 def test_a_failure_midway_leaves_the_earlier_copy_as_it_was(tmp_path, capsys):
