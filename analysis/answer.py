@@ -35,7 +35,7 @@ from .paired_look import look_claims
 from .plan_file import plan_env, seed_ranges
 from .plan_runs import arm_runs, mean_trial_s
 from .plan_specs import load_plan
-from .verdicts import FAILS, HOLDS, NO_LARGE_GAIN, OPEN, combine, evaluate, rule_checks, truth
+from .verdicts import FAILS, HOLDS, OPEN, combine, evaluate, rule_checks, said, truth
 
 MARKERS = ("<!-- answer:begin -->", "<!-- answer:end -->")
 MEASURE = {"auc": "AUC", "final": "final"}
@@ -64,12 +64,8 @@ def verdict_words(verdict: str, outcomes: Sequence[str], pending: Sequence[str] 
     ``exploratory``: no plan decided any part of it (the sweep's seeds alone), which it says, with the plans
     that still take seeds."""
     if verdict in (HOLDS, FAILS):
-        if verdict == HOLDS:
-            words = "**supported**"
-        elif (failing := [o for o in outcomes if truth(o) == FAILS]) and all(o == NO_LARGE_GAIN for o in failing):
-            words = "**a large gain ruled out** (a small one is not)"
-        else:
-            words = "**contradicted**"
+        head, _, rest = said(verdict, outcomes).partition(" (")
+        words = f"**{head}**" + (f" ({rest}" if rest else "")
         if exploratory:
             words += " (exploratory: the sweep's seeds"
             words += f"; {', '.join(f'`{p}`' for p in pending)} takes seeds)" if pending else ")"

@@ -390,7 +390,7 @@ class PlanState:
             return said(verdicts[0][1], [c.outcome for c in self.checks])
         if all(v == "open" for _, v in verdicts):
             return "open"
-        return "; ".join(f"{f}: {v}" for f, v in verdicts)
+        return "; ".join(f"{f}: {said(v, [c.outcome for c in self.checks if c.family == f])}" for f, v in verdicts)
 
 
 def plan_state(plan: PlanFile, looks: Sequence[dict[str, Any]], early: dict[str, Any] | None = None) -> PlanState:

@@ -12,7 +12,7 @@ from typing import Any, Callable, Collection, Iterator, Sequence
 from .looks import CheckState, PlanState, plan_state
 from .paired_design import deciding_words, floor_words
 from .plan_file import PlanCheck, PlanFile, seed_ranges
-from .verdicts import outcome
+from .verdicts import outcome, said as verdict_said
 
 LOOKS_MARKERS = ("<!-- looks:begin -->", "<!-- looks:end -->")
 PLANS_MARKERS = ("<!-- plans:begin -->", "<!-- plans:end -->")
@@ -264,7 +264,8 @@ def _paired_markdown(plan: PlanFile, state: dict[str, Any], whole: Collection[st
             + ([early["hypotheses"][h]] if early and figures[fams[h]] in early["families"] else [])
             for h in range(len(plan.hypotheses()))]
     last = [r[-1] for r in recs if r]
-    verdicts = dict(plan_state(plan, looks, early).claim_verdicts())
+    st = plan_state(plan, looks, early)
+    verdicts = dict(st.claim_verdicts())
     for j, claim in enumerate(plan.the_claims()):
         lines += [f"## {claim.figure}: {claim.text}", "",
                   "| check | measure | looks | pairs | stop | X − Y [repeated CI] | X better at | z / bound | exact p "
@@ -286,7 +287,8 @@ def _paired_markdown(plan: PlanFile, state: dict[str, Any], whole: Collection[st
                          f"{at['z']:.2f} / {at['bound']:.2f} | {at['p_exact']:.3g} | {now['p_adjusted']:.3g} | "
                          f"{outcome(ch.expect, now)} |")
         v = verdicts[claim.figure]
-        said = "open: checks still take seeds" if v == "open" else v
+        said = "open: checks still take seeds" if v == "open" else verdict_said(
+            v, [c.outcome for c in st.checks if c.family == claim.figure])
         lines += ["", f"**{claim.figure}: {said}.**" if claim.figure in whole else
                   f"**{claim.figure} (this plan's part of it): {said}.**", ""]
     for lk in looks:

@@ -29,16 +29,21 @@ def truth(result: str) -> str:
 
 
 NO_LARGE_GAIN = "no large gain"
+# a claim's verdict against it, in words (``said``)
+CONTRADICTED, LARGE_GAIN_RULED_OUT = "contradicted", "a large gain ruled out (a small one is not)"
 
 
 def said(verdict: str, outcomes: Sequence[str]) -> str:
-    """A verdict as a reader should get it: a "not supported" that only "no large gain" outcomes make says
-    so (the seeds rule out a large gain, not a small one; no check was contradicted). ``outcomes``: the
-    outcomes (``analysis.claims.outcome``'s words) the verdict was combined from."""
+    """A claim's verdict in a reader's words, the same on the first screen, in the claims table and in a
+    plan's decision.md: "supported"; for a verdict against the claim, "contradicted" where a part was
+    separated the wrong way (or a "≈" pair separated), else "a large gain ruled out (a small one is not)"
+    (only "no large gain" outcomes: the seeds rule out a large gain, not a small one, and nothing was
+    contradicted); an open one as it is. ``outcomes``: the outcomes (``analysis.claims.outcome``'s words)
+    the verdict was combined from."""
+    if verdict != FAILS:
+        return verdict
     failing = [o for o in outcomes if truth(o) == FAILS]
-    if verdict == FAILS and failing and all(o == NO_LARGE_GAIN for o in failing):
-        return f"{FAILS}: a large gain is ruled out, a small one is not"
-    return verdict
+    return LARGE_GAIN_RULED_OUT if failing and all(o == NO_LARGE_GAIN for o in failing) else CONTRADICTED
 
 
 def combine(op: str, values: Sequence[str]) -> str:

@@ -260,7 +260,7 @@ def test_report_only_rewrites_the_decision_and_trains_nothing(tmp_path, capsys):
     assert rc == 0 and not (tmp_path / "none").exists()  # looks.json is only read: the committed one stays as is
     state = D.read_state(plan, ROOT / "reports/data")
     assert (tmp_path / plan.name / "decision.md").read_text() == T.decision_markdown(plan, state, {"Fig. 4"})
-    assert "**Verdict: not supported.**" in (tmp_path / plan.name / "decision.md").read_text()  # all of Fig. 4
+    assert "**Verdict: contradicted.**" in (tmp_path / plan.name / "decision.md").read_text()  # all of Fig. 4
     assert (tmp_path / plan.name / "curves.png").stat().st_size > 0
     empty = tmp_path / "data"
     assert D.main([str(ROOT / "reports/plans/fig4_fetchreach.yaml"), "--data", str(empty), "--report-only"]) == 2
@@ -364,9 +364,9 @@ def test_alike_arms_stop_when_a_large_effect_is_ruled_out(tmp_path):
     rec = state["looks"][-1]["hypotheses"][0]
     assert rec["n_x"] == 40 and rec["t"] == 1.0 and rec["hi"] < 0.71 and not rec["rejected"]
     md = T.decision_markdown(plan, state)
-    # "not supported", saying why: a large gain is ruled out, not a small one (no check was contradicted)
+    # against the claim, saying why: a large gain is ruled out, not a small one (no check was contradicted)
     assert "rules out a large effect: stopped, no large gain" in md
-    assert "**Fig. 2a (this plan's part of it): not supported: a large gain is ruled out, a small one is not.**" in md
+    assert "**Fig. 2a (this plan's part of it): a large gain ruled out (a small one is not).**" in md
 
 
 # ---- the plans' state in reports/README.md (analysis.looks, analysis.plan_tables) ------------------

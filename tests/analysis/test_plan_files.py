@@ -67,14 +67,6 @@ def test_a_rule_is_three_valued_as_the_claims_table_combines():
     assert evaluate(r, {0: FAILS, 1: OPEN, 2: OPEN}) == FAILS
 
 
-def test_a_verdict_says_when_only_a_large_gain_is_ruled_out():
-    from analysis.verdicts import FAILS, said
-
-    assert said(FAILS, ["no large gain", "no large gain"]) == f"{FAILS}: a large gain is ruled out, a small one is not"
-    assert said(FAILS, ["no large gain", "contradicted"]) == FAILS  # something failed outright too
-    assert said(HOLDS, ["supported"]) == HOLDS and said(OPEN, ["cannot tell"]) == OPEN
-
-
 def test_a_spread_check_names_its_arms_and_an_equivalence_its_margin(tmp_path):
     text = PAIRED.replace('x: a, y: b, expect: ">"', 'arms: [a, b, c], expect: "spread"').replace(
         'expect: "≤"', 'expect: "≈"')

@@ -70,7 +70,13 @@ def test_three_valued_logic_combines_checks_as_kleene():
     assert V.evaluate(rule, {0: H, 1: F, 2: H}) == H and V.evaluate(rule, {0: H, 1: F, 2: F}) == F
 
 
-def test_a_not_supported_made_only_of_no_large_gain_says_so():
-    assert V.said(V.FAILS, ["no large gain", "supported"]) == "not supported: a large gain is ruled out, a small one is not"
-    assert V.said(V.FAILS, ["no large gain", "contradicted"]) == V.FAILS
+def test_a_verdict_against_a_claim_says_why_in_the_same_words_everywhere():
+    """The first screen, the claims table and decision.md all word a verdict through ``said``: one made only
+    of "no large gain" rules out a large gain, not a small one; any part separated the wrong way (or a "≈"
+    pair separated, "not supported") contradicts the claim. They once said "contradicted" on the first
+    screen and "not supported" below it, for the same claim."""
+    assert V.said(V.FAILS, ["no large gain", "supported"]) == "a large gain ruled out (a small one is not)"
+    assert V.said(V.FAILS, ["no large gain", "contradicted"]) == "contradicted"
+    assert V.said(V.FAILS, ["not supported", "supported"]) == "contradicted"  # a "≈" pair separated
+    assert V.said(V.HOLDS, ["supported"]) == "supported" and V.said(V.OPEN, ["cannot tell"]) == V.OPEN
     assert V.truth("no large gain") == V.FAILS and V.truth("cannot tell") == V.OPEN
