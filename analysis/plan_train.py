@@ -57,7 +57,7 @@ def cost_words(plan: Plan, arm: Arm, seeds: list[int], runs: dict[int, RunValue]
 
 
 def train_command(plan: Plan, arm: Arm, seeds: list[int], k: int, a: argparse.Namespace,
-             cpus: int | None, limit: int | None) -> list[str]:
+                  cpus: int | None, limit: int | None) -> list[str]:
     storage = Path(a.storage) / plan.name / f"look{k}"
     cmd = [sys.executable, "-m", "cher_sweep.run", arm.spec, "--storage", str(storage)]
     if (storage / arm.spec_name / TUNER_FILE).exists():
@@ -132,13 +132,13 @@ def export_finished(plan: Plan, arms: Sequence[Arm], k: int, a: argparse.Namespa
 
 
 def train_look(plan: Plan, to_train: list[tuple[Arm, list[int]]], k: int, a: argparse.Namespace,
-           exported=None) -> int:
+               exported=None) -> int:
     """Train the arms' seeds of look ``k``; 2 as soon as a ``cher_sweep.run`` refuses its input, 130 on
     Ctrl-C, else the last exit status. With ``--arms-at-once`` up to ``--num-cpus`` arms train side by side, one
     ``cher_sweep.run`` (and one local Ray) each, the CPUs split between them: one after another, each arm's
     last seeds would leave cores idle while the next arm waits. ``exported(arms)``, called every
     ``--export-every`` seconds and once each group of arms ends, exports their finished trials (default
-    ``export_finished``) and may test what they complete (``_test_early``)."""
+    ``export_finished``) and may test what they complete (``analysis.decide._test_early``)."""
     if exported is None:
         exported = lambda arms: export_finished(plan, arms, k, a)  # noqa: E731
     shares = cpu_shares(len(to_train), a.num_cpus) if a.arms_at_once else [[a.num_cpus]] * len(to_train)
