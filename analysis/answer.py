@@ -31,7 +31,7 @@ from cher_sweep.metrics import core_hours
 from . import effects
 from .looks import CheckState, PlanState
 from .paired_design import deciding_looks
-from .paired_look import look_claims
+from .paired_look import claim_missing
 from .plan_file import plan_env, seed_ranges
 from .plan_runs import arm_runs, mean_trial_s
 from .plan_specs import load_plan
@@ -206,15 +206,9 @@ def claim_waits(s: PlanState, data: Path) -> dict[str, str]:
     figures = [f.figure for f in plan.the_claims()]
     runs = {a.name: arm_runs(plan, a, data, s.looks) for a in plan.arms}
     out = {}
-    for f, checks in look_claims(plan, per_check).items():
+    for f, left in claim_missing(plan, per_check, runs).items():
         if figures[f] in s.early:
             continue
-        need: dict[str, set[int]] = {}
-        for i in checks:
-            for a in plan.checks[i].uses():
-                need.setdefault(a, set()).update(plan.seeds[:per_check[i]])
-        left = {a.name: sorted(need[a.name] - set(runs[a.name])) for a in plan.arms if a.name in need}
-        left = {a: seeds for a, seeds in left.items() if seeds}
         if not left:
             out[figures[f]] = "its runs for it are all committed: the next `decide` tests it"
             continue

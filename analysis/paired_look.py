@@ -43,13 +43,25 @@ def look_claims(plan: PlanFile, per_check: Mapping[int, int]) -> dict[int, list[
     return {f: cs for f, cs in mine.items() if cs}
 
 
+def claim_missing(plan: PlanFile, per_check: Mapping[int, int],
+                  runs: Mapping[str, Mapping[int, Any]]) -> dict[int, dict[str, list[int]]]:
+    """Per claim with a check at this look (``look_claims``): each arm of those checks (in the plan's arm
+    order) with the seeds of the look's pairs that ``runs`` lacks; an arm that lacks none is left out."""
+    out = {}
+    for f, cs in look_claims(plan, per_check).items():
+        need: dict[str, set[int]] = {}
+        for i in cs:
+            for a in plan.checks[i].uses():
+                need.setdefault(a, set()).update(plan.seeds[:per_check[i]])
+        lack = {a.name: sorted(need[a.name] - set(runs.get(a.name, {}))) for a in plan.arms if a.name in need}
+        out[f] = {a: seeds for a, seeds in lack.items() if seeds}
+    return out
+
+
 def early_families(plan: PlanFile, per_check: Mapping[int, int], runs: Mapping[str, Mapping[int, Any]]) -> list[int]:
     """The claims (indices into ``plan.the_claims()``) that look's pairs ``per_check`` can test now: each
     of their open checks has its pairs finished for every arm it uses, and at least one check is open."""
-    def ready(i: int) -> bool:
-        return all(set(plan.seeds[:per_check[i]]) <= set(runs.get(a, {})) for a in plan.checks[i].uses())
-
-    return [f for f, cs in look_claims(plan, per_check).items() if all(map(ready, cs))]
+    return [f for f, lack in claim_missing(plan, per_check, runs).items() if not lack]
 
 
 def _pairs(plan: PlanFile, i: int, n: int, measure: str, runs: Mapping[str, Mapping[int, Any]],
