@@ -128,10 +128,11 @@ def unflatten(d: Mapping[str, Any]) -> dict[str, Any]:
     for k, v in d.items():
         parts = str(k).split(".")
         cur = out
-        for p in parts[:-1]:
+        for i, p in enumerate(parts[:-1]):
             cur = cur.setdefault(p, {})
             if not isinstance(cur, dict):
-                raise ConfigError(k, v, f"{p} is not a section")
+                prefix = ".".join(parts[: i + 1])
+                raise ConfigError(k, v, f"{prefix} is a value, not a section; allowed: {prefix}=<value>")
         if isinstance(v, Mapping):
             cur[parts[-1]] = deep_merge(cur.get(parts[-1], {}), unflatten(v))
         else:

@@ -52,6 +52,15 @@ def test_bad_set_is_one_line_without_traceback():
     assert p.stderr.strip().splitlines()[-1] == "error: --set: cher.lambda0: got '[1'; the value must parse as YAML"
 
 
+def test_a_dotted_key_under_a_value_says_how_to_set_the_value():
+    """env is a string, not a section: ``--set env.name=X`` says to write ``env=X``."""
+    p = subprocess.run([sys.executable, "-m", "cher_sweep.train", "--set", "env.name=HandReach-v3"],
+                       capture_output=True, text=True)
+    assert p.returncode == 2 and "Traceback" not in p.stderr
+    assert p.stderr.strip().splitlines()[-1] == \
+        "error: env.name: got 'HandReach-v3'; env is a value, not a section; allowed: env=<value>"
+
+
 def _refuse(name: str):
     raise ValueError(f"non-standard JSON constant {name}")
 
