@@ -173,6 +173,19 @@ def test_a_folder_that_is_no_sweep_is_neither_deleted_nor_written_into(tmp_path,
     assert (victim / "precious.txt").read_text() == "keep me"
 
 
+@pytest.mark.parametrize("case", ["a-file", "under-a-file"])
+def test_a_storage_that_cannot_be_a_folder_is_one_line_naming_the_flag(tmp_path, capsys, case):
+    p = write(tmp_path, GOOD)
+    (tmp_path / "f").write_text("not a folder")
+    storage_arg = tmp_path / "f" if case == "a-file" else tmp_path / "f" / "results"
+    for flags in ([], ["--resume"], ["--overwrite"]):
+        assert run.main([str(p), "--storage", str(storage_arg), *flags]) == 2  # before Ray starts
+        err = capsys.readouterr().err.strip()
+        why = "not a folder" if case == "a-file" else f"{tmp_path / 'f'} is not a folder"
+        assert err == f"error: --storage {storage_arg}: {why}; allowed: a folder this user can create or write", err
+    assert (tmp_path / "f").read_text() == "not a folder"
+
+
 BAD_FLAGS = [pytest.param(["--tracker", "wandb"], id="tracker-not-installed",
                           marks=pytest.mark.skipif(__import__("importlib").util.find_spec("wandb") is not None,
                                                    reason="wandb is installed")),
