@@ -30,7 +30,7 @@ from .claim_list import claims_covered
 from .load import AnalysisError
 from .looks import PlanChanged, looks_path, read_looks, targets, write_looks
 from .paired_design import deciding_words, floor_words, least_seeds
-from .paired_look import early_families, look_claims, paired_look
+from .paired_look import claim_arms, early_families, look_claims, paired_look
 from .plan_file import Arm, Plan, PlanError, PlanFile, seed_ranges
 from .plan_runs import RunValue, arm_runs, counted_frame, export_look
 from .plan_specs import decidable, distinct_arms, load_plan
@@ -179,7 +179,8 @@ def _test_early(plan: Plan, state: dict[str, Any], data: Path, reports: Path, k:
     done = set(state.get("early", {}).get("families", ()))
     if not ready or set(ready) == set(taking) or {figures[f] for f in ready} <= done:
         return  # nothing new; or every claim is ready, and the whole look is recorded instead
-    used = {a for f in ready for i in taking[f] for a in plan.checks[i].uses()}
+    arms = claim_arms(plan, per_check)
+    used = {a for f in ready for a in arms[f]}
     try:
         state["early"] = test_look(plan, state["looks"], k, per_check,
                                    {a: r for a, r in runs.items() if a in used}, families=ready)
@@ -197,13 +198,12 @@ def _early_words(plan: PlanFile, per_check: dict[int, int], missing: dict[str, l
     """"each claim is tested once its arms finish the look (``_test_early``): Fig. 3 after cher, her (10 of
     the look's 25 runs to train); …", for a look that tests more than one claim; "" otherwise."""
     claims = plan.the_claims()
-    arms = {f: {a for i in cs for a in plan.checks[i].uses()} for f, cs in look_claims(plan, per_check).items()}
+    arms = claim_arms(plan, per_check)
     if len(arms) < 2:
         return ""
     total = sum(map(len, missing.values()))
-    order = [a.name for a in plan.arms]
     return "each claim is tested once its arms finish the look: " + "; ".join(
-        f"{claims[f].figure} after {', '.join(sorted(u, key=order.index))} "
+        f"{claims[f].figure} after {', '.join(u)} "
         f"({sum(len(missing.get(a, ())) for a in u)} of the look's {total} runs to train)" for f, u in sorted(arms.items()))
 
 

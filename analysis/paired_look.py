@@ -43,6 +43,15 @@ def look_claims(plan: PlanFile, per_check: Mapping[int, int]) -> dict[int, list[
     return {f: cs for f, cs in mine.items() if cs}
 
 
+def claim_arms(plan: PlanFile, per_check: Mapping[int, int]) -> dict[int, list[str]]:
+    """Per claim with a check at this look (``look_claims``): the arms its checks use, in the plan's arm order."""
+    out = {}
+    for f, cs in look_claims(plan, per_check).items():
+        used = {a for i in cs for a in plan.checks[i].uses()}
+        out[f] = [a.name for a in plan.arms if a.name in used]
+    return out
+
+
 def claim_missing(plan: PlanFile, per_check: Mapping[int, int],
                   runs: Mapping[str, Mapping[int, Any]]) -> dict[int, dict[str, list[int]]]:
     """Per claim with a check at this look (``look_claims``): each arm of those checks (in the plan's arm

@@ -310,6 +310,8 @@ def test_a_claim_whose_arms_finished_the_look_is_tested_before_the_others(tmp_pa
     part = {**runs, "c": {s: r for s, r in runs["c"].items() if s < 105}}
     assert PL.early_families(plan, per_check, part) == [0]
     assert PL.early_families(plan, per_check, runs) == [0, 1]
+    assert PL.claim_arms(plan, per_check) == {0: ["a", "b"], 1: ["a", "b", "c"]}
+    assert PL.claim_missing(plan, per_check, part) == {0: {}, 1: {"c": list(range(105, 110))}}
     whole = PL.paired_look(plan, state["looks"], k, per_check, runs)
     early = PL.paired_look(plan, state["looks"], k, per_check, part, families=[0])
     fams = plan.families()
