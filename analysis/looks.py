@@ -217,9 +217,9 @@ class PlanChanged(AnalysisError):
                          f"{plan.sha256[:12]}…: the plan changed after its first look")
 
     def as_plan_error(self) -> PlanError:
-        return PlanError("(file)", self.plan.path, f"changed since its first look (recorded SHA-256 "
-                         f"{self.recorded[:12]}…, now {self.plan.sha256[:12]}…, in {self.path}); a plan is fixed "
-                         "once looked at: restore it, or write a new plan", self.plan.path)
+        return PlanError.of_file(self.plan.path, f"changed since its first look (recorded SHA-256 "
+                                 f"{self.recorded[:12]}…, now {self.plan.sha256[:12]}…, in {self.path}); a plan is "
+                                 "fixed once looked at: restore it, or write a new plan")
 
 
 def read_looks(path: str | Path, plan: PlanFile) -> dict[str, Any]:

@@ -181,6 +181,14 @@ class PlanError(AnalysisError, ConfigError):
     """A mistake in a plan file: one line naming the file and the dotted key (``ConfigError``'s form), so
     ``analysis.decide`` reports it as a configuration error and ``analysis``' CLIs as an input error."""
 
+    @classmethod
+    def of_file(cls, path: str | Path, why: str) -> "PlanError":
+        """A mistake of the whole file, which no key names: "<path>: <why>" (the key "(file)" and the path as
+        its value would say the path twice)."""
+        e = cls("(file)", str(path), why, str(path))
+        e.args = (f"{path}: {why}",)
+        return e
+
 
 def is_int(v: Any, lo: int) -> bool:
     return isinstance(v, int) and not isinstance(v, bool) and v >= lo
@@ -324,19 +332,19 @@ def read_plan(path: str | Path) -> PlanFile:
         with open(path, "rb") as f:
             blob = f.read(MAX_PLAN_BYTES + 1)
     except OSError as e:
-        raise PlanError("(file)", src, f"cannot read it: {e.strerror}", src) from None
+        why = "no such file" if isinstance(e, FileNotFoundError) else f"cannot read it: {e.strerror}"
+        raise PlanError.of_file(src, why) from None
     if len(blob) > MAX_PLAN_BYTES:
-        raise PlanError("(file)", src, f"allowed: a plan file of at most {MAX_PLAN_BYTES:,} bytes", src)
+        raise PlanError.of_file(src, f"too big; allowed: a plan file of at most {MAX_PLAN_BYTES:,} bytes")
     try:
         raw = load_yaml(blob.decode("utf-8"))
     except UnicodeDecodeError:
-        raise PlanError("(file)", src, "not UTF-8 text", src) from None
+        raise PlanError.of_file(src, "not UTF-8 text") from None
     except YAMLTooBig as e:
-        raise PlanError("(file)", src, str(e), src) from None
+        raise PlanError.of_file(src, str(e)) from None
     except yaml.YAMLError as e:
         line = getattr(getattr(e, "problem_mark", None), "line", None)
-        raise PlanError("(file)", src, f"not valid YAML{f' (line {line + 1})' if line is not None else ''}",
-                        src) from None
+        raise PlanError.of_file(src, f"not valid YAML{f' (line {line + 1})' if line is not None else ''}") from None
     sha = hashlib.sha256(blob).hexdigest()
     if isinstance(raw, dict) and "claims" in raw:
         return _paired(_read(PairedPlanIn, raw, src), src, sha)

@@ -109,7 +109,7 @@ def test_an_edited_plan_is_refused_after_its_first_look(tmp_path, capsys):
     rc = D.main([str(p), "--data", str(data), "--dry-run"])
     err = capsys.readouterr().err.strip()
     assert rc == 2 and err.count("\n") == 0
-    assert err.startswith(f"error: {p}: (file): ") and "changed since its first look" in err
+    assert err.startswith(f"error: {p}: changed since its first look"), err
 
 
 def test_look_one_of_fig3_trains_only_what_no_source_holds_finished():

@@ -129,3 +129,26 @@ def test_a_plan_file_is_bounded_before_it_is_built(tmp_path, text, says):
     with pytest.raises(PF.PlanError) as e:  # today's bomb grows to GBs: pytest's timeout ends such a run
         PF.read_plan(_write(tmp_path, text))
     assert says in str(e.value) and "\n" not in str(e.value), str(e.value)
+
+
+@pytest.mark.parametrize("case, says", [
+    ("missing", "no such file"),
+    ("folder", "cannot read it: Is a directory"),
+    ("bad-yaml", "not valid YAML (line 2)"),
+    ("not-utf8", "not UTF-8 text"),
+    ("too-big", f"too big; allowed: a plan file of at most {PF.MAX_PLAN_BYTES:,} bytes"),
+])
+def test_a_mistake_of_the_whole_file_names_the_file_once(tmp_path, case, says):
+    """No key names a file that cannot be read, so the line is "<file>: <why>", the path said once."""
+    p = tmp_path / "p.yaml"
+    if case == "folder":
+        p.mkdir()
+    elif case == "bad-yaml":
+        p.write_text("name: p\n`x\n")
+    elif case == "not-utf8":
+        p.write_bytes(b"name: \xff\xfe\n")
+    elif case == "too-big":
+        p.write_text("#" + "x" * PF.MAX_PLAN_BYTES + "\n")
+    with pytest.raises(PF.PlanError) as e:
+        PF.read_plan(p)
+    assert str(e.value) == f"{p}: {says}"
