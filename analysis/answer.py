@@ -91,10 +91,6 @@ def budget_cell(env: str, steps: float | None) -> str:
     return f"{steps:,.0f} env steps ({steps / paper:.1%} of the paper's {paper:,.0f})"
 
 
-def _ci(lo: float, hi: float) -> str:
-    return f"[{lo:+.3f}, {hi:+.3f}]"
-
-
 @dataclass(frozen=True)
 class Effect:
     """One deciding check × measure's effect, X − Y in success-rate units (a spread: the range of its
@@ -112,15 +108,15 @@ class Effect:
     @property
     def unbounded(self) -> bool:
         """Its CI is every difference success rates can have: the exact test at the level in force excludes
-        no value with so few pairs (5 pairs at O'Brien–Fleming's strict first bound)."""
-        return self.lo <= -1 and self.hi >= 1
+        no value with so few pairs."""
+        return effects.unbounded(self.lo, self.hi)
 
     def text(self) -> str:
         if math.isnan(self.lo):
             return f"{self.measure}: medians range {self.est:.3f}"
         if self.unbounded:
             return f"{self.measure} {self.est:+.3f}"  # effect_text says why there is no CI
-        return f"{self.measure} {self.est:+.3f} {_ci(self.lo, self.hi)}"
+        return f"{self.measure} {self.est:+.3f} {effects.ci_text(self.lo, self.hi)}"
 
 
 def effect_text(effs: Sequence[Effect]) -> str:

@@ -1,4 +1,5 @@
-"""Effects in success-rate units for unpaired checks: the two-sample Hodges–Lehmann shift and its CI.
+"""Effects in success-rate units: the two-sample Hodges–Lehmann shift and its CI for unpaired checks, and
+how any CI of X − Y is written.
 
 A paired plan records its effect (the Hodges–Lehmann median of X − Y per seed, ``analysis.paired``); an
 unpaired plan records P(X > Y), which a reader can't put beside a success rate. ``shift`` gives the
@@ -29,3 +30,15 @@ def shift(x: np.ndarray, y: np.ndarray, z: float) -> tuple[float, float, float]:
     if c < 1:
         return est, -math.inf, math.inf
     return est, float(d[c - 1]), float(d[m * n - c])
+
+
+def unbounded(lo: float, hi: float) -> bool:
+    """A CI of X − Y that is every difference success rates can have, [−1, 1] or wider: at the level in force
+    the exact test excludes no value with so few pairs (5 pairs at O'Brien–Fleming's strict first bound)."""
+    return lo <= -1 and hi >= 1
+
+
+def ci_text(lo: float, hi: float) -> str:
+    """"[+0.030, +0.180]"; an unbounded CI: "[no CI yet: too few pairs]", since [-1.000, +1.000] reads as
+    a measured interval."""
+    return "[no CI yet: too few pairs]" if unbounded(lo, hi) else f"[{lo:+.3f}, {hi:+.3f}]"

@@ -9,6 +9,7 @@ import os
 from pathlib import Path
 from typing import Any, Callable, Collection, Iterator, Sequence
 
+from .effects import ci_text
 from .looks import CheckState, PlanState, plan_state
 from .paired_design import deciding_words, floor_words
 from .plan_file import PlanCheck, PlanFile, seed_ranges
@@ -59,7 +60,7 @@ def effect(c: CheckState) -> str:
     if c.check.spread and c.paired:
         return f"range of the arms' medians {c.diff:.3f}"
     if c.paired:
-        return f"X − Y {c.diff:+.3f} [{c.lo:+.3f}, {c.hi:+.3f}]; X better at {c.p_improve:.0%} of seeds"
+        return f"X − Y {c.diff:+.3f} {ci_text(c.lo, c.hi)}; X better at {c.p_improve:.0%} of seeds"
     return f"P(X > Y) {c.p_improve:.2f} [{c.lo:.2f}, {c.hi:.2f}]"
 
 
@@ -231,7 +232,7 @@ def _paired_effect(at: dict[str, Any]) -> str:
     if "w" in at:
         return (f"medians range {at['diff']:.3f} (best {at['best']}, worst {at['worst']}) | Kendall's W "
                 f"{at['w']:.2f}")
-    return f"{at['diff']:+.3f} [{at['lo']:+.3f}, {at['hi']:+.3f}] | {at['p_improve']:.0%}"
+    return f"{at['diff']:+.3f} {ci_text(at['lo'], at['hi'])} | {at['p_improve']:.0%}"
 
 
 def _paired_markdown(plan: PlanFile, state: dict[str, Any], whole: Collection[str] = ()) -> str:

@@ -1,4 +1,4 @@
-"""analysis.effects.shift against a plain loop and against the Mann–Whitney test it inverts."""
+"""analysis.effects: shift against a plain loop and against the Mann–Whitney test it inverts; how a CI is written."""
 
 from __future__ import annotations
 
@@ -45,3 +45,12 @@ def test_a_level_too_strict_for_the_runs_gives_an_unbounded_end():
 def test_no_runs_is_an_error():
     with pytest.raises(ValueError):
         E.shift(np.array([]), np.array([0.1]), 1.96)
+
+
+def test_a_ci_of_every_possible_difference_is_written_as_none_yet():
+    """[-1.000, +1.000] (or the shift's ±∞ ends) reads as a measured interval; it is the exact test at a
+    strict first-look level excluding nothing, so the tables say there is no CI yet."""
+    assert E.ci_text(0.03, 0.18) == "[+0.030, +0.180]"
+    assert E.ci_text(-1.0, 0.99) == "[-1.000, +0.990]"
+    for lo, hi in ((-1.0, 1.0), (-math.inf, math.inf), (-1.2, 1.0)):
+        assert E.unbounded(lo, hi) and E.ci_text(lo, hi) == "[no CI yet: too few pairs]"
