@@ -52,6 +52,19 @@ class Row:
     figure: str  # a link relative to the README, or ""
     plotted: tuple = ()  # of Effect: every check's, the sweep's undecided pairs too (the claim's forest plot)
     slug: str = ""  # the claim's forest plot's name under claims/, or "" (none)
+    tag: str = ""  # what sets this row apart from the same claim's other row on its env ("fresh seeds")
+
+    @property
+    def name(self) -> str:
+        """The claim's short name, "Fig. 4": its text up to the colon, less the row's tag."""
+        name = self.claim.split(":")[0]
+        return name.removesuffix(f", {self.tag}") if self.tag else name
+
+    def label(self, exploratory: bool = False) -> str:
+        """"Fig. 4 (HandReach, fresh seeds)": the name with env and tag in one parenthesis, so that a list of
+        labels joined by commas still reads as a list."""
+        parts = [self.env.removesuffix("-v4").removesuffix("-v3"), self.tag, "exploratory" if exploratory else ""]
+        return f"{self.name} ({', '.join(p for p in parts if p)})"
 
     @property
     def effect(self) -> str:
@@ -247,7 +260,8 @@ def plan_claim_rows(s: PlanState, env: str, steps: float | None, values, figure:
             # the exact tests' smallest p: a reader should not wait on a look that cannot decide
             evidence += f"; no look before look {first[0]} ({first[1]} pairs) can decide it, whatever the data"
         effs = tuple(e for cs in tested for e in check_effects(s.plan.name, cs, values))
-        rows.append(Row(f"{fig}, fresh seeds: {f.text}", env, budget_cell(env, steps), verdict, evidence, effs, figure))
+        rows.append(Row(f"{fig}, fresh seeds: {f.text}", env, budget_cell(env, steps), verdict, evidence, effs, figure,
+                        tag="fresh seeds"))
     return rows
 
 
@@ -256,9 +270,7 @@ def short_answer(rows: Sequence[Row]) -> str:
     groups: dict[str, list[str]] = {}
     for r in rows:
         word = r.verdict.strip("*").split("**")[0].split(" (")[0].split(":")[0]
-        env = r.env.removesuffix("-v4").removesuffix("-v3")
-        groups.setdefault(word, []).append(f"{r.claim.split(':')[0]} ({env}"
-                                           f"{', exploratory' if 'exploratory' in r.verdict else ''})")
+        groups.setdefault(word, []).append(r.label(exploratory="exploratory" in r.verdict))
     return "**In short:** " + "; ".join(f"{w}: {', '.join(cs)}" for w, cs in groups.items()) + "."
 
 
@@ -391,8 +403,7 @@ def overview(rows: Sequence[Row], path: Path) -> Path:
 
     lines = []
     for r in rows:
-        env = r.env.removesuffix("-v4").removesuffix("-v3")
-        head = f"{r.claim.split(':')[0]} ({env}): {r.verdict.replace('**', '').replace('`', '')}"
+        head = f"{r.label()}: {r.verdict.replace('**', '').replace('`', '')}"
         lines += [forest_line(head, e) for e in r.effects if not math.isnan(e.lo)]
     return plots.plot_effects(lines, path, "Every claim's deciding checks: X − Y in success-rate units "
                               "(filled: a preregistered plan, its repeated CI; hollow: a sweep's exploratory 95 % CI)")
@@ -413,7 +424,7 @@ def write_claim_plots(rows: Sequence[Row], out_dir: Path) -> list[Path]:
 
     written = []
     for r in rows:
-        lines = [forest_line(r.claim.split(":")[0], e) for e in r.plotted if not math.isnan(e.lo)]
+        lines = [forest_line(r.name, e) for e in r.plotted if not math.isnan(e.lo)]
         if r.slug and lines:
             verdict = r.verdict.replace("**", "").replace("`", "")
             written.append(plots.plot_effects(lines, out_dir / f"{r.slug}.png",

@@ -54,6 +54,19 @@ def test_the_short_answer_groups_claims_by_verdict():
     assert len(md) == 4 + len(rows)
 
 
+def test_a_fresh_seed_row_keeps_its_tag_inside_the_parenthesis_of_the_short_answer():
+    """"Fig. 4, fresh seeds (HandReach), Fig. 5, fresh seeds (HandReach)" read as four items; the tag goes
+    beside the env, so the commas between labels are the list's own."""
+    rows = [A.Row("Fig. 4, fresh seeds: λ0", "HandReach-v3", "", "open after look 1 (`p` takes seeds)", "", (), "",
+                  tag="fresh seeds"),
+            A.Row("Fig. 5, fresh seeds: fixed λ", "HandReach-v3", "", "open after look 1 (`p` takes seeds)", "", (), "",
+                  tag="fresh seeds"),
+            A.Row("Fig. 2a: CHER > HER", "FetchReach-v4", "", "cannot tell (exploratory)", "", (), "")]
+    assert rows[0].name == "Fig. 4"
+    assert A.short_answer(rows) == ("**In short:** open after look 1: Fig. 4 (HandReach, fresh seeds), "
+                                    "Fig. 5 (HandReach, fresh seeds); cannot tell: Fig. 2a (FetchReach, exploratory).")
+
+
 def _state(x: str, outcome: str, measure: str = "auc") -> "A.CheckState":
     from analysis.plan_file import PlanCheck
     return A.CheckState(PlanCheck(x, "authors", "≈", 20, 2, name=f"{x}_vs_authors"), measure, 2, "separated", 2,
