@@ -250,8 +250,9 @@ def plan_claim_rows(s: PlanState, env: str, steps: float | None, values, figure:
             per = {i: combine("all", [truth(c.outcome) for c in mine if c.check == ch])
                    for i, ch in enumerate(s.plan.checks)}
             verdict = verdict_words(evaluate(f.rule, per), [c.outcome for c in mine])
+        pairs = max((c.n_x for c in mine if c.looks), default=0)
         evidence = f"plan `{s.plan.name}` (fresh seeds {s.plan.seeds[0]}–{s.plan.seeds[-1]}), " + (
-            f"look {at} of at most {s.plan.max_looks}" if at else "no look tested yet")
+            f"look {at} of at most {s.plan.max_looks} ({pairs} pairs)" if at else "no look tested yet")
         if ahead:
             evidence += f", tested as soon as its arms finished it (the plan's other claims still train look {at})"
         elif v == "open" and progress:

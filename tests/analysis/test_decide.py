@@ -911,7 +911,8 @@ def test_a_claim_is_recorded_once_its_arms_finish_a_look_and_the_whole_look_repe
     from analysis import answer as A
     assert A.look_progress(st, data) == "look 2 under way: 4 of its 6 runs committed"
     fig3, fig4 = A.plan_claim_rows(st, "HandReach-v3", 1e6, {}, "", A.look_progress(st, data))
-    assert "look 2 of at most 4, tested as soon as its arms finished it" in fig3.evidence, fig3.evidence
+    assert "look 2 of at most 4 (4 pairs), tested as soon as its arms finished it" in fig3.evidence, fig3.evidence
+    assert "look 1 of at most 4 (2 pairs); look 2 under way" in fig4.evidence, fig4.evidence
     assert "under way" not in fig3.evidence and fig3.verdict != fig4.verdict
     assert fig4.verdict.startswith("open after look 1") and "look 2 under way: 4 of its 6" in fig4.evidence
     # what Fig. 4's own test waits for: fixed_0's two seeds, at its finished runs' mean CPU time (the last
