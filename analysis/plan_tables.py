@@ -98,7 +98,9 @@ def _standing(s: PlanState, base: Path) -> str:
     if not s.looks:
         return _first_look(s) + floor
     parts = []
-    for ch, stop, at in _per_check(s, _stop):
+    # the stop reason alone does not say which way: a "≈" check "separated" both when shown alike and when shown
+    # to differ, so the outcome follows it
+    for ch, stop, at in _per_check(s, lambda c: _stop(c) + (f": {c.outcome}" if c.stop != "open" else "")):
         n = f"{at.n_x} pairs" if at.paired else f"{at.n_x} vs {at.n_y} seeds"
         seeds = f"{n}, {seed_ranges(at.seeds)}" if at.looks else "no seeds yet"
         parts.append(f"{ch.label()} {stop} ({seeds})")

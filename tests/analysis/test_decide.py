@@ -413,7 +413,8 @@ def test_the_readme_tables_show_each_stop_reason(tmp_path, xs, ys, n_looks, stop
     plan_row = T.plans_markdown([state], tmp_path).splitlines()[2]
     assert plan_row.startswith("| [`t20`](plans/t20.yaml) | Fig. 2a | cher > her (looks of 20, up to 40 per arm) | "
                                "100–139 | ")
-    assert f"look {n_looks} of at most 2 taken: cher > her {stop} ({n} vs {n} seeds, {seeds}); " in plan_row
+    said = stop if outcome == "open" else f"{stop}: {outcome}"
+    assert f"look {n_looks} of at most 2 taken: cher > her {said} ({n} vs {n} seeds, {seeds}); " in plan_row
     assert plan_row.endswith("verdict so far: open |" if outcome == "open" else
                              f"verdict: {C.said(C.truth(outcome), [outcome, outcome])} |")
     # the claims table's cell for the plan: its verdict at the latest look, each check's outcome, the look it
