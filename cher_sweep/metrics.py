@@ -103,6 +103,13 @@ def from_strict(obj: Any) -> Any:
     return obj
 
 
+def csv_cell(v: Any) -> Any:
+    """A curves.csv cell: None empty, ±inf as the sweep files spell it (``strict``); NaN stays "nan"."""
+    if v is None:
+        return ""
+    return strict(v) if isinstance(v, float) and math.isinf(v) else v
+
+
 def to_json(obj: Any, **kw) -> str:
     return json.dumps(strict(obj), allow_nan=False, default=str, **kw)
 

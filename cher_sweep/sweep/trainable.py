@@ -134,13 +134,6 @@ def artifact_dir() -> Path:
     return Path.cwd()
 
 
-def _cell(v: Any) -> Any:
-    """A curves.csv cell: None empty, ±inf as the sweep files spell it (metrics.strict); NaN stays "nan"."""
-    if v is None:
-        return ""
-    return M.strict(v) if isinstance(v, float) and math.isinf(v) else v
-
-
 def write_curves(path: Path, rows: list[dict[str, Any]]) -> None:
     """Rewrite curves.csv atomically: header once, one row per (seed, epoch)."""
     extra = sorted({k for r in rows for k in r} - set(PROVENANCE_COLUMNS) - set(METRIC_COLUMNS))
@@ -150,7 +143,7 @@ def write_curves(path: Path, rows: list[dict[str, Any]]) -> None:
         w = csv.DictWriter(f, cols, restval="")
         w.writeheader()
         for r in rows:
-            w.writerow({k: _cell(v) for k, v in r.items()})
+            w.writerow({k: M.csv_cell(v) for k, v in r.items()})
     os.replace(tmp, path)
 
 
