@@ -1,10 +1,12 @@
 """Train a committed run again and compare it with its record: does this code give the same curve?
 
 A trial folder holds ``provenance.json`` (each seed's whole TrainConfig) and ``curves.csv`` (its epochs).
-Every random draw comes from the run's seed, so the same code gives the same curve bit for bit; a run
-that does not reproduce was trained by code that draws or computes differently, and its folder's
-``../sweep.json`` names that code's git commit. ``--epochs N`` retrains and compares only the first N
-epochs (a HandReach run costs about 3.5 core-min an epoch): nothing in an epoch depends on how many follow.
+Every random draw comes from the run's seed, so the same code on the same kind of CPU gives the same curve
+bit for bit. A run that does not reproduce was trained by code that draws or computes differently (its
+folder's ``../sweep.json`` names that code's git commit), or on a CPU whose float kernels round differently
+(``provenance.json``'s ``machine``, recorded since 2026-12-24). ``--epochs N`` retrains and compares only
+the first N epochs (a HandReach run costs about 3.5 core-min an epoch): nothing in an epoch depends on how
+many follow.
 
     python -m cher_sweep.reproduce reports/data/tuned_fetchreach/look1/fetchreach_cher/cher_FetchReach_s7000_21d94_00000
 
@@ -23,7 +25,7 @@ from .. import metrics as M
 from ..cli import ArgumentParser
 from ..config import TrainConfig
 from ..schema import ConfigError
-from .train import TrainingError, run_training
+from .train import TrainingError, machine, run_training
 
 
 class NoRun(ValueError):
@@ -107,6 +109,18 @@ def _commit(trial: Path) -> str:
         return "unknown"
 
 
+def machine_words(recorded_on: Any, here: dict[str, str]) -> str:
+    """Whether a differing run may owe it to its CPU: the machine its provenance.json records (``machine``)
+    against this one."""
+    if not isinstance(recorded_on, dict):
+        return "its machine is not recorded (a run from before provenance.json recorded it)"
+    if recorded_on == here:
+        return f"on a machine of this kind ({here['cpu']}, torch kernels {here['torch_kernels']}): the code differs"
+    was = f"{recorded_on.get('cpu', '?')}, torch kernels {recorded_on.get('torch_kernels', '?')}"
+    return (f"trained on {was}; this is {here['cpu']}, torch kernels {here['torch_kernels']}: their floats may "
+            "round differently")
+
+
 def main(argv: list[str] | None = None) -> int:
     p = ArgumentParser(prog="python -m cher_sweep.reproduce", description=__doc__.splitlines()[0])
     p.add_argument("trials", nargs="+", help="trial folders (provenance.json + curves.csv), or folders of them")
@@ -129,7 +143,9 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"{t} seed {seed}: the same curve", flush=True)
             else:
                 differ += 1
-                print(f"{t} seed {seed}: differs: {diff} (trained at git commit {_commit(t)[:12]})", flush=True)
+                on = json.loads((t / "provenance.json").read_text()).get("machine")
+                print(f"{t} seed {seed}: differs: {diff} (trained at git commit {_commit(t)[:12]}; "
+                      f"{machine_words(on, machine())})", flush=True)
     return 1 if differ else 0
 
 

@@ -9,6 +9,7 @@ Runs without Ray. The sweep layer wraps it; ``python -m cher_sweep.train`` runs 
 from __future__ import annotations
 
 import os
+import platform
 import sys
 import time
 from dataclasses import dataclass
@@ -58,6 +59,19 @@ class _TestStats:
     success: float       # test/success_rate
     mean_q: float        # test/mean_Q
     met_at_reset: float  # share of episodes whose goal was already met at t = 0
+
+
+def machine() -> dict[str, str]:
+    """What a run's floats depend on beside its code, config and seed: the CPU, and the kernel set torch
+    picked for it (at one thread, as ``Learner`` runs). CPUs whose kernels differ (AVX2, AVX512) may round a
+    matmul differently, so a seed gives its curve bit for bit on the same kind of CPU, not on every one."""
+    cpu = platform.processor()
+    try:
+        with open("/proc/cpuinfo") as f:
+            cpu = next((line.split(":", 1)[1].strip() for line in f if line.startswith("model name")), cpu)
+    except OSError:
+        pass
+    return {"arch": platform.machine(), "cpu": cpu, "torch_kernels": torch.backends.cpu.get_cpu_capability()}
 
 
 class Learner:

@@ -56,7 +56,7 @@ from .seed_groups import aggregate
 from ..layout import CURVES_FILE, PROVENANCE_FILE
 from ..metrics import strict, to_json
 from .storage import versions
-from ..learner.train import Learner, TrainingError, train_epoch
+from ..learner.train import Learner, TrainingError, machine, train_epoch
 
 CHECKPOINT_FORMAT = 2  # 2: replay in incremental chunks (cher_sweep.sweep.checkpoints)
 
@@ -266,7 +266,7 @@ def _train_trial(config: dict) -> None:
         "sweep": sweep, "trial_id": trial_id, "group_id": prov[0]["group_id"], "scale": c0.scale,
         "workers": c0.workers, "cher_variant": cher_variant, "env": c0.env, "method": c0.method,
         "seeds": seeds, "train_configs": {str(c.seed): c.to_dict() for c in cfgs}, "versions": versions(),
-        "diverged": [],
+        "machine": machine(), "diverged": [],
         # The record that this attempt went on from a checkpoint rather than from scratch (data, unlike
         # Tune's own "Restored ... from checkpoint" log line, which a driver may exit before it receives).
         "restored": None if ckpt is None else {"epoch": learners[0].epoch,

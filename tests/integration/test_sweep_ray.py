@@ -21,6 +21,7 @@ from ray import cloudpickle
 from cher_sweep import metrics as M
 from cher_sweep.sweep import run
 from cher_sweep.sweep import trainable as T
+from cher_sweep.learner.train import machine
 from conftest import wait_for
 from cher_sweep.sweep.spec import load_spec
 from cher_sweep.sweep.trainable import METRIC_COLUMNS, PROVENANCE_COLUMNS
@@ -154,8 +155,9 @@ def test_smoke_spec_end_to_end(ray_start_2_cpus, tmp_path, capsys):
     for d in dirs:
         prov = json.loads((d / "provenance.json").read_text())
         assert {"sweep", "trial_id", "group_id", "scale", "workers", "cher_variant", "seeds", "train_configs",
-                "versions"} <= set(prov)
+                "versions", "machine"} <= set(prov)
         assert prov["scale"] == "smoke" and prov["seeds"] == [0]
+        assert prov["machine"] == machine()  # the CPU kind its floats were computed on (cher_sweep.reproduce)
         cfg = prov["train_configs"]["0"]
         assert (cfg["cycles"], cfg["batches"]) == (1, 2)
 

@@ -14,7 +14,7 @@ import pytest
 from cher_sweep import metrics as M
 from cher_sweep.config import TrainConfig
 from cher_sweep.learner import reproduce as R
-from cher_sweep.learner.train import run_training
+from cher_sweep.learner.train import machine, run_training
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -54,8 +54,19 @@ def test_a_run_retrains_to_its_record_and_a_changed_cell_is_found(tmp_path, caps
     (trial.parent / "sweep.json").write_text(json.dumps({"git_commit": "0123456789abcdef0123"}))
     assert R.main([str(trial)]) == 1
     out = capsys.readouterr().out.strip()
-    assert out == (f"{trial} seed 3: differs: epoch 2: {M.TEST_MEAN_Q} is {was}, recorded {rows[1][M.TEST_MEAN_Q]} "
-                   "(trained at git commit 0123456789ab)"), out
+    assert out.startswith(f"{trial} seed 3: differs: epoch 2: {M.TEST_MEAN_Q} is {was}, recorded "
+                          f"{rows[1][M.TEST_MEAN_Q]} (trained at git commit 0123456789ab; "), out
+    assert out.endswith("its machine is not recorded (a run from before provenance.json recorded it))"), out
+
+
+def test_a_differing_run_says_whether_its_cpu_was_of_this_kind():
+    here = {"arch": "x86_64", "cpu": "AMD EPYC", "torch_kernels": "AVX2"}
+    assert R.machine_words(None, here).startswith("its machine is not recorded")
+    assert R.machine_words(dict(here), here) == "on a machine of this kind (AMD EPYC, torch kernels AVX2): the code differs"
+    assert R.machine_words({**here, "cpu": "Intel Xeon", "torch_kernels": "AVX512"}, here) == (
+        "trained on Intel Xeon, torch kernels AVX512; this is AMD EPYC, torch kernels AVX2: their floats may "
+        "round differently")
+    assert set(machine()) == set(here) and all(isinstance(v, str) for v in machine().values())
 
 
 def test_the_first_epochs_alone_are_the_first_epochs_of_the_whole_run(tmp_path, capsys):
