@@ -62,14 +62,15 @@ def recorded(trial: Path) -> tuple[dict[int, TrainConfig], dict[int, list[dict[s
                                             f"{trial}/provenance.json"))) from None
         with open(trial / "curves.csv", newline="") as f:
             rows = list(csv.DictReader(f))
+        by_seed: dict[int, list[dict[str, str]]] = {s: [] for s in configs}
+        for r in rows:
+            by_seed.setdefault(int(r[M.SEED]), []).append(r)
+        diverged = [int(s) for s in prov.get("diverged", [])]
     except (OSError, ValueError, KeyError, TypeError, AttributeError) as e:
         if isinstance(e, NoRun):
             raise
         raise NoRun(f"{trial}: cannot read its run ({e.__class__.__name__}: {e})") from None
-    by_seed: dict[int, list[dict[str, str]]] = {s: [] for s in configs}
-    for r in rows:
-        by_seed.setdefault(int(r[M.SEED]), []).append(r)
-    return configs, by_seed, [int(s) for s in prov.get("diverged", [])]
+    return configs, by_seed, diverged
 
 
 def first_difference(history: list[dict[str, Any]], rows: list[dict[str, str]]) -> str | None:

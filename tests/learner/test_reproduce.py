@@ -83,6 +83,7 @@ def test_the_first_epochs_alone_are_the_first_epochs_of_the_whole_run(tmp_path, 
     ("empty", "no provenance.json in it or in its subfolders"),
     ("bad-json", "cannot read its run (JSONDecodeError"),
     ("bad-config", "train_configs"),
+    ("no-seed-column", "cannot read its run (KeyError: 'seed')"),
 ])
 def test_a_folder_without_a_run_is_one_line_before_any_training(tmp_path, capsys, case, says):
     good = _record(tmp_path / "good", _tiny())
@@ -94,6 +95,9 @@ def test_a_folder_without_a_run_is_one_line_before_any_training(tmp_path, capsys
     elif case == "bad-config":
         (d / "provenance.json").write_text(json.dumps({"train_configs": {"0": {"epochs": -1}}}))
         (d / "curves.csv").write_text("seed,epoch\n")
+    elif case == "no-seed-column":
+        (d / "provenance.json").write_text((good / "provenance.json").read_text())
+        (d / "curves.csv").write_text("epoch\n1\n")
     assert R.main([str(good), str(d)]) == 2
     out, err = capsys.readouterr()
     assert out == "", out  # the good run before it was not trained: every folder is read first
