@@ -130,3 +130,12 @@ def test_committed_plan_runs_retrain_to_their_recorded_curves(trial, capsys):
     path = ROOT / "reports" / "data" / trial
     assert R.main([str(path), "--epochs", "3"]) == 0, capsys.readouterr().out
     assert capsys.readouterr().out.strip().endswith("the same curve")
+
+
+@pytest.mark.slow
+def test_a_committed_handreach_run_of_the_plan_still_taking_seeds_retrains_to_its_first_epoch(capsys):
+    """handreach_ablations pairs runs trained in several sessions: its look-1 CHER run, trained before the
+    later looks' code, must still come out the same (one epoch, about 3.5 core-min)."""
+    path = ROOT / "reports/data/handreach_ablations/look1/handreach_cher/cher_HandReach_s100_2718a_00000"
+    assert R.main([str(path), "--epochs", "1"]) == 0, capsys.readouterr().out
+    assert capsys.readouterr().out.strip().endswith("seed 100: the same curve")
