@@ -24,7 +24,7 @@ from dataclasses import dataclass
 from ..schema import ConfigError
 from .spec import SpecError, SweepSpec, load_spec
 from ..uri import has_credentials, join, redact
-from ..cli import ArgumentParser, unwritable
+from ..cli import ArgumentParser
 
 # 128 + SIGINT: what a shell reports for a command stopped by Ctrl-C.
 EXIT_INTERRUPTED = 130
@@ -275,8 +275,6 @@ def _folder(a: argparse.Namespace, spec: SweepSpec) -> _Folder:
         S.check_storage(storage)  # before Ray or Tune parse it, whose errors quote the URI whole
     except S.BadStorage as e:
         raise _Refused(str(e)) from None
-    if "://" not in storage and (why := unwritable(storage)):
-        raise _Refused(f"--storage {storage}: {why}; allowed: a folder this user can create or write")
     exp = S.experiment_path(storage, spec.name)
     if has_credentials(storage):
         # Tune opens the storage from the URI itself, on every node, and writes it into its state

@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from .spec import SweepSpec
+from ..cli import unwritable
 from ..layout import LOCK_FILE, PARAMS_FILE, SWEEP_FILE, is_sweep_folder
 from ..metrics import to_json
 from ..uri import join, redact, split_query
@@ -47,7 +48,10 @@ def _fs(uri_or_path: str):
 
 
 def check_storage(storage: str) -> None:
-    """Raise BadStorage unless pyarrow opens ``storage`` (a local path always does)."""
+    """Raise BadStorage unless pyarrow opens ``storage``, or, a local path, it is a folder this user can make
+    or write (checked without creating it)."""
+    if "://" not in storage and (why := unwritable(storage)):
+        raise BadStorage(f"--storage {storage}: {why}; allowed: a folder this user can create or write")
     _fs(storage)
 
 
