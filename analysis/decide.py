@@ -30,7 +30,7 @@ from .claim_list import claims_covered
 from .load import AnalysisError
 from .looks import PlanChanged, looks_path, read_looks, targets, write_looks
 from .paired_design import deciding_words, floor_words, least_seeds
-from .paired_look import claim_arms, early_families, look_claims, paired_look
+from .paired_look import claim_needs, early_families, paired_look
 from .plan_file import Arm, Plan, PlanError, PlanFile, seed_ranges
 from .plan_runs import RunValue, arm_runs, counted_frame, export_look
 from .plan_specs import decidable, distinct_arms, load_plan
@@ -175,12 +175,11 @@ def _test_early(plan: Plan, state: dict[str, Any], data: Path, reports: Path, k:
     runs = {arm.name: arm_runs(plan, arm, data, len(state["looks"])) for arm in plan.arms}
     ready = early_families(plan, per_check, runs)
     figures = [f.figure for f in plan.the_claims()]
-    taking = look_claims(plan, per_check)
+    taking = claim_needs(plan, per_check)  # per claim at this look, the arms (and seeds) its checks use
     done = set(state.get("early", {}).get("families", ()))
     if not ready or set(ready) == set(taking) or {figures[f] for f in ready} <= done:
         return  # nothing new; or every claim is ready, and the whole look is recorded instead
-    arms = claim_arms(plan, per_check)
-    used = {a for f in ready for a in arms[f]}
+    used = {a for f in ready for a in taking[f]}
     try:
         state["early"] = test_look(plan, state["looks"], k, per_check,
                                    {a: r for a, r in runs.items() if a in used}, families=ready)
@@ -198,7 +197,7 @@ def _early_words(plan: PlanFile, per_check: dict[int, int], missing: dict[str, l
     """"each claim is tested once its arms finish the look (``_test_early``): Fig. 3 after cher, her (10 of
     the look's 25 runs to train); …", for a look that tests more than one claim; "" otherwise."""
     claims = plan.the_claims()
-    arms = claim_arms(plan, per_check)
+    arms = claim_needs(plan, per_check)
     if len(arms) < 2:
         return ""
     total = sum(map(len, missing.values()))

@@ -43,26 +43,26 @@ def look_claims(plan: PlanFile, per_check: Mapping[int, int]) -> dict[int, list[
     return {f: cs for f, cs in mine.items() if cs}
 
 
-def claim_arms(plan: PlanFile, per_check: Mapping[int, int]) -> dict[int, list[str]]:
-    """Per claim with a check at this look (``look_claims``): the arms its checks use, in the plan's arm order."""
-    out = {}
-    for f, cs in look_claims(plan, per_check).items():
-        used = {a for i in cs for a in plan.checks[i].uses()}
-        out[f] = [a.name for a in plan.arms if a.name in used]
-    return out
-
-
-def claim_missing(plan: PlanFile, per_check: Mapping[int, int],
-                  runs: Mapping[str, Mapping[int, Any]]) -> dict[int, dict[str, list[int]]]:
-    """Per claim with a check at this look (``look_claims``): each arm of those checks (in the plan's arm
-    order) with the seeds of the look's pairs that ``runs`` lacks; an arm that lacks none is left out."""
+def claim_needs(plan: PlanFile, per_check: Mapping[int, int]) -> dict[int, dict[str, list[int]]]:
+    """Per claim with a check at this look (``look_claims``): each arm its checks use, in the plan's arm
+    order, with the seeds of the look's pairs those checks take of it."""
     out = {}
     for f, cs in look_claims(plan, per_check).items():
         need: dict[str, set[int]] = {}
         for i in cs:
             for a in plan.checks[i].uses():
                 need.setdefault(a, set()).update(plan.seeds[:per_check[i]])
-        lack = {a.name: sorted(need[a.name] - set(runs.get(a.name, {}))) for a in plan.arms if a.name in need}
+        out[f] = {a.name: sorted(need[a.name]) for a in plan.arms if a.name in need}
+    return out
+
+
+def claim_missing(plan: PlanFile, per_check: Mapping[int, int],
+                  runs: Mapping[str, Mapping[int, Any]]) -> dict[int, dict[str, list[int]]]:
+    """``claim_needs`` less what ``runs`` holds: per claim, each arm with the seeds it still lacks; an arm
+    that lacks none is left out."""
+    out = {}
+    for f, need in claim_needs(plan, per_check).items():
+        lack = {a: [s for s in seeds if s not in runs.get(a, {})] for a, seeds in need.items()}
         out[f] = {a: seeds for a, seeds in lack.items() if seeds}
     return out
 

@@ -310,7 +310,9 @@ def test_a_claim_whose_arms_finished_the_look_is_tested_before_the_others(tmp_pa
     part = {**runs, "c": {s: r for s, r in runs["c"].items() if s < 105}}
     assert PL.early_families(plan, per_check, part) == [0]
     assert PL.early_families(plan, per_check, runs) == [0, 1]
-    assert PL.claim_arms(plan, per_check) == {0: ["a", "b"], 1: ["a", "b", "c"]}
+    needs = PL.claim_needs(plan, per_check)
+    assert {f: list(arms) for f, arms in needs.items()} == {0: ["a", "b"], 1: ["a", "b", "c"]}
+    assert all(seeds == list(range(100, 110)) for arms in needs.values() for seeds in arms.values())
     assert PL.claim_missing(plan, per_check, part) == {0: {}, 1: {"c": list(range(105, 110))}}
     whole = PL.paired_look(plan, state["looks"], k, per_check, runs)
     early = PL.paired_look(plan, state["looks"], k, per_check, part, families=[0])
