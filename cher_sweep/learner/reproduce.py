@@ -18,6 +18,7 @@ from __future__ import annotations
 import csv
 import json
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterator
 
@@ -49,8 +50,20 @@ def trial_dirs(paths: list[str]) -> list[Path]:
     return out
 
 
-def recorded(trial: Path) -> tuple[dict[int, TrainConfig], dict[int, list[dict[str, str]]], list[int]]:
-    """Per seed its TrainConfig and its curves.csv rows (as written), and the seeds recorded as diverged."""
+@dataclass(frozen=True)
+class Record:
+    """A trial folder as read: per seed its TrainConfig and its curves.csv rows (as written), the seeds
+    recorded as diverged, and the machine provenance.json records (None: a run from before it did)."""
+
+    trial: Path
+    configs: dict[int, TrainConfig]
+    rows: dict[int, list[dict[str, str]]]
+    diverged: list[int]
+    machine: Any
+
+
+def recorded(trial: Path) -> Record:
+    """``trial``'s Record; NoRun (one line) for a folder whose files do not hold one."""
     try:
         prov = json.loads((trial / "provenance.json").read_text())
         configs = {}
@@ -70,7 +83,7 @@ def recorded(trial: Path) -> tuple[dict[int, TrainConfig], dict[int, list[dict[s
         if isinstance(e, NoRun):
             raise
         raise NoRun(f"{trial}: cannot read its run ({e.__class__.__name__}: {e})") from None
-    return configs, by_seed, diverged
+    return Record(trial, configs, by_seed, diverged, prov.get("machine"))
 
 
 def first_difference(history: list[dict[str, Any]], rows: list[dict[str, str]]) -> str | None:
@@ -87,20 +100,19 @@ def first_difference(history: list[dict[str, Any]], rows: list[dict[str, str]]) 
     return None
 
 
-def reproduce(trial: Path, epochs: int | None = None) -> Iterator[tuple[int, str | None]]:
-    """Per recorded seed of ``trial``: (seed, where it first differs, or None for the same curve)."""
-    configs, rows, diverged = recorded(trial)
-    for seed, cfg in configs.items():
-        want = rows.get(seed, [])
+def reproduce(rec: Record, epochs: int | None = None) -> Iterator[tuple[int, str | None]]:
+    """Per recorded seed of ``rec``: (seed, where it first differs, or None for the same curve)."""
+    for seed, cfg in rec.configs.items():
+        want = rec.rows.get(seed, [])
         if epochs is not None:
             cfg = TrainConfig.from_dict({**cfg.to_dict(), "epochs": min(epochs, cfg.epochs)})
             want = want[:cfg.epochs]
         try:
             got = run_training(cfg)
         except TrainingError as e:
-            yield seed, None if seed in diverged else f"diverged ({e}), recorded as trained"
+            yield seed, None if seed in rec.diverged else f"diverged ({e}), recorded as trained"
             continue
-        yield seed, "trained, recorded as diverged" if seed in diverged else first_difference(got, want)
+        yield seed, "trained, recorded as diverged" if seed in rec.diverged else first_difference(got, want)
 
 
 def _commit(trial: Path) -> str:
@@ -131,22 +143,20 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: command line: --epochs: got {a.epochs}; allowed: an integer ≥ 1", file=sys.stderr)
         return 2
     try:
-        trials = trial_dirs(a.trials)
-        for t in trials:  # every folder read before the first (long) training
-            recorded(t)
+        records = [recorded(t) for t in trial_dirs(a.trials)]  # every folder read before the first (long) training
     except NoRun as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
-    differ = 0
-    for t in trials:
-        for seed, diff in reproduce(t, a.epochs):
+    here, differ = machine(), 0
+    for rec in records:
+        t = rec.trial
+        for seed, diff in reproduce(rec, a.epochs):
             if diff is None:
                 print(f"{t} seed {seed}: the same curve", flush=True)
             else:
                 differ += 1
-                on = json.loads((t / "provenance.json").read_text()).get("machine")
                 print(f"{t} seed {seed}: differs: {diff} (trained at git commit {_commit(t)[:12]}; "
-                      f"{machine_words(on, machine())})", flush=True)
+                      f"{machine_words(rec.machine, here)})", flush=True)
     return 1 if differ else 0
 
 
