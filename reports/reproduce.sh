@@ -12,13 +12,17 @@ OUT=reports/reproducibility.md
 lines=$(mktemp)
 trap 'rm -f "$lines"' EXIT
 
+trials=()
 for s in $(find reports/data -name sweep.json | sort); do
   trial=$(find "$(dirname "$s")" -mindepth 1 -maxdepth 1 -type d -exec test -f '{}/provenance.json' ';' -print | sort | head -1)
   [ -n "$trial" ] || continue
   case "$(basename "$trial")" in *_Hand*) [ "${HAND:-0}" = 1 ] || continue;; esac
-  # exit 1 (a run differs) is a result here, not a failure
-  "$PY" -m cher_sweep.reproduce "$trial" --epochs "$EPOCHS" | tee -a "$lines"
+  trials+=("$trial")
 done
+# one process for them all (torch and MuJoCo imported once); exit 1 (a run differs) is a result here
+"$PY" -m cher_sweep.reproduce "${trials[@]}" --epochs "$EPOCHS" | tee "$lines"
+rc=${PIPESTATUS[0]}
+[ "$rc" -le 1 ] || { echo "reports/reproduce.sh: cher_sweep.reproduce exited $rc; $OUT left as it was" >&2; exit "$rc"; }
 
 {
   echo "# Do the committed runs reproduce?"
