@@ -202,6 +202,7 @@ def main(argv: list[str] | None = None) -> int:
         try:  # every flag is checked before anything is deleted or written
             spec = _spec(a)
             if a.dry_run:
+                _check_dry_run_flags(a)
                 return _dry_run(spec)
             folder = _folder(a, spec)
             _check_run_flags(a, spec, folder)
@@ -258,6 +259,18 @@ def _spec(a: argparse.Namespace) -> SweepSpec:
         print(f"note: {spec.merged} grid point(s) merged into an earlier one with the same training config "
               f"(e.g. another method's cher.* keys): {len(spec.points)} configurations", file=sys.stderr)
     return spec
+
+
+def _check_dry_run_flags(a: argparse.Namespace) -> None:
+    """What --dry-run can refuse of the run it prices without the network or Ray: a flag the run itself
+    would refuse should not be priced as if it were fine."""
+    from . import storage as S  # noqa: PLC0415
+    if a.resume and a.overwrite:
+        raise _Refused("--resume and --overwrite exclude each other")
+    try:
+        S.check_local_storage(S.resolve_storage(a.storage))
+    except S.BadStorage as e:
+        raise _Refused(str(e)) from None
 
 
 def _dry_run(spec: SweepSpec) -> int:

@@ -50,9 +50,15 @@ def _fs(uri_or_path: str):
 def check_storage(storage: str) -> None:
     """Raise BadStorage unless pyarrow opens ``storage``, or, a local path, it is a folder this user can make
     or write (checked without creating it)."""
+    check_local_storage(storage)
+    _fs(storage)
+
+
+def check_local_storage(storage: str) -> None:
+    """check_storage without opening a URI (pyarrow resolves an s3:// bucket's region over the network):
+    a local path must be a folder this user can make or write."""
     if "://" not in storage and (why := unwritable(storage)):
         raise BadStorage(f"--storage {storage}: {why}; allowed: a folder this user can create or write")
-    _fs(storage)
 
 
 def write_text(uri_or_path: str, text: str) -> None:

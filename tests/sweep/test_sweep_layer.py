@@ -178,12 +178,22 @@ def test_a_storage_that_cannot_be_a_folder_is_one_line_naming_the_flag(tmp_path,
     p = write(tmp_path, GOOD)
     (tmp_path / "f").write_text("not a folder")
     storage_arg = tmp_path / "f" if case == "a-file" else tmp_path / "f" / "results"
-    for flags in ([], ["--resume"], ["--overwrite"]):
+    for flags in ([], ["--resume"], ["--overwrite"], ["--dry-run"]):
         assert run.main([str(p), "--storage", str(storage_arg), *flags]) == 2  # before Ray starts
         err = capsys.readouterr().err.strip()
         why = "not a folder" if case == "a-file" else f"{tmp_path / 'f'} is not a folder"
         assert err == f"error: --storage {storage_arg}: {why}; allowed: a folder this user can create or write", err
     assert (tmp_path / "f").read_text() == "not a folder"
+
+
+@pytest.mark.parametrize("dry_run", [False, True])
+def test_resume_with_overwrite_is_refused_in_one_line(tmp_path, capsys, dry_run):
+    p = write(tmp_path, GOOD)
+    argv = [str(p), "--storage", str(tmp_path / "results"), "--resume", "--overwrite"] + (["--dry-run"] if dry_run else [])
+    assert run.main(argv) == 2  # before Ray starts, and before --dry-run prices anything
+    out, err = capsys.readouterr()
+    assert err.strip() == "error: --resume and --overwrite exclude each other" and "trials" not in out
+    assert not (tmp_path / "results").exists()
 
 
 BAD_FLAGS = [pytest.param(["--tracker", "wandb"], id="tracker-not-installed",
