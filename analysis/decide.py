@@ -233,19 +233,20 @@ def main(argv: list[str] | None = None) -> int:
         if a.arms_at_once and (a.num_cpus is None or a.num_cpus < 2):
             raise ConfigError("--num-cpus", a.num_cpus, "allowed with --arms-at-once: an integer ≥ 2, the CPUs "
                               "split between the arms trained side by side", "command line")
-        if not a.dry_run:  # before anything trains: a look trained for a --data it cannot export to is lost
-            outs = [("--reports", a.reports)] + ([] if a.report_only else [("--data", a.data)] + (
-                [] if a.no_train else [("--storage", a.storage)]))
-            for flag, folder in outs:
-                if why := unwritable(folder):
-                    raise ConfigError(flag, folder, f"{why}; allowed: a folder this user can create or write",
-                                      "command line")
+        # Before anything trains: a look trained for a --data it cannot export to is lost. --dry-run
+        # refuses the same folders, so that the command it prices is one that would run.
+        outs = [("--reports", a.reports)] + ([] if a.report_only else [("--data", a.data)] + (
+            [] if a.no_train else [("--storage", a.storage)]))
+        for flag, folder in outs:
+            if why := unwritable(folder):
+                raise ConfigError(flag, folder, f"{why}; allowed: a folder this user can create or write",
+                                  "command line")
         plan = load_plan(a.plan)
         state = read_state(plan, data) or {"plan": plan.path, "plan_sha256": plan.sha256,
                                            "arms": {a.name: a.pin() for a in plan.arms}, "looks": []}
         distinct_arms(plan)
         decidable(plan)
-        if not a.report_only and not a.dry_run:
+        if not a.report_only:
             _separate(data, Path(a.storage), plan.path)
     except ConfigError as e:
         print(f"error: {e}", file=sys.stderr)

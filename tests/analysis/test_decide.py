@@ -672,17 +672,20 @@ def test_an_output_folder_that_is_a_file_is_refused_before_anything_runs(tmp_pat
     f.write_text("mine")
     plan = str(ROOT / "reports/plans/handreach_ablations.yaml")
     argv = [plan, "--data", str(tmp_path / "data"), "--reports", str(tmp_path / "rep"), "--storage", str(tmp_path / "st")]
-    assert D.main(argv + [x.format(f=f) for x in flags]) == 2
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and err[0].startswith(f"error: command line: {flag}: got "), err
-    assert "not a folder; allowed: a folder this user can create or write" in err[0]
+    for dry_run in ([], ["--dry-run"]):  # --dry-run prices only a command that would run
+        assert D.main(argv + [x.format(f=f) for x in flags] + dry_run) == 2
+        out, err = capsys.readouterr()
+        err = err.strip().splitlines()
+        assert len(err) == 1 and err[0].startswith(f"error: command line: {flag}: got "), err
+        assert "not a folder; allowed: a folder this user can create or write" in err[0] and "core-hours" not in out
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a_file"] and f.read_text() == "mine"
 
 
 def test_data_and_storage_in_one_folder_are_refused_before_training(tmp_path, capsys):
     p = _plan(tmp_path)
-    for data, storage in ((tmp_path / "x", tmp_path / "x"), (tmp_path / "x", tmp_path / "x" / "runs")):
-        rc = D.main([str(p), "--data", str(data), "--storage", str(storage)])
+    for data, storage, dry_run in ((tmp_path / "x", tmp_path / "x", []), (tmp_path / "x", tmp_path / "x" / "runs", []),
+                                   (tmp_path / "x", tmp_path / "x", ["--dry-run"])):
+        rc = D.main([str(p), "--data", str(data), "--storage", str(storage), *dry_run])
         err = capsys.readouterr().err.strip()
         assert rc == 2 and "\n" not in err and "--data" in err and "apart from --storage" in err, err
         assert not data.exists()
