@@ -40,7 +40,7 @@ from cher_sweep.yamlutil import flatten
 from cher_sweep.layout import (CURVES_FILE, ERROR_FILE, PROVENANCE_FILE, READ_FILES, SWEEP_FILE, is_sweep_folder,
                                is_trial_folder)
 from cher_sweep.metrics import BOUNDS, Bound
-from cher_sweep.uri import redact
+from cher_sweep.uri import is_uri, redact
 
 PROVENANCE_COLUMNS = M.PROVENANCE_COLUMNS
 STRING_COLUMNS = ("sweep", "trial_id", "group_id", "env", "method", "cher_variant", "lambda_schedule", "scale")
@@ -525,11 +525,11 @@ def load_sweeps(paths: Sequence[str | os.PathLike] | str | os.PathLike, cache: s
     """
     if isinstance(paths, (str, os.PathLike)):
         paths = [paths]
-    if any("://" in str(p) for p in paths):
+    if any(is_uri(str(p)) for p in paths):
         if cache is None:
             cache = tempfile.mkdtemp(prefix="cher_sweep_storage_")
             atexit.register(shutil.rmtree, cache, True)
-        paths = [fetch_storage(str(p), Path(cache) / f"{i}") if "://" in str(p) else p for i, p in enumerate(paths)]
+        paths = [fetch_storage(str(p), Path(cache) / f"{i}") if is_uri(str(p)) else p for i, p in enumerate(paths)]
     dirs = resolve_sweep_dirs(paths)
     sweeps, frames = [], []
     for d in dirs:

@@ -15,9 +15,14 @@ _SECRET_QUERY = re.compile(r"([?&](?:access_key|secret_key|session_token)=)[^&#\
 REDACTED = "***"
 
 
+def is_uri(uri_or_path: str) -> bool:
+    """A storage URI (s3://…, gs://…, file://…) rather than a local path: the one test every caller shares."""
+    return "://" in uri_or_path
+
+
 def split_query(uri_or_path: str) -> tuple[str, str]:
     """'s3://b/p?x=1' → ('s3://b/p', '?x=1'); a local path (no "://") has no query: '?' is a file-name character."""
-    if "://" not in uri_or_path:
+    if not is_uri(uri_or_path):
         return uri_or_path, ""
     base, sep, query = uri_or_path.partition("?")
     return base, sep + query

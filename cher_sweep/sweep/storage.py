@@ -14,7 +14,7 @@ from .spec import SweepSpec
 from ..cli import unwritable
 from ..layout import LOCK_FILE, PARAMS_FILE, SWEEP_FILE, is_sweep_folder
 from ..metrics import to_json
-from ..uri import join, redact, split_query
+from ..uri import is_uri, join, redact, split_query
 
 
 # The lock a driver holds in its sweep folder (cher_sweep.sweep.driver_lock): not part of the sweep.
@@ -22,7 +22,7 @@ from ..uri import join, redact, split_query
 def resolve_storage(storage: str | None) -> str:
     """A local path (made absolute; Tune requires it) or a URI Tune accepts (s3://, gs://, file://)."""
     storage = storage or "results"
-    if "://" in storage:
+    if is_uri(storage):
         base, query = split_query(storage)
         return base.rstrip("/") + query
     return str(Path(storage).expanduser().resolve())
@@ -37,7 +37,7 @@ def _fs(uri_or_path: str):
     """(pyarrow filesystem, path) for a local path or a storage URI; BadStorage for a URI pyarrow does
     not open, its message redacted (pyarrow's own quotes the URI, credentials and all)."""
     import pyarrow.fs  # noqa: PLC0415  (a Ray Tune dependency)
-    if "://" not in uri_or_path:
+    if not is_uri(uri_or_path):
         return pyarrow.fs.LocalFileSystem(), uri_or_path
     try:
         return pyarrow.fs.FileSystem.from_uri(uri_or_path)
@@ -57,7 +57,7 @@ def check_storage(storage: str) -> None:
 def check_local_storage(storage: str) -> None:
     """check_storage without opening a URI (pyarrow resolves an s3:// bucket's region over the network):
     a local path must be a folder this user can make or write."""
-    if "://" not in storage and (why := unwritable(storage)):
+    if not is_uri(storage) and (why := unwritable(storage)):
         raise BadStorage(f"--storage {storage}: {why}; allowed: a folder this user can create or write")
 
 
