@@ -100,19 +100,24 @@ def first_difference(history: list[dict[str, Any]], rows: list[dict[str, str]]) 
     return None
 
 
-def reproduce(rec: Record, epochs: int | None = None) -> Iterator[tuple[int, str | None]]:
-    """Per recorded seed of ``rec``: (seed, where it first differs, or None for the same curve)."""
+def reproduce(rec: Record, epochs: int | None = None) -> Iterator[tuple[int, str | None, int]]:
+    """Per recorded seed of ``rec``: (seed, where it first differs or None for the same curve, the epochs
+    compared). A run still training (fewer epochs recorded than configured, not diverged: a Tune trial
+    folder mid-sweep) is compared on the epochs it has."""
     for seed, cfg in rec.configs.items():
         want = rec.rows.get(seed, [])
-        if epochs is not None:
-            cfg = TrainConfig.from_dict({**cfg.to_dict(), "epochs": min(epochs, cfg.epochs)})
-            want = want[:cfg.epochs]
+        n = min(epochs or cfg.epochs, cfg.epochs)
+        if seed not in rec.diverged and want:
+            n = min(n, len(want))
+        if n != cfg.epochs:
+            cfg = TrainConfig.from_dict({**cfg.to_dict(), "epochs": n})
+        want = want[:n]
         try:
             got = run_training(cfg)
         except TrainingError as e:
-            yield seed, None if seed in rec.diverged else f"diverged ({e}), recorded as trained"
+            yield seed, None if seed in rec.diverged else f"diverged ({e}), recorded as trained", n
             continue
-        yield seed, "trained, recorded as diverged" if seed in rec.diverged else first_difference(got, want)
+        yield seed, "trained, recorded as diverged" if seed in rec.diverged else first_difference(got, want), n
 
 
 def _commit(trial: Path) -> str:
@@ -150,9 +155,11 @@ def main(argv: list[str] | None = None) -> int:
     here, differ = machine(), 0
     for rec in records:
         t = rec.trial
-        for seed, diff in reproduce(rec, a.epochs):
+        for seed, diff, n in reproduce(rec, a.epochs):
             if diff is None:
-                print(f"{t} seed {seed}: the same curve", flush=True)
+                full = rec.configs[seed].epochs
+                part = f" (epochs 1–{n} of {full}: all it has so far)" if n < min(a.epochs or full, full) else ""
+                print(f"{t} seed {seed}: the same curve{part}", flush=True)
             else:
                 differ += 1
                 print(f"{t} seed {seed}: differs: {diff} (trained at git commit {_commit(t)[:12]}; "

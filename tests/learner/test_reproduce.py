@@ -59,6 +59,27 @@ def test_a_run_retrains_to_its_record_and_a_changed_cell_is_found(tmp_path, caps
     assert out.endswith("its machine is not recorded (a run from before provenance.json recorded it))"), out
 
 
+def test_a_run_still_training_is_compared_on_the_epochs_it_has(tmp_path, capsys):
+    """A Tune trial folder mid-sweep records fewer epochs than its config: those are retrained and compared,
+    and the line says so; a changed cell in them is still found."""
+    trial = _record(tmp_path / "t", _tiny(seed=4))
+    with open(trial / "curves.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    def write(rs):
+        with open(trial / "curves.csv", "w", newline="") as f:
+            w = csv.DictWriter(f, list(rows[0]))
+            w.writeheader()
+            w.writerows(rs)
+    write(rows[:2])
+    assert R.main([str(trial)]) == 0
+    assert capsys.readouterr().out.strip() == f"{trial} seed 4: the same curve (epochs 1–2 of 3: all it has so far)"
+    assert R.main([str(trial), "--epochs", "1"]) == 0  # asked for no more than it has: no note
+    assert capsys.readouterr().out.strip() == f"{trial} seed 4: the same curve"
+    write([{**rows[0], M.TEST_SUCCESS: "0.5"}, rows[1]])
+    assert R.main([str(trial)]) == 1
+    assert f"seed 4: differs: epoch 1: {M.TEST_SUCCESS} is " in capsys.readouterr().out
+
+
 def test_a_differing_run_says_whether_its_cpu_was_of_this_kind():
     here = {"arch": "x86_64", "cpu": "AMD EPYC", "torch_kernels": "AVX2"}
     assert R.machine_words(None, here).startswith("its machine is not recorded")
