@@ -201,8 +201,8 @@ def main(argv: list[str] | None = None) -> int:
     with contextlib.ExitStack() as held:
         try:  # every flag is checked before anything is deleted or written
             spec = _spec(a)
+            _check_offline_flags(a)
             if a.dry_run:
-                _check_dry_run_flags(a)
                 return _dry_run(spec)
             folder = _folder(a, spec)
             _check_run_flags(a, spec, folder)
@@ -261,12 +261,15 @@ def _spec(a: argparse.Namespace) -> SweepSpec:
     return spec
 
 
-def _check_dry_run_flags(a: argparse.Namespace) -> None:
-    """What --dry-run can refuse of the run it prices without the network or Ray: a flag the run itself
-    would refuse should not be priced as if it were fine."""
+def _check_offline_flags(a: argparse.Namespace) -> None:
+    """The flags checked without the network or Ray, for a run and for --dry-run alike (a dry run should not
+    price a command the run would refuse): --resume with --overwrite, --tracker, a local --storage."""
     from . import storage as S  # noqa: PLC0415
     if a.resume and a.overwrite:
         raise _Refused("--resume and --overwrite exclude each other")
+    if a.tracker and importlib.util.find_spec(a.tracker) is None:
+        hint = "pip install -e '.[tracking]'" if a.tracker == "mlflow" else "pip install wandb"
+        raise _Refused(f"command line: --tracker: got {a.tracker!r}; allowed: an installed tracker ({hint})")
     try:
         S.check_local_storage(S.resolve_storage(a.storage))
     except S.BadStorage as e:
@@ -300,13 +303,8 @@ def _folder(a: argparse.Namespace, spec: SweepSpec) -> _Folder:
 
 
 def _check_run_flags(a: argparse.Namespace, spec: SweepSpec, folder: _Folder) -> None:
-    """The flags only a run reads (not --dry-run): --resume/--overwrite, --tracker."""
+    """What only a run checks (not --dry-run): that --resume has a sweep to continue."""
     from . import tuner as TU  # noqa: PLC0415
-    if a.resume and a.overwrite:
-        raise _Refused("--resume and --overwrite exclude each other")
-    if a.tracker and importlib.util.find_spec(a.tracker) is None:
-        hint = "pip install -e '.[tracking]'" if a.tracker == "mlflow" else "pip install wandb"
-        raise _Refused(f"command line: --tracker: got {a.tracker!r}; allowed: an installed tracker ({hint})")
     if a.resume:
         if not TU.can_restore(folder.storage, spec.name):
             raise _Refused(f"{folder.shown}: nothing to resume (no Tune experiment there)")

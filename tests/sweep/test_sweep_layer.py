@@ -216,6 +216,9 @@ def test_a_bad_flag_with_overwrite_leaves_the_sweep_intact(tmp_path, capsys, bad
     assert "\n" not in err and err.startswith("error: ") and bad[0] in err, err
     assert {f: f.read_text() for f in files} == files
     assert sorted(f.name for f in exp.rglob("*")) == sorted([f.name for f in files] + ["trial_1"])
+    assert run.main([str(p), "--storage", str(tmp_path / "results"), "--dry-run", *bad]) == 2  # not priced
+    out, err = capsys.readouterr()
+    assert "\n" not in err.strip() and bad[0] in err and "trials" not in out, (out, err)
 
 
 # ---- λ = ∞ in JSON -----------------------------------------------------------------------
