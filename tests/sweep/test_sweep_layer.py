@@ -3,6 +3,7 @@ folder rules, strict JSON for λ = ∞, the seed-group aggregate and the --dry-r
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import math
 import subprocess
@@ -196,14 +197,15 @@ def test_resume_with_overwrite_is_refused_in_one_line(tmp_path, capsys, dry_run)
     assert not (tmp_path / "results").exists()
 
 
-BAD_FLAGS = [pytest.param(["--tracker", "wandb"], id="tracker-not-installed",
-                          marks=pytest.mark.skipif(__import__("importlib").util.find_spec("wandb") is not None,
-                                                   reason="wandb is installed")),
+BAD_FLAGS = [pytest.param(["--tracker", "wandb"], id="tracker-not-installed"),
              pytest.param(["--num-cpus", "0"], id="num-cpus")]
 
 
 @pytest.mark.parametrize("bad", BAD_FLAGS)
-def test_a_bad_flag_with_overwrite_leaves_the_sweep_intact(tmp_path, capsys, bad):
+def test_a_bad_flag_with_overwrite_leaves_the_sweep_intact(tmp_path, capsys, monkeypatch, bad):
+    if bad[0] == "--tracker":  # the dev extra installs wandb: this machine is made one without it
+        find_spec = importlib.util.find_spec
+        monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "wandb" else find_spec(name, *a))
     p = write(tmp_path, GOOD)
     exp = tmp_path / "results" / "t"
     (exp / "trial_1").mkdir(parents=True)
