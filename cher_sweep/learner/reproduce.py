@@ -100,24 +100,23 @@ def first_difference(history: list[dict[str, Any]], rows: list[dict[str, str]]) 
     return None
 
 
-def reproduce(rec: Record, epochs: int | None = None) -> Iterator[tuple[int, str | None, int]]:
+def reproduce(rec: Record, epochs: int | None = None) -> Iterator[tuple[int, str | None, int | None]]:
     """Per recorded seed of ``rec``: (seed, where it first differs or None for the same curve, the epochs
-    compared). A run still training (fewer epochs recorded than configured, not diverged: a Tune trial
-    folder mid-sweep) is compared on the epochs it has."""
+    compared where fewer than asked, else None). A run still training (fewer epochs recorded than configured,
+    not diverged: a Tune trial folder mid-sweep) is compared on the epochs it has."""
     for seed, cfg in rec.configs.items():
         want = rec.rows.get(seed, [])
-        n = min(epochs or cfg.epochs, cfg.epochs)
-        if seed not in rec.diverged and want:
-            n = min(n, len(want))
+        asked = min(epochs or cfg.epochs, cfg.epochs)
+        n = min(asked, len(want)) if seed not in rec.diverged and want else asked
         if n != cfg.epochs:
             cfg = TrainConfig.from_dict({**cfg.to_dict(), "epochs": n})
-        want = want[:n]
+        want, short = want[:n], (n if n < asked else None)
         try:
             got = run_training(cfg)
         except TrainingError as e:
-            yield seed, None if seed in rec.diverged else f"diverged ({e}), recorded as trained", n
+            yield seed, None if seed in rec.diverged else f"diverged ({e}), recorded as trained", short
             continue
-        yield seed, "trained, recorded as diverged" if seed in rec.diverged else first_difference(got, want), n
+        yield seed, "trained, recorded as diverged" if seed in rec.diverged else first_difference(got, want), short
 
 
 def _commit(trial: Path) -> str:
@@ -155,10 +154,9 @@ def main(argv: list[str] | None = None) -> int:
     here, differ = machine(), 0
     for rec in records:
         t = rec.trial
-        for seed, diff, n in reproduce(rec, a.epochs):
+        for seed, diff, short in reproduce(rec, a.epochs):
             if diff is None:
-                full = rec.configs[seed].epochs
-                part = f" (epochs 1–{n} of {full}: all it has so far)" if n < min(a.epochs or full, full) else ""
+                part = f" (epochs 1–{short} of {rec.configs[seed].epochs}: all it has so far)" if short else ""
                 print(f"{t} seed {seed}: the same curve{part}", flush=True)
             else:
                 differ += 1
