@@ -16,7 +16,7 @@ import sys
 from pathlib import Path
 
 from cher_sweep import metrics as M
-from cher_sweep.cli import ArgumentParser, unwritable
+from cher_sweep.cli import ArgumentParser, folder_refusal
 
 FORMATS = ("md", "csv", "tex")
 
@@ -52,8 +52,8 @@ def main(argv: list[str] | None = None) -> int:
               file=sys.stderr)
         return 2
 
-    if why := unwritable(a.out):
-        print(f"error: --out {a.out}: {why}; allowed: a folder this user can create or write", file=sys.stderr)
+    if refusal := folder_refusal("--out", a.out):
+        print(f"error: {refusal}", file=sys.stderr)
         return 2
 
     from .load import AnalysisError, load_sweeps  # after argparse: --help stays instant

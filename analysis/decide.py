@@ -23,7 +23,7 @@ import sys
 from pathlib import Path
 from typing import Any, Sequence
 
-from cher_sweep.cli import ArgumentParser, unwritable
+from cher_sweep.cli import ArgumentParser, folder_refusal
 from cher_sweep.schema import ConfigError
 
 from .claim_list import claims_covered
@@ -238,9 +238,9 @@ def main(argv: list[str] | None = None) -> int:
         outs = [("--reports", a.reports)] + ([] if a.report_only else [("--data", a.data)] + (
             [] if a.no_train else [("--storage", a.storage)]))
         for flag, folder in outs:
-            if why := unwritable(folder):
-                raise ConfigError(flag, folder, f"{why}; allowed: a folder this user can create or write",
-                                  "command line")
+            if refusal := folder_refusal(flag, folder):
+                print(f"error: {refusal}", file=sys.stderr)
+                return 2
         plan = load_plan(a.plan)
         state = read_state(plan, data) or {"plan": plan.path, "plan_sha256": plan.sha256,
                                            "arms": {a.name: a.pin() for a in plan.arms}, "looks": []}

@@ -34,7 +34,7 @@ from pathlib import Path
 from cher_sweep.layout import CURVES_FILE, ERROR_FILE, PROVENANCE_FILE, SWEEP_FILE, TRIAL_FILES
 
 from .load import AnalysisError, read_curve_files, resolve_sweep_dirs, run_progress
-from cher_sweep.cli import ArgumentParser, unwritable
+from cher_sweep.cli import ArgumentParser, folder_refusal
 
 
 
@@ -283,8 +283,8 @@ def main(argv: list[str] | None = None) -> int:
                    help="keep the earlier copy's trial folders that the sweep does not have (a sweep run in parts, "
                         "each in a fresh storage folder); without it the earlier copy is replaced whole")
     a = p.parse_args(argv)
-    if why := unwritable(a.to):
-        print(f"error: --to {a.to}: {why}; allowed: a folder this user can create or write", file=sys.stderr)
+    if refusal := folder_refusal("--to", a.to):
+        print(f"error: {refusal}", file=sys.stderr)
         return 2
     try:
         dirs = resolve_sweep_dirs(a.sweeps)

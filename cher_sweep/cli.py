@@ -52,3 +52,10 @@ def unwritable(folder: str | os.PathLike) -> str | None:
     if not parent.is_dir():
         return f"{parent} is not a folder"
     return None if os.access(parent, os.W_OK | os.X_OK) else f"cannot create it ({parent} is not writable)"
+
+
+def folder_refusal(flag: str, folder: str | os.PathLike) -> str | None:
+    """The one line every command refuses an output folder ``flag`` with ("--out X: not a folder; allowed:
+    …"), or None where ``unwritable`` finds nothing wrong."""
+    why = unwritable(folder)
+    return None if why is None else f"{flag} {folder}: {why}; allowed: a folder this user can create or write"

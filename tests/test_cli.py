@@ -6,7 +6,7 @@ import os
 
 import pytest
 
-from cher_sweep.cli import ArgumentParser, unwritable
+from cher_sweep.cli import ArgumentParser, folder_refusal, unwritable
 
 
 def test_an_output_folder_is_checked_without_creating_it(tmp_path):
@@ -15,6 +15,14 @@ def test_an_output_folder_is_checked_without_creating_it(tmp_path):
     assert unwritable(tmp_path / "new" / "deeper") is None and not (tmp_path / "new").exists()
     assert unwritable(tmp_path / "f") == "not a folder"
     assert unwritable(tmp_path / "f" / "sub") == f"{tmp_path / 'f'} is not a folder"
+
+
+def test_every_command_refuses_a_folder_in_one_line(tmp_path):
+    """cher_sweep.run's --storage, analysis' --out, export's --to and decide's folders all say this line."""
+    (tmp_path / "f").write_text("mine")
+    assert folder_refusal("--out", tmp_path / "new") is None
+    assert folder_refusal("--out", tmp_path / "f") == (
+        f"--out {tmp_path / 'f'}: not a folder; allowed: a folder this user can create or write")
 
 
 @pytest.mark.skipif(os.geteuid() == 0, reason="root writes any folder")

@@ -11,7 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from .spec import SweepSpec
-from ..cli import unwritable
+from ..cli import folder_refusal
 from ..layout import LOCK_FILE, PARAMS_FILE, SWEEP_FILE, is_sweep_folder
 from ..metrics import to_json
 from ..uri import is_uri, join, redact, split_query
@@ -57,8 +57,8 @@ def check_storage(storage: str) -> None:
 def check_local_storage(storage: str) -> None:
     """check_storage without opening a URI (pyarrow resolves an s3:// bucket's region over the network):
     a local path must be a folder this user can make or write."""
-    if not is_uri(storage) and (why := unwritable(storage)):
-        raise BadStorage(f"--storage {storage}: {why}; allowed: a folder this user can create or write")
+    if not is_uri(storage) and (refusal := folder_refusal("--storage", storage)):
+        raise BadStorage(refusal)
 
 
 def write_text(uri_or_path: str, text: str) -> None:

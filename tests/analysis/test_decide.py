@@ -661,13 +661,14 @@ def test_an_arm_is_pinned_at_the_plans_first_record(tmp_path, capsys, edit, says
     assert not (tmp_path / "storage").exists()  # refused before anything trained
 
 
-@pytest.mark.parametrize("flags, flag", [(["--report-only", "--reports", "{f}"], "--reports"),
-                                         (["--no-train", "--data", "{f}/sub"], "--data"),
-                                         (["--storage", "{f}"], "--storage")])
-def test_an_output_folder_that_is_a_file_is_refused_before_anything_runs(tmp_path, capsys, flags, flag):
+@pytest.mark.parametrize("flags, flag, why", [(["--report-only", "--reports", "{f}"], "--reports", "not a folder"),
+                                              (["--no-train", "--data", "{f}/sub"], "--data", "{f} is not a folder"),
+                                              (["--storage", "{f}"], "--storage", "not a folder")])
+def test_an_output_folder_that_is_a_file_is_refused_before_anything_runs(tmp_path, capsys, flags, flag, why):
     """The reported case: --report-only with --reports naming a file was a NotADirectoryError traceback.
     Each folder decide writes is checked first (one line, exit 2), so no look trains for a --data it could
-    not export to; nothing is written anywhere."""
+    not export to; nothing is written anywhere. The line is the one cher_sweep.run, analysis and
+    analysis.export refuse a folder with (``cli.folder_refusal``)."""
     f = tmp_path / "a_file"
     f.write_text("mine")
     plan = str(ROOT / "reports/plans/handreach_ablations.yaml")
@@ -676,8 +677,10 @@ def test_an_output_folder_that_is_a_file_is_refused_before_anything_runs(tmp_pat
         assert D.main(argv + [x.format(f=f) for x in flags] + dry_run) == 2
         out, err = capsys.readouterr()
         err = err.strip().splitlines()
-        assert len(err) == 1 and err[0].startswith(f"error: command line: {flag}: got "), err
-        assert "not a folder; allowed: a folder this user can create or write" in err[0] and "core-hours" not in out
+        folder = next(x for x in flags[1:] if "{f}" in x).format(f=f)
+        assert err == [f"error: {flag} {folder}: {why.format(f=f)}; allowed: a folder this user can create or "
+                       "write"], err
+        assert "core-hours" not in out
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a_file"] and f.read_text() == "mine"
 
 
