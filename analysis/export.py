@@ -31,11 +31,10 @@ import sys
 import tempfile
 from pathlib import Path
 
+from cher_sweep.cli import ArgumentParser, folder_refusal
 from cher_sweep.layout import CURVES_FILE, ERROR_FILE, PROVENANCE_FILE, SWEEP_FILE, TRIAL_FILES
 
 from .load import AnalysisError, read_curve_files, resolve_sweep_dirs, run_progress
-from cher_sweep.cli import ArgumentParser, folder_refusal
-
 
 
 class ExportError(ValueError):
