@@ -36,13 +36,16 @@ commit_paths() {  # message paths...: commit exactly these paths where they chan
 }
 
 round() {  # plan: one export → record → README round, in this checkout
-  local plan=$1 dir look arm
+  local plan=$1 dir look arm n what
   for dir in "$RUNS/storage/$plan"/look*/*/; do
     [ -f "$dir/sweep.json" ] || continue
     look=$(basename "$(dirname "$dir")") arm=$(basename "$dir")
     "$PY" -m analysis.export "$dir" --to "reports/data/$plan/$look" --finished-only --merge >/dev/null || continue
-    commit_paths "reports/data/$plan: $look, arm $arm — finished trials exported from the look's Tune folder ($(date -u +%H:%M) UTC)" \
-      "reports/data/$plan/$look/$arm"
+    # new trial folders, counted before they are added; where none, only sweep.json changed (a run began)
+    n=$(git status --porcelain -uall -- "reports/data/$plan/$look/$arm" | grep -c '^?? .*/curves\.csv$' || true)
+    what="$n finished trial(s) exported from the look's Tune folder"
+    [ "$n" -gt 0 ] || what="sweep.json: the parts that trained it (a run began; no trial finished)"
+    commit_paths "reports/data/$plan: $look, arm $arm — $what ($(date -u +%H:%M) UTC)" "reports/data/$plan/$look/$arm"
   done
   if "$PY" -m analysis.decide "reports/plans/$plan.yaml" --no-train >"$RUNS/no_train.log" 2>&1; then
     commit_paths "$plan: what the committed runs allow recorded (python -m analysis.decide reports/plans/$plan.yaml --no-train; trains nothing)" \
@@ -107,5 +110,4 @@ case ${1:-} in
   *) die "${1:-no command}: allowed: start PLAN [analysis.decide flags], status, stop" ;;
 esac
 }
-main "$@"
-exit
+main "$@"; exit

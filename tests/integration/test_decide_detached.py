@@ -88,8 +88,8 @@ def test_a_detached_plan_commits_each_look_as_it_finishes_and_stops_where_it_res
     # every change the loop made is committed, each commit of its own paths only
     assert _git(repo, "status", "--porcelain") == ""
     log = _git(repo, "log", "--format=%s", f"{head}..").splitlines()
-    exports = [s for s in log if s.startswith("reports/data/t21: look1, arm ")]
-    assert sorted(s.split(",")[1].split()[1] for s in exports) == ["t21_cher", "t21_her"], log
+    exports = [s for s in log if s.startswith("reports/data/t21: look1, arm ") and "finished trial(s)" in s]
+    assert sorted({s.split(",")[1].split()[1] for s in exports}) == ["t21_cher", "t21_her"], log
     assert any(s.startswith("t21: what the committed runs allow recorded") for s in log), log
     for c in _git(repo, "rev-list", f"{head}..").split():
         subject = _git(repo, "log", "-1", "--format=%s", c).strip()
@@ -97,6 +97,10 @@ def test_a_detached_plan_commits_each_look_as_it_finishes_and_stops_where_it_res
         if subject.startswith("reports/data/t21: look1, arm "):
             arm = subject.split(",")[1].split()[1]
             assert files and all(f.startswith(f"reports/data/t21/look1/{arm}/") for f in files), (subject, files)
+            # the subject counts the trials the commit adds
+            added = _git(repo, "show", "--diff-filter=A", "--name-only", "--format=", c).split()
+            n = sum(f.endswith("/curves.csv") for f in added)
+            assert (f"— {n} finished trial(s)" in subject) if n else ("no trial finished" in subject), (subject, added)
     committed = _git(repo, "ls-files", "reports/data/t21").split()
     assert sum(f.endswith("/curves.csv") for f in committed) == 10
     assert not [f for f in committed if "checkpoint" in f or f.endswith(".pt")]
