@@ -36,7 +36,8 @@ commit_paths() {  # message paths...: commit exactly these paths where they chan
 }
 
 round() {  # plan: one export → record → README round, in this checkout
-  local plan=$1 dir look arm n what
+  local plan=$1 dir look arm n what before
+  before=$(git rev-parse HEAD)
   for dir in "$RUNS/storage/$plan"/look*/*/; do
     [ -f "$dir/sweep.json" ] || continue
     look=$(basename "$(dirname "$dir")") arm=$(basename "$dir")
@@ -47,13 +48,18 @@ round() {  # plan: one export → record → README round, in this checkout
     [ "$n" -gt 0 ] || what="sweep.json: the parts that trained it (a run began; no trial finished)"
     commit_paths "reports/data/$plan: $look, arm $arm — $what ($(date -u +%H:%M) UTC)" "reports/data/$plan/$look/$arm"
   done
+  # record and README cost ≈ 40 CPU-s a round, taken from the trials: only after a commit (of this loop's or
+  # yours), and until they succeed; the first round does them anyway, as a session may have ended between a
+  # data commit and its record
+  [ "$(git rev-parse HEAD)" = "$before" ] || PENDING=yes
+  [ -n "$PENDING" ] || return 0
   if "$PY" -m analysis.decide "reports/plans/$plan.yaml" --no-train >"$RUNS/no_train.log" 2>&1; then
     commit_paths "$plan: what the committed runs allow recorded (python -m analysis.decide reports/plans/$plan.yaml --no-train; trains nothing)" \
       "reports/data/$plan/looks.json" "reports/$plan"
   fi
   "$PY" -m analysis.claims reports/data --readme reports/README.md >/dev/null &&
     commit_paths "reports/README.md: regenerated from the committed data (python -m analysis.claims reports/data --readme reports/README.md)" \
-      reports/README.md reports/claims
+      reports/README.md reports/claims && PENDING=
 }
 
 # The whole command is one function, parsed before it runs: a loop running for days is not
@@ -88,6 +94,7 @@ case ${1:-} in
     plan=$2
     # a failed round (say, git's index lock held by your own commit) is retried next round, not fatal
     set +e
+    PENDING=yes
     while alive decide; do round "$plan"; sleep "$EVERY" & wait $!; done
     round "$plan"  # what finished before decide stopped
     echo "$(date -u +%T) decide has stopped; the loop ends"

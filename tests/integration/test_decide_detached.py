@@ -101,6 +101,10 @@ def test_a_detached_plan_commits_each_look_as_it_finishes_and_stops_where_it_res
             added = _git(repo, "show", "--diff-filter=A", "--name-only", "--format=", c).split()
             n = sum(f.endswith("/curves.csv") for f in added)
             assert (f"— {n} finished trial(s)" in subject) if n else ("no trial finished" in subject), (subject, added)
+    # the README is regenerated (≈ 40 CPU-s taken from the trials) only in a round after a commit, and in the first
+    regenerated = (runs / "loop.log").read_text().count("wrote: reports/README.md")
+    export_commits = sum(s.startswith("reports/data/t21: look1, arm ") for s in log)
+    assert 1 <= regenerated <= export_commits + 1, (regenerated, log)
     committed = _git(repo, "ls-files", "reports/data/t21").split()
     assert sum(f.endswith("/curves.csv") for f in committed) == 10
     assert not [f for f in committed if "checkpoint" in f or f.endswith(".pt")]
