@@ -36,8 +36,7 @@ commit_paths() {  # message paths...: commit exactly these paths where they chan
 }
 
 round() {  # plan: one export → record → README round, in this checkout
-  local plan=$1 dir look arm n what before
-  before=$(git rev-parse HEAD)
+  local plan=$1 dir look arm n what
   for dir in "$RUNS/storage/$plan"/look*/*/; do
     [ -f "$dir/sweep.json" ] || continue
     look=$(basename "$(dirname "$dir")") arm=$(basename "$dir")
@@ -48,18 +47,17 @@ round() {  # plan: one export → record → README round, in this checkout
     [ "$n" -gt 0 ] || what="sweep.json: the parts that trained it (a run began; no trial finished)"
     commit_paths "reports/data/$plan: $look, arm $arm — $what ($(date -u +%H:%M) UTC)" "reports/data/$plan/$look/$arm"
   done
-  # record and README cost ≈ 40 CPU-s a round, taken from the trials: only after a commit (of this loop's or
-  # yours), and until they succeed; the first round does them anyway, as a session may have ended between a
+  # record and README cost ≈ 40 CPU-s a round, taken from the trials: only where HEAD moved (a commit of this
+  # loop's or yours) since they last succeeded; RECORDED starts empty, as a session may have ended between a
   # data commit and its record
-  [ "$(git rev-parse HEAD)" = "$before" ] || PENDING=yes
-  [ -n "$PENDING" ] || return 0
+  [ "$(git rev-parse HEAD)" != "${RECORDED:-}" ] || return 0
   if "$PY" -m analysis.decide "reports/plans/$plan.yaml" --no-train >"$RUNS/no_train.log" 2>&1; then
     commit_paths "$plan: what the committed runs allow recorded (python -m analysis.decide reports/plans/$plan.yaml --no-train; trains nothing)" \
       "reports/data/$plan/looks.json" "reports/$plan"
   fi
   "$PY" -m analysis.claims reports/data --readme reports/README.md >/dev/null &&
     commit_paths "reports/README.md: regenerated from the committed data (python -m analysis.claims reports/data --readme reports/README.md)" \
-      reports/README.md reports/claims && PENDING=
+      reports/README.md reports/claims && RECORDED=$(git rev-parse HEAD)
 }
 
 # The whole command is one function, parsed before it runs: a loop running for days is not
@@ -94,7 +92,6 @@ case ${1:-} in
     plan=$2
     # a failed round (say, git's index lock held by your own commit) is retried next round, not fatal
     set +e
-    PENDING=yes
     while alive decide; do round "$plan"; sleep "$EVERY" & wait $!; done
     round "$plan"  # what finished before decide stopped
     echo "$(date -u +%T) decide has stopped; the loop ends"
@@ -117,4 +114,4 @@ case ${1:-} in
   *) die "${1:-no command}: allowed: start PLAN [analysis.decide flags], status, stop" ;;
 esac
 }
-main "$@"; exit
+main "$@"; exit  # on main's line: bash has read it before main runs, so nothing after is read from an edited file
